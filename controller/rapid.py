@@ -1,0 +1,220 @@
+"""Controller room: RAPID data values (pose, robtarget, wobjdata), Offs, and a reader of RAPID aggregates.
+
+RAPID speaks mm and quaternions ``[q1, q2, q3, q4] = [w, x, y, z]``; inside, poses are pinocchio `SE3`
+in metres. The conversion happens here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from controller.errors import ControllerError
+
+log = logging.getLogger(__name__)
+
+#: RAPID refuses a quaternion whose norm differs from 1 by more than this (ERR_ILLQUAT) [likely value].
+QUATERNION_NORM_TOLERANCE = 1e-4
+#: 9E+09 marks an unused external axis in RAPID.
+EXTAX_UNUSED = 9e9
+
+# The thesis's RAPID data, as printed in appendix B of the seed (numbers carried over verbatim).
+THESIS_WOBJ_CAMERA = '[FALSE,TRUE,"", [[0,0,0],[1,0,0,0]], [[0,0,2000],[0,0.707106781,0.707106781,0]]]'
+THESIS_PHOME = (
+    "[[-277.49,158.75,1495.41],[0.978243,-0.000442788,-0.00037621, 0.207462],[-1,0,0,0],"
+    "[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]"
+)
+
+
+class RapidDataError(ControllerError):
+    """A RAPID data value that is malformed or not allowed (for example ERR_ILLQUAT)."""
+
+
+def _vec(values, n: int, what: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError) as exc:
+        raise RapidDataError(f"{what} must be {n} numbers, got {values!r}") from exc
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise RapidDataError(f"{what} must be {n} finite numbers, got {values!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class Pose:
+    """RAPID ``pose``: translation in mm and a unit quaternion ``[q1..q4] = [w, x, y, z]``."""
+
+    trans: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rot: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "trans", _vec(self.trans, 3, "pose.trans [x, y, z] mm"))
+        q = _vec(self.rot, 4, "pose.rot [q1, q2, q3, q4]")
+        norm = math.sqrt(sum(v * v for v in q))
+        if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+            raise RapidDataError(
+                f"ERR_ILLQUAT: quaternion {list(q)} has norm {norm:.6f}; RAPID accepts unit quaternions "
+                f"(|norm - 1| <= {QUATERNION_NORM_TOLERANCE})"
+            )
+        object.__setattr__(self, "rot", tuple(v / norm for v in q))
+
+    def to_se3(self) -> pin.SE3:
+        R = Rotation.from_quat(self.rot, scalar_first=True).as_matrix()
+        return pin.SE3(R, np.array(self.trans) / 1000.0)
+
+    @classmethod
+    def from_se3(cls, T: pin.SE3) -> "Pose":
+        q = Rotation.from_matrix(np.array(T.rotation)).as_quat(scalar_first=True, canonical=True)
+        return cls(tuple(np.array(T.translation) * 1000.0), tuple(q))
+
+    def __mul__(self, other: "Pose") -> "Pose":
+        return Pose.from_se3(self.to_se3() * other.to_se3())
+
+
+@dataclass(frozen=True)
+class RobTarget:
+    """RAPID ``robtarget``: position (mm), orientation, confdata ``[cf1, cf4, cf6, cfx]``, external axes."""
+
+    trans: tuple[float, float, float]
+    rot: tuple[float, float, float, float]
+    robconf: tuple[int, int, int, int] = (0, 0, 0, 0)
+    extax: tuple[float, ...] = (EXTAX_UNUSED,) * 6
+
+    def __post_init__(self):
+        pose = Pose(self.trans, self.rot)
+        object.__setattr__(self, "trans", pose.trans)
+        object.__setattr__(self, "rot", pose.rot)
+        conf = _vec(self.robconf, 4, "robconf [cf1, cf4, cf6, cfx]")
+        if any(c != int(c) for c in conf) or not 0 <= conf[3] <= 7:
+            raise RapidDataError(f"robconf must be 4 integers with cfx in 0..7, got {self.robconf!r}")
+        object.__setattr__(self, "robconf", tuple(int(c) for c in conf))
+        object.__setattr__(self, "extax", _vec(self.extax, 6, "extax"))
+
+    @property
+    def pose(self) -> Pose:
+        return Pose(self.trans, self.rot)
+
+    @classmethod
+    def parse(cls, text: str) -> "RobTarget":
+        value = parse_aggregate(text)
+        if not (isinstance(value, list) and len(value) == 4):
+            raise RapidDataError(f"a robtarget is [trans, rot, robconf, extax], got {text!r}")
+        return cls(*value)
+
+
+@dataclass(frozen=True)
+class WobjData:
+    """RAPID ``wobjdata``: ``[robhold, ufprog, ufmec, uframe, oframe]``; a target is in ``uframe * oframe``."""
+
+    robhold: bool = False
+    ufprog: bool = True
+    ufmec: str = ""
+    uframe: Pose = field(default_factory=Pose)
+    oframe: Pose = field(default_factory=Pose)
+
+    def __post_init__(self):
+        for name in ("uframe", "oframe"):
+            v = getattr(self, name)
+            if not isinstance(v, Pose):
+                if not (isinstance(v, (list, tuple)) and len(v) == 2):
+                    raise RapidDataError(f"wobjdata.{name} must be a pose [[x, y, z], [q1, q2, q3, q4]], got {v!r}")
+                object.__setattr__(self, name, Pose(*v))
+        if not isinstance(self.robhold, bool) or not isinstance(self.ufprog, bool):
+            raise RapidDataError("wobjdata.robhold and ufprog must be TRUE or FALSE")
+        if self.robhold:
+            raise RapidDataError("robhold TRUE (robot holds the work object) is not supported by the emulation")
+
+    @property
+    def T_base_obj(self) -> pin.SE3:
+        """The object frame in the robot base (the world frame of a default installation)."""
+        return self.uframe.to_se3() * self.oframe.to_se3()
+
+    def to_base(self, target: RobTarget) -> pin.SE3:
+        """Pose of a robtarget given in this work object, in the base (tool0 when the tool is tool0)."""
+        return self.T_base_obj * target.pose.to_se3()
+
+    def from_base(self, T_base: pin.SE3, robconf=(0, 0, 0, 0)) -> RobTarget:
+        pose = Pose.from_se3(self.T_base_obj.actInv(T_base))
+        return RobTarget(pose.trans, pose.rot, tuple(robconf))
+
+    @classmethod
+    def parse(cls, text: str) -> "WobjData":
+        value = parse_aggregate(text)
+        if not (isinstance(value, list) and len(value) == 5):
+            raise RapidDataError(f"a wobjdata is [robhold, ufprog, ufmec, uframe, oframe], got {text!r}")
+        return cls(*value)
+
+
+def offs(p: RobTarget, x_mm: float, y_mm: float, z_mm: float) -> RobTarget:
+    """RAPID ``Offs``: p displaced by (x, y, z) mm in its own work object; rotation and robconf unchanged."""
+    d = _vec((x_mm, y_mm, z_mm), 3, "Offs displacement")
+    return RobTarget(tuple(a + b for a, b in zip(p.trans, d)), p.rot, p.robconf, p.extax)
+
+
+_TOKEN = re.compile(
+    r"""\s*(?:(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|(?P<bool>TRUE|FALSE)
+    |(?P<str>"[^"]*")|(?P<punct>[\[\],]))""",
+    re.VERBOSE | re.IGNORECASE,
+)
+
+
+def parse_aggregate(text: str):
+    """Read a RAPID aggregate literal (``[...]`` of numbers, TRUE/FALSE, strings) into nested lists."""
+    tokens = []
+    pos = 0
+    text = text.strip()
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if not m or m.end() == pos:
+            raise RapidDataError(f"unexpected text in RAPID literal at {pos}: {text[pos:pos + 20]!r}")
+        pos = m.end()
+        if m.group("num") is not None:
+            tokens.append(float(m.group("num")))
+        elif m.group("bool") is not None:
+            tokens.append(m.group("bool").upper() == "TRUE")
+        elif m.group("str") is not None:
+            tokens.append(m.group("str")[1:-1])
+        else:
+            tokens.append(m.group("punct"))
+        while pos < len(text) and text[pos].isspace():
+            pos += 1
+
+    def value(i):
+        tok = tokens[i] if i < len(tokens) else None
+        if tok == "[":
+            items, i = [], i + 1
+            if i < len(tokens) and tokens[i] == "]":
+                return items, i + 1
+            while True:
+                item, i = value(i)
+                items.append(item)
+                if i < len(tokens) and tokens[i] == ",":
+                    i += 1
+                    continue
+                if i < len(tokens) and tokens[i] == "]":
+                    return items, i + 1
+                raise RapidDataError(f"RAPID literal: expected ',' or ']' in {text!r}")
+        if tok is None or tok in (",", "]"):
+            raise RapidDataError(f"RAPID literal: expected a value in {text!r}")
+        return tok, i + 1
+
+    result, end = value(0)
+    if end != len(tokens):
+        raise RapidDataError(f"RAPID literal: trailing text after the value in {text!r}")
+    return result
+
+
+def thesis_wobj_camera() -> WobjData:
+    """``Wobj_camera`` of the thesis: the left-camera frame, 2000 mm above the base, z pointing down."""
+    return WobjData.parse(THESIS_WOBJ_CAMERA)
+
+
+def thesis_phome() -> RobTarget:
+    """``pHome`` of the thesis, in ``Wobj_camera``."""
+    return RobTarget.parse(THESIS_PHOME)

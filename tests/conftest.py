@@ -1,0 +1,24 @@
+"""Shared test settings: the suite's size knob and the random generator."""
+
+from __future__ import annotations
+
+import os
+
+# Offscreen GL before any test module imports mujoco (twin/__init__ does the same for users).
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+#: TWIN_TEST_SCALE multiplies the size of the seeded random suites (default 1).
+SCALE = max(1, int(os.environ.get("TWIN_TEST_SCALE", "1")))
+
+
+def scaled(n: int) -> int:
+    return n * SCALE
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)

@@ -1,0 +1,34 @@
+"""The `twin` command line as a user runs it: a real subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import cv2
+
+
+def _twin(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "twin.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_scene_writes_its_files_and_summary(tmp_path):
+    out = tmp_path / "scene"
+    r = _twin("scene", "--out", str(out), "--width", "320")
+    assert r.returncode == 0, r.stderr
+    assert (out / "scene.xml").read_text().startswith("<mujoco")
+    left = cv2.imread(str(out / "left.png"), cv2.IMREAD_UNCHANGED)
+    assert left.shape == (240, 320) and left.max() == 255
+    assert "fx = fy = 346.41 px" in r.stdout and "2.00" in r.stdout
+
+
+def test_every_command_has_help():
+    for args in (["--help"], ["scene", "--help"]):
+        r = _twin(*args)
+        assert r.returncode == 0 and "usage: twin" in r.stdout
+
+
+def test_bad_setting_exits_non_zero_with_one_line(tmp_path):
+    r = _twin("scene", "--out", str(tmp_path), "--baseline-mm", "0")
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "baseline_mm must be in [1, 2000]" in r.stderr

@@ -1,0 +1,148 @@
+"""Twin room: the `twin` command line. Catches the packages' root errors once and exits with one line."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+EXIT_ERROR = 2
+
+
+def _add_scene_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scene (defaults: the thesis's station)")
+    g.add_argument("--arc-height-mm", type=float, default=2000.0, help="camera height above the floor (default 2000)")
+    g.add_argument("--baseline-mm", type=float, default=70.0, help="distance between the cameras (default 70)")
+    g.add_argument("--toe-in-deg", type=float, default=0.0, help="each camera turned toward the other (default 0)")
+    g.add_argument(
+        "--station-offset-mm",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        default=(-2500.0, 0.0, 0.0),
+        help="where the station stands relative to Wobj_camera; 0 0 0 puts the arc over the robot "
+        "(default -2500 0 0, beside the cell)",
+    )
+    g.add_argument("--width", type=int, default=1280, help="image width in px; the field of view is kept (default 1280)")
+    g.add_argument(
+        "--fov-reading",
+        choices=("diagonal", "horizontal"),
+        default="diagonal",
+        help="how the C270's 60 deg field of view is read (default diagonal, Logitech's reading)",
+    )
+    g.add_argument("--target-mm", type=float, default=120.0, help="target ball diameter (default 120)")
+    g.add_argument(
+        "--distractor",
+        type=float,
+        nargs=4,
+        action="append",
+        default=[],
+        metavar=("X", "Y", "Z", "SIZE"),
+        help="a white sphere at X Y Z mm in the left-camera frame, SIZE mm across (repeatable)",
+    )
+
+
+def scene_config_from_args(args):
+    from twin.scene import C270Optics, Distractor, SceneConfig
+
+    optics = C270Optics(fov_reading=args.fov_reading)
+    if args.width != optics.width_px:
+        optics = optics.at_width(args.width)
+    return SceneConfig(
+        arc_height_mm=args.arc_height_mm,
+        baseline_mm=args.baseline_mm,
+        toe_in_deg=args.toe_in_deg,
+        station_offset_mm=tuple(args.station_offset_mm),
+        optics=optics,
+        target_diameter_mm=args.target_mm,
+        distractors=tuple(Distractor(tuple(d[:3]), d[3]) for d in args.distractor),
+    )
+
+
+def cmd_scene(args) -> int:
+    import cv2
+
+    from twin.cameras import MujocoCameras
+    from twin.scene import CAMERA_NAMES, Scene
+
+    cfg = scene_config_from_args(args)
+    scene = Scene.build(cfg)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scene.xml").write_text(scene.to_xml())
+    threshold = 0.6 * 255
+    rows = []
+    with MujocoCameras(scene) as cams:
+        left, right = cams.pair()
+        cv2.imwrite(str(out / "left.png"), left)
+        cv2.imwrite(str(out / "right.png"), right)
+        start = np.array(cfg.target_start_mm) / 1000.0
+        for depth in (1.1, 1.5, 2.0):
+            scene.set_target(np.array([0.0, 0.0, depth]))
+            area = int(np.count_nonzero(cams.gray(CAMERA_NAMES[0]) > threshold))
+            r_px = cfg.optics.f_px * cfg.target_diameter_mm / 2000.0 / depth
+            rows.append((depth, area, math.pi * r_px * r_px))
+        scene.set_target(start)
+    o = cfg.optics
+    print(f"scene written to {out}/ (scene.xml, left.png, right.png)")
+    print(f"  images        {o.width_px} x {o.height_px} px, {o.fov_deg:g} deg field of view read as {o.fov_reading}")
+    print(f"  intrinsics    fx = fy = {o.f_px:.2f} px, cc = ({o.cc_px[0]:.1f}, {o.cc_px[1]:.1f}) px, "
+          f"pixel pitch {o.pixel_pitch_mm * 1000:.3f} um at {o.focal_mm:g} mm")
+    print(f"  baseline      {cfg.baseline_mm:g} mm, toe-in {cfg.toe_in_deg:g} deg")
+    print(f"  arc height    {cfg.arc_height_mm:g} mm; station offset {tuple(cfg.station_offset_mm)} mm")
+    print(f"  target        {cfg.target_diameter_mm:g} mm ball at {tuple(cfg.target_start_mm)} mm (left camera)")
+    print("  target area on the optical axis (pixels above 60 % grey, left image; thesis needs > 4000):")
+    print("      depth m    rendered px    predicted px")
+    for depth, area, predicted in rows:
+        print(f"      {depth:7.2f}    {area:11d}    {predicted:12.0f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="twin",
+        description="Digital-twin testbench of the vision-guided ABB IRB 120 (two C270 webcams, file "
+        "semaphores, an emulated IRC5).",
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-v info, -vv debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    p = sub.add_parser("scene", help="build the world, write scene.xml and the two camera images, print a summary")
+    p.add_argument("--out", default="out/scene", help="output folder (default out/scene)")
+    _add_scene_options(p)
+    p.set_defaults(func=cmd_scene)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    from controller.errors import ControllerError
+    from twin.errors import TwinError
+
+    roots: tuple[type[Exception], ...] = (ControllerError, TwinError)
+    try:
+        from vision.errors import VisionError
+
+        roots += (VisionError,)
+    except ImportError:
+        pass
+    try:
+        return args.func(args)
+    except roots as exc:
+        print(f"twin {args.command}: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,383 @@
+"""Twin room: the world under the arc, built with MuJoCo's MjSpec from a validated `SceneConfig`.
+
+The robot comes from ``assets/irb120/irb120.xml`` (the same file pinocchio reads); this module adds the
+floor, the operator station (an arc holding a left and a right C270-like camera, looking down, and a lamp
+above it), the white target ball (a mocap body) and optional white distractors.
+
+Frames. The world is the robot base. The thesis defines ``Wobj_camera`` so that it coincides with the left
+camera frame (OpenCV/Bouguet axes: x right, y down, z along the optical axis); that work object is placed
+over the robot, 2000 mm up. The twin keeps that work object for the controller and moves the *physical*
+station by ``station_offset_mm`` (default: beside the cell, so the cameras do not see the robot). Targets
+are therefore expressed in the left-camera frame, and the same numbers are robot targets in
+``Wobj_camera``: exactly the thesis's equivalence. ``station_offset_mm = (0, 0, 0)`` puts the arc over the
+robot, for studying the white robot as a distractor.
+
+MuJoCo cameras look along -z with y up; OpenCV cameras look along +z with y down. The one conversion
+between the two is `mujoco_camera_quat`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from controller.kinematics import default_mjcf_path
+from controller.rapid import THESIS_WOBJ_CAMERA, Pose, WobjData
+from twin.errors import ConfigError, unknown_name
+
+log = logging.getLogger(__name__)
+
+FOV_READINGS = ("diagonal", "horizontal")
+#: OpenCV camera axes expressed in MuJoCo camera axes (and back): flip y and z.
+CV_TO_MUJOCO_CAMERA = np.diag([1.0, -1.0, -1.0])
+
+CAMERA_NAMES = ("cam_left", "cam_right")
+TARGET_BODY = "target"
+TARGET_GEOM = "target_ball"
+WOBJ_SITE = "wobj_camera"
+
+# Colours (linear RGB). The floor and the arc stay well below the thesis's 60 % threshold; the target and
+# the distractors are white. The robot's white comes from its MJCF.
+FLOOR_RGBA = (0.33, 0.33, 0.34, 1.0)
+ARC_RGBA = (0.25, 0.27, 0.30, 1.0)
+WHITE_RGBA = (1.0, 1.0, 1.0, 1.0)
+#: Self-illumination of the white objects, so that their limb stays above threshold under the lamp.
+WHITE_EMISSION = 0.4
+
+
+def _finite(values, n: int, what: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{what} must be {n} numbers, got {values!r}") from exc
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise ConfigError(f"{what} must be {n} finite numbers, got {values!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class C270Optics:
+    """Pinhole optics of a Logitech C270 (thesis section 2.7.1; reference section 5).
+
+    Defaults: 1280 x 960 px, 4 mm focal length, 60 deg field of view read as the diagonal one (Logitech's
+    reading); ``fov_reading="horizontal"`` gives the thesis's reading of the same 60 deg. The principal
+    point is the image centre in OpenCV's pixel convention (pixel centres on integers).
+    """
+
+    width_px: int = 1280
+    height_px: int = 960
+    focal_mm: float = 4.0
+    fov_deg: float = 60.0
+    fov_reading: str = "diagonal"
+
+    def __post_init__(self):
+        if self.fov_reading not in FOV_READINGS:
+            raise unknown_name("field-of-view reading", str(self.fov_reading), FOV_READINGS)
+        for name in ("width_px", "height_px"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not 16 <= v <= 8192:
+                raise ConfigError(f"{name} must be a whole number of pixels in 16..8192, got {v!r}")
+        if not 0.0 < self.focal_mm < 100.0:
+            raise ConfigError(f"focal_mm must be in (0, 100) mm, got {self.focal_mm!r}")
+        if not 1.0 <= self.fov_deg <= 170.0:
+            raise ConfigError(f"fov_deg must be in [1, 170] degrees, got {self.fov_deg!r}")
+
+    @property
+    def f_px(self) -> float:
+        """Focal length in pixels from the field of view and its reading."""
+        half = self.width_px / 2.0 if self.fov_reading == "horizontal" else math.hypot(self.width_px, self.height_px) / 2.0
+        return half / math.tan(math.radians(self.fov_deg) / 2.0)
+
+    @property
+    def cc_px(self) -> tuple[float, float]:
+        """Principal point (OpenCV pixel convention)."""
+        return ((self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0)
+
+    @property
+    def pixel_pitch_mm(self) -> float:
+        return self.focal_mm / self.f_px
+
+    @property
+    def K(self) -> np.ndarray:
+        f = self.f_px
+        cx, cy = self.cc_px
+        return np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+
+    def at_width(self, width_px: int) -> "C270Optics":
+        """The same optics (same field of view) sampled at another resolution, aspect kept."""
+        height = round(width_px * self.height_px / self.width_px)
+        return C270Optics(width_px, height, self.focal_mm, self.fov_deg, self.fov_reading)
+
+
+@dataclass(frozen=True)
+class Distractor:
+    """A white object at ``pos_camL_mm`` (left-camera frame), sphere (size = diameter) or cube (size = edge)."""
+
+    pos_camL_mm: tuple[float, float, float]
+    size_mm: float = 120.0
+    shape: str = "sphere"
+
+    def __post_init__(self):
+        object.__setattr__(self, "pos_camL_mm", _finite(self.pos_camL_mm, 3, "distractor position"))
+        if self.shape not in ("sphere", "box"):
+            raise unknown_name("distractor shape", str(self.shape), ("sphere", "box"))
+        if not 1.0 <= float(self.size_mm) <= 2000.0:
+            raise ConfigError(f"distractor size_mm must be in [1, 2000] mm, got {self.size_mm!r}")
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Everything that fixes the world. Defaults are the thesis's station (section 2.7.2)."""
+
+    arc_height_mm: float = 2000.0  # thesis 2.7.2.1: arc height 2000 mm
+    baseline_mm: float = 70.0  # thesis 2.7.2.1: baseline 70 mm
+    toe_in_deg: float = 0.0  # thesis: standard (parallel) configuration
+    station_offset_mm: tuple[float, float, float] = (-2500.0, 0.0, 0.0)  # twin: beside the cell
+    optics: C270Optics = field(default_factory=C270Optics)
+    target_diameter_mm: float = 120.0  # twin: > 4000 px of image area from 1.1 to 2.0 m depth
+    target_start_mm: tuple[float, float, float] = (-220.0, 175.0, 1500.0)  # thesis initial point (camL)
+    distractors: tuple[Distractor, ...] = ()
+    lamp_above_arc_mm: float = 500.0
+    wobj_literal: str = THESIS_WOBJ_CAMERA  # RAPID Wobj_camera of appendix B
+    mjcf: str | None = None  # robot description; None = the shipped IRB 120
+
+    def __post_init__(self):
+        if not 300.0 <= float(self.arc_height_mm) <= 6000.0:
+            raise ConfigError(f"arc_height_mm must be in [300, 6000] mm, got {self.arc_height_mm!r}")
+        if not 1.0 <= float(self.baseline_mm) <= 2000.0:
+            raise ConfigError(f"baseline_mm must be in [1, 2000] mm, got {self.baseline_mm!r}")
+        if not 0.0 <= float(self.toe_in_deg) <= 45.0:
+            raise ConfigError(f"toe_in_deg must be in [0, 45] degrees, got {self.toe_in_deg!r}")
+        if not 10.0 <= float(self.target_diameter_mm) <= 1000.0:
+            raise ConfigError(f"target_diameter_mm must be in [10, 1000] mm, got {self.target_diameter_mm!r}")
+        if not 0.0 < float(self.lamp_above_arc_mm) <= 5000.0:
+            raise ConfigError(f"lamp_above_arc_mm must be in (0, 5000] mm, got {self.lamp_above_arc_mm!r}")
+        object.__setattr__(self, "station_offset_mm", _finite(self.station_offset_mm, 3, "station_offset_mm"))
+        object.__setattr__(self, "target_start_mm", _finite(self.target_start_mm, 3, "target_start_mm"))
+        if not isinstance(self.optics, C270Optics):
+            raise ConfigError(f"optics must be a C270Optics, got {type(self.optics).__name__}")
+        object.__setattr__(self, "distractors", tuple(self.distractors))
+        for d in self.distractors:
+            if not isinstance(d, Distractor):
+                raise ConfigError(f"distractors must be Distractor values, got {d!r}")
+        WobjData.parse(self.wobj_literal)  # raises on a malformed literal
+
+    # ------------------------------------------------------------------ frames
+    def wobj_camera(self) -> WobjData:
+        """``Wobj_camera`` for this station: the RAPID literal with its object frame following the left camera.
+
+        With the default arc (2000 mm, no toe-in) this is exactly the thesis's wobjdata. A different arc
+        height moves the object frame to that height, and toe-in turns it with the left camera, so that
+        the work object stays equivalent to the left camera frame as the thesis intends.
+        """
+        w = WobjData.parse(self.wobj_literal)
+        rot = w.oframe.rot
+        if self.toe_in_deg:
+            half = math.radians(self.toe_in_deg) / 2.0
+            rot = (Pose(rot=rot) * Pose(rot=(math.cos(half), 0.0, math.sin(half), 0.0))).rot
+        oframe = Pose((w.oframe.trans[0], w.oframe.trans[1], float(self.arc_height_mm)), rot)
+        return WobjData(w.robhold, w.ufprog, w.ufmec, w.uframe, oframe)
+
+    @property
+    def T_world_station(self) -> pin.SE3:
+        return pin.SE3(np.eye(3), np.array(self.station_offset_mm) / 1000.0)
+
+    @property
+    def T_world_camL(self) -> pin.SE3:
+        """Left camera (OpenCV axes) in the world."""
+        return self.T_world_station * self.wobj_camera().T_base_obj
+
+    @property
+    def T_camL_camR(self) -> pin.SE3:
+        """Right camera in the left one: the baseline along left x, toe-in turning both toward each other."""
+        toe = math.radians(self.toe_in_deg)
+        T_camL_arc = pin.SE3(pin.utils.rotate("y", -toe), np.zeros(3))  # undo the left camera's toe-in
+        T_arc_camR = pin.SE3(pin.utils.rotate("y", -toe), np.array([self.baseline_mm / 1000.0, 0.0, 0.0]))
+        return T_camL_arc * T_arc_camR
+
+    @property
+    def T_world_camR(self) -> pin.SE3:
+        return self.T_world_camL * self.T_camL_camR
+
+    def camL_to_world(self, p_camL_m: np.ndarray) -> np.ndarray:
+        """Points (3,) or (N, 3) in the left-camera frame, metres, to world metres."""
+        T = self.T_world_camL
+        p = np.atleast_2d(np.asarray(p_camL_m, dtype=float))
+        out = p @ np.array(T.rotation).T + np.array(T.translation)
+        return out[0] if np.ndim(p_camL_m) == 1 else out
+
+
+def mujoco_camera_quat(R_world_cv: np.ndarray) -> np.ndarray:
+    """MuJoCo camera quaternion (w, x, y, z) for a camera whose OpenCV axes have world rotation ``R_world_cv``."""
+    return Rotation.from_matrix(np.asarray(R_world_cv) @ CV_TO_MUJOCO_CAMERA).as_quat(scalar_first=True)
+
+
+def _add_camera(spec: mujoco.MjSpec, name: str, T_world_cam: pin.SE3, optics: C270Optics) -> None:
+    cam = spec.worldbody.add_camera()
+    cam.name = name
+    cam.pos = np.array(T_world_cam.translation)
+    cam.quat = mujoco_camera_quat(np.array(T_world_cam.rotation))
+    # Intrinsics in pixels: with sensor_size equal to the resolution, one length unit is one pixel. MuJoCo
+    # puts the principal point at the geometric image centre, which is OpenCV's ((W-1)/2, (H-1)/2).
+    cam.resolution = [optics.width_px, optics.height_px]
+    cam.sensor_size = [float(optics.width_px), float(optics.height_px)]
+    cam.focal_length = [optics.f_px, optics.f_px]
+    cam.principal_length = [0.0, 0.0]
+
+
+def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
+    """The world as an MjSpec (not compiled)."""
+    mjcf = Path(cfg.mjcf) if cfg.mjcf else default_mjcf_path()
+    if not mjcf.is_file():
+        raise ConfigError(f"robot description not found: {mjcf}")
+    spec = mujoco.MjSpec.from_file(str(mjcf))
+    spec.modelname = "irb120_twin"
+
+    vis = spec.visual
+    vis.global_.offwidth = max(cfg.optics.width_px, 640)
+    vis.global_.offheight = max(cfg.optics.height_px, 480)
+    vis.quality.offsamples = 0  # multisampling off: the thesis's blob areas count hard-edged pixels
+    vis.headlight.active = 0  # the lamp lights the scene, not the viewer
+    vis.headlight.ambient = [0.0, 0.0, 0.0]
+    vis.headlight.diffuse = [0.0, 0.0, 0.0]
+
+    white = spec.add_material()
+    white.name = "white_target"
+    white.rgba = WHITE_RGBA
+    white.emission = WHITE_EMISSION
+    white.specular = 0.0
+    floor_mat = spec.add_material()
+    floor_mat.name = "floor"
+    floor_mat.rgba = FLOOR_RGBA
+    floor_mat.specular = 0.0
+    floor_mat.shininess = 0.0
+
+    world = spec.worldbody
+    floor = world.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [6.0, 6.0, 0.05]
+    floor.material = "floor"
+
+    # The arc: two posts and a beam, beside the field of view (the beam is above the cameras).
+    h = cfg.arc_height_mm / 1000.0
+    ex = np.array(cfg.T_world_camL.rotation)[:, 0]  # the baseline direction in the world
+    centre = (np.array(cfg.T_world_camL.translation) + np.array(cfg.T_world_camR.translation)) / 2.0
+    centre[2] = 0.0
+    half_span = 1.4
+    for side, sign in (("left", -1.0), ("right", 1.0)):
+        post = world.add_geom()
+        post.name = f"arc_post_{side}"
+        post.type = mujoco.mjtGeom.mjGEOM_BOX
+        post.size = [0.03, 0.03, (h + 0.08) / 2.0]
+        post.pos = centre + sign * half_span * ex + np.array([0.0, 0.0, (h + 0.08) / 2.0])
+        post.rgba = ARC_RGBA
+        post.contype = post.conaffinity = 0
+    beam = world.add_geom()
+    beam.name = "arc_beam"
+    beam.type = mujoco.mjtGeom.mjGEOM_BOX
+    beam.size = [0.04, 0.04, 0.0]
+    beam.fromto = np.concatenate([centre - half_span * ex, centre + half_span * ex]) + np.array([0, 0, h + 0.08] * 2)
+    beam.rgba = ARC_RGBA
+    beam.contype = beam.conaffinity = 0
+
+    _add_camera(spec, CAMERA_NAMES[0], cfg.T_world_camL, cfg.optics)
+    _add_camera(spec, CAMERA_NAMES[1], cfg.T_world_camR, cfg.optics)
+
+    lamp = world.add_light()
+    lamp.name = "lamp"
+    lamp.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    lamp.pos = np.array(cfg.T_world_camL.translation) + np.array([0.0, 0.0, cfg.lamp_above_arc_mm / 1000.0])
+    lamp.dir = [0.0, 0.0, -1.0]
+    lamp.diffuse = [0.6, 0.6, 0.6]
+    lamp.ambient = [0.3, 0.3, 0.3]
+    lamp.specular = [0.0, 0.0, 0.0]
+    lamp.castshadow = False
+
+    wobj = world.add_site()
+    wobj.name = WOBJ_SITE
+    T_wobj = cfg.wobj_camera().T_base_obj
+    wobj.pos = np.array(T_wobj.translation)
+    wobj.quat = Rotation.from_matrix(np.array(T_wobj.rotation)).as_quat(scalar_first=True)
+    wobj.size = [0.02, 0.02, 0.02]
+    wobj.group = 4
+
+    target = world.add_body()
+    target.name = TARGET_BODY
+    target.mocap = True
+    target.pos = cfg.camL_to_world(np.array(cfg.target_start_mm) / 1000.0)
+    ball = target.add_geom()
+    ball.name = TARGET_GEOM
+    ball.type = mujoco.mjtGeom.mjGEOM_SPHERE
+    ball.size = [cfg.target_diameter_mm / 2000.0, 0.0, 0.0]
+    ball.material = "white_target"
+    ball.contype = ball.conaffinity = 0
+
+    for i, d in enumerate(cfg.distractors):
+        body = world.add_body()
+        body.name = f"distractor_{i}"
+        body.pos = cfg.camL_to_world(np.array(d.pos_camL_mm) / 1000.0)
+        g = body.add_geom()
+        g.name = f"distractor_{i}_geom"
+        half = d.size_mm / 2000.0
+        if d.shape == "sphere":
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = [half, 0.0, 0.0]
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.size = [half, half, half]
+        g.material = "white_target"
+        g.contype = g.conaffinity = 0
+    return spec
+
+
+@dataclass
+class Scene:
+    """A compiled world: the config, the spec, the model and a data instance at pHome."""
+
+    cfg: SceneConfig
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+    @classmethod
+    def build(cls, cfg: SceneConfig | None = None) -> "Scene":
+        cfg = cfg or SceneConfig()
+        spec = build_spec(cfg)
+        try:
+            model = spec.compile()
+        except ValueError as exc:
+            raise ConfigError(f"the scene does not compile: {exc}") from exc
+        data = mujoco.MjData(model)
+        key = model.key("pHome").id
+        mujoco.mj_resetDataKeyframe(model, data, key)
+        data.mocap_pos[model.body(TARGET_BODY).mocapid[0]] = cfg.camL_to_world(np.array(cfg.target_start_mm) / 1000.0)
+        mujoco.mj_forward(model, data)
+        return cls(cfg, spec, model, data)
+
+    def set_target(self, p_camL_m: np.ndarray) -> None:
+        """Put the target ball's centre at a point of the left-camera frame (metres)."""
+        self.data.mocap_pos[self.model.body(TARGET_BODY).mocapid[0]] = self.cfg.camL_to_world(p_camL_m)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def to_xml(self) -> str:
+        return self.spec.to_xml()
+
+    def robot_geom_ids(self) -> np.ndarray:
+        """Geoms of the robot's bodies (base_link and link_1..link_6)."""
+        names = {"base_link"} | {f"link_{i}" for i in range(1, 7)}
+        bodies = {self.model.body(n).id for n in names}
+        return np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in bodies])
+
+
+def mujoco_warnings(data: mujoco.MjData) -> dict[str, int]:
+    """MuJoCo's warning counters that are not zero, by name (empty when the simulation is clean)."""
+    names = [mujoco.mjtWarning(i).name for i in range(len(data.warning))]
+    return {n: int(w.number) for n, w in zip(names, data.warning) if w.number}
