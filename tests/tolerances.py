@@ -11,3 +11,10 @@ SERVO_LAG_S = (0.001, 0.010)  # "a servo lag of a few milliseconds" (issue 2)
 # twin: scene
 TARGET_MIN_AREA_PX = 4000  # thesis's acceptance area (MATLAB appendix A.4)
 GREY_THRESHOLD = 0.6 * 255  # thesis's binarisation level
+
+# vision
+PROJECTION_PX = 1e-9  # our projection vs cv2.projectPoints (issue 3)
+UNDISTORT_REPROJECTED_PX = 1e-6  # normalize_pixel, reprojected, over the whole image
+TRIANGULATION_NOISE_FREE_MM = 1e-6
+DEPTH_RMS_REL = 0.15  # empirical depth RMS vs Z^2/(f B) sigma_d
+CENTROID_PX = 0.05  # sub-pixel centroid of a 5000 px disc

@@ -1,5 +1,5 @@
 """Vision room: images and camera models to target positions and filtered relative vectors (no MuJoCo)."""
 
-from vision.errors import VisionError
+from vision.errors import CalibrationError, ImageError, SettingsError, VisionError
 
-__all__ = ["VisionError"]
+__all__ = ["CalibrationError", "ImageError", "SettingsError", "VisionError"]

@@ -1,0 +1,262 @@
+"""Vision room: target detection in a grayscale stereo pair (thesis appendix A.3-A.4, sections 2.8.2.3-5).
+
+The thesis binarises at 0.6 of full scale (``im2bw``: white where the level is *above* 0.6), removes blobs
+of fewer than 2000 px (``bwareaopen``, 8-connected), counts the blobs left in the left image
+(``bwlabel``) and accepts the target when exactly one remains and its area exceeds 4000 px. The centroid
+is the first moment of the white pixels, rounded to whole pixels and counted from 1 (MATLAB). In the right
+image it takes the moments of the white pixels in the rows ``row_left - 4 .. row_left + 4`` only: its
+"epipolar band" for a rectified rig.
+
+Right-image matching modes:
+
+- ``strip`` (thesis): moments of the white pixels inside the band rows. The row of such a centroid is
+  biased toward the band's centre; the column is that of the blob's slice.
+- ``blob``: the whole blob whose centroid row is within the band; refuses when none is.
+- ``epipolar``: the whole blob nearest to the true epipolar line of a calibrated rig, within ``band_rows``
+  pixels of it (done by the pipeline, which holds the rig; see `epipolar_distance`).
+
+Speed: `Detector` keeps a region of interest around the last detection. The result is the same as a
+full-image pass by construction: the full image is thresholded and counted (cheap), the labelling runs on
+the region only, and the detector falls back to the full image whenever another blob could exist outside
+the region (at least ``min_blob_px`` white pixels outside it) or a component touches the region's inner
+border.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from vision.errors import ImageError, SettingsError
+
+log = logging.getLogger(__name__)
+
+RIGHT_MODES = ("strip", "blob", "epipolar")
+#: An image with more than this share of pixels at full scale is refused as saturated.
+SATURATED_SHARE = 0.5
+
+
+class Outcome(enum.Enum):
+    DETECTED = "detected"
+    NOT_DETECTED = "not detected"
+    SEVERAL_OBJECTS = "several objects"
+    NOT_IN_RIGHT_BAND = "not found in the right band"
+
+
+@dataclass(frozen=True)
+class DetectionSettings:
+    """Detection constants; the defaults are the thesis's (appendix A.1, A.3, A.4)."""
+
+    threshold: float = 0.6  # im2bw level, fraction of full scale
+    min_blob_px: int = 2000  # bwareaopen
+    min_target_px: int = 4000  # "Area" in VisualServoing.m
+    band_rows: int = 4  # CofG's +-4 rows
+    round_centroid: bool = True  # CofG rounds to whole pixels
+    pixel_origin: int = 1  # MATLAB counts rows and columns from 1
+    right_mode: str = "strip"
+    roi_margin_px: int = 48  # region of interest kept around the last detection (0 = always full image)
+
+    def __post_init__(self):
+        if not 0.0 < float(self.threshold) < 1.0:
+            raise SettingsError(f"threshold must be a fraction of full scale in (0, 1), got {self.threshold!r}")
+        for name in ("min_blob_px", "min_target_px", "band_rows", "roi_margin_px"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or v < 0:
+                raise SettingsError(f"{name} must be a whole number >= 0, got {v!r}")
+        if self.pixel_origin not in (0, 1):
+            raise SettingsError(f"pixel_origin must be 0 (OpenCV) or 1 (MATLAB), got {self.pixel_origin!r}")
+        if self.right_mode not in RIGHT_MODES:
+            raise SettingsError(f"unknown right_mode {self.right_mode!r}: valid are {', '.join(RIGHT_MODES)}")
+
+    @property
+    def level(self) -> float:
+        """The threshold in 8-bit grey levels: a pixel is white when its value is above this."""
+        return self.threshold * 255.0
+
+
+@dataclass(frozen=True)
+class Blob:
+    area: int
+    centroid: tuple[float, float]  # (column, row), 0-based, sub-pixel
+    bbox: tuple[int, int, int, int]  # x, y, w, h
+
+
+@dataclass(frozen=True)
+class Detection:
+    """What the detector found in a pair. Centroids in the settings' pixel convention (see `pixel_origin`)."""
+
+    outcome: Outcome
+    left_blobs: tuple[Blob, ...] = ()
+    left_area: int = 0
+    right_blobs: tuple[Blob, ...] = ()
+    xL: tuple[float, float] | None = None
+    xR: tuple[float, float] | None = None
+    right_area: int = 0
+    used_roi: bool = False
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def check_image(img, name: str) -> np.ndarray:
+    """An 8-bit grayscale image, or an `ImageError` saying what it is instead."""
+    if not isinstance(img, np.ndarray):
+        raise ImageError(f"{name} image must be a numpy array, got {type(img).__name__}")
+    if img.ndim != 2:
+        raise ImageError(f"{name} image must be 2-D grayscale (H x W), got shape {img.shape}")
+    if img.dtype != np.uint8:
+        raise ImageError(f"{name} image must be uint8 (0..255), got {img.dtype}")
+    if img.size == 0 or min(img.shape) < 8:
+        raise ImageError(f"{name} image is empty or smaller than 8 x 8 px: shape {img.shape}")
+    return img
+
+
+def check_pair(left, right) -> tuple[np.ndarray, np.ndarray]:
+    left = check_image(left, "left")
+    right = check_image(right, "right")
+    if left.shape != right.shape:
+        raise ImageError(f"left and right images differ in size: {left.shape} vs {right.shape}")
+    return left, right
+
+
+def _saturation_guard(mask_count: int, img: np.ndarray, name: str) -> None:
+    if mask_count > SATURATED_SHARE * img.size and np.count_nonzero(img == 255) > SATURATED_SHARE * img.size:
+        share = np.count_nonzero(img == 255) / img.size
+        raise ImageError(f"{name} image is saturated: {share:.0%} of its pixels are at 255 (check exposure and lighting)")
+
+
+def _label(mask: np.ndarray, dx: int = 0, dy: int = 0):
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+    blobs = []
+    for i in range(1, n):
+        x, y, w, h, a = (int(v) for v in stats[i])
+        blobs.append(Blob(a, (float(cents[i][0]) + dx, float(cents[i][1]) + dy), (x + dx, y + dy, w, h)))
+    return blobs, labels
+
+
+def _touches_inner_border(blob: Blob, roi: tuple[int, int, int, int], shape) -> bool:
+    x0, y0, x1, y1 = roi
+    bx, by, bw, bh = blob.bbox
+    H, W = shape
+    return (bx <= x0 and x0 > 0) or (by <= y0 and y0 > 0) or (bx + bw >= x1 and x1 < W) or (by + bh >= y1 and y1 < H)
+
+
+class Detector:
+    """Finds the target in a stereo pair with the thesis's rules (see the module docstring)."""
+
+    def __init__(self, settings: DetectionSettings | None = None):
+        self.settings = settings or DetectionSettings()
+        self._roi: tuple[int, int, int, int] | None = None
+        self.roi_hits = 0
+        self.full_passes = 0
+
+    def reset(self) -> None:
+        self._roi = None
+
+    # ------------------------------------------------------------------ left image
+    def left_blobs(self, img: np.ndarray) -> tuple[list[Blob], bool]:
+        """Blobs of at least ``min_blob_px`` in the left image, and whether the region of interest sufficed."""
+        s = self.settings
+        _, mask = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY)
+        total = cv2.countNonZero(mask)
+        _saturation_guard(total, img, "left")
+        if self._roi is not None and s.roi_margin_px > 0:
+            x0, y0, x1, y1 = self._roi
+            sub = mask[y0:y1, x0:x1]
+            inside = cv2.countNonZero(sub)
+            if total - inside < max(1, s.min_blob_px):
+                blobs, _ = _label(np.ascontiguousarray(sub), x0, y0)
+                if not any(_touches_inner_border(b, self._roi, img.shape) for b in blobs):
+                    self.roi_hits += 1
+                    return [b for b in blobs if b.area >= s.min_blob_px], True
+        self.full_passes += 1
+        blobs, _ = _label(mask)
+        return [b for b in blobs if b.area >= s.min_blob_px], False
+
+    def _remember(self, blob: Blob | None, shape) -> None:
+        if blob is None:
+            self._roi = None
+            return
+        m = self.settings.roi_margin_px
+        x, y, w, h = blob.bbox
+        H, W = shape
+        self._roi = (max(0, x - m), max(0, y - m), min(W, x + w + m), min(H, y + h + m))
+
+    # ------------------------------------------------------------------ right image
+    def right_strip(self, img: np.ndarray, row: int) -> tuple[tuple[float, float] | None, int]:
+        """Thesis mode: centroid (0-based) and count of the white pixels in rows ``row +- band`` (0-based)."""
+        s = self.settings
+        r0, r1 = max(0, row - s.band_rows), min(img.shape[0], row + s.band_rows + 1)
+        strip = img[r0:r1] > s.level
+        n = int(np.count_nonzero(strip))
+        if n == 0:
+            return None, 0
+        rows, cols = np.nonzero(strip)
+        return (float(cols.mean()), float(rows.mean() + r0)), n
+
+    def right_blobs(self, img: np.ndarray, left: Blob) -> list[Blob]:
+        """Blobs of at least ``min_blob_px`` in the right image that can match ``left`` (rows near its rows)."""
+        s = self.settings
+        _, y, _, h = left.bbox
+        H = img.shape[0]
+        y0, y1 = max(0, y - 2 * s.band_rows - 1), min(H, y + h + 2 * s.band_rows + 1)
+        _, mask = cv2.threshold(img[y0:y1], s.level, 1, cv2.THRESH_BINARY)
+        blobs, _ = _label(mask, 0, y0)
+        if any(_touches_inner_border(b, (0, y0, img.shape[1], y1), img.shape) for b in blobs):
+            _, full = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY)
+            blobs, _ = _label(full)
+        return [b for b in blobs if b.area >= s.min_blob_px]
+
+    # ------------------------------------------------------------------ the pair
+    def detect(self, left: np.ndarray, right: np.ndarray) -> Detection:
+        left, right = check_pair(left, right)
+        s = self.settings
+        blobs, used_roi = self.left_blobs(left)
+        area = sum(b.area for b in blobs)
+        if len(blobs) != 1 or area <= s.min_target_px:
+            self._remember(None, left.shape)
+            outcome = Outcome.SEVERAL_OBJECTS if len(blobs) > 1 else Outcome.NOT_DETECTED
+            return Detection(outcome, tuple(blobs), area, used_roi=used_roi)
+        target = blobs[0]
+        self._remember(target, left.shape)
+        cL = self._convention(target.centroid)
+        row0 = int(np.floor(target.centroid[1] + 0.5))  # band centre: the left row rounded (CofG's Xmatching)
+        if s.right_mode == "strip":
+            c, n = self.right_strip(right, row0)
+            if c is None:
+                return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, xL=cL, used_roi=used_roi)
+            return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, self._convention(c), n, used_roi)
+        rblobs = self.right_blobs(right, target)
+        if s.right_mode == "epipolar":  # the pipeline chooses among the candidates with the rig
+            return Detection(Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, None, 0, used_roi)
+        near = [b for b in rblobs if abs(b.centroid[1] - target.centroid[1]) <= s.band_rows]
+        if not near:
+            return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, tuple(rblobs), cL, used_roi=used_roi)
+        if len(near) > 1:
+            return Detection(Outcome.SEVERAL_OBJECTS, tuple(blobs), area, tuple(rblobs), cL, used_roi=used_roi)
+        return Detection(
+            Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, self._convention(near[0].centroid), near[0].area, used_roi
+        )
+
+    def _convention(self, c: tuple[float, float]) -> tuple[float, float]:
+        """A 0-based sub-pixel centroid in the settings' convention (rounding, pixel origin)."""
+        s = self.settings
+        x, y = c
+        if s.round_centroid:
+            # MATLAB's round(mc/mo) on 1-based sums: round half away from zero of the 1-based value
+            x1, y1 = np.floor(x + 1 + 0.5), np.floor(y + 1 + 0.5)
+            x, y = x1 - 1, y1 - 1
+        return (x + s.pixel_origin, y + s.pixel_origin)
+
+    def to_zero_based(self, c: tuple[float, float]) -> tuple[float, float]:
+        return (c[0] - self.settings.pixel_origin, c[1] - self.settings.pixel_origin)
+
+
+def epipolar_distance(F: np.ndarray, xL_ideal: np.ndarray, xR_ideal: np.ndarray) -> np.ndarray:
+    """Distance (px) of right points 2xN from the epipolar lines of left points 2xN, ideal pixel coordinates."""
+    a = np.vstack([xL_ideal, np.ones(xL_ideal.shape[1])])
+    b = np.vstack([xR_ideal, np.ones(xR_ideal.shape[1])])
+    lines = F @ a
+    return np.abs(np.sum(lines * b, axis=0)) / np.hypot(lines[0], lines[1])

@@ -1,0 +1,173 @@
+"""Vision room: the thesis's post-processing of triangulated points (appendix A.1, section 2.8.2.7).
+
+Each stage is a plain function with the thesis's constant as its default; `ThesisFilter` chains them
+exactly as the MATLAB main loop does and keeps its state (``VabsOld``, ``Empezar``, the ring of S points).
+Positions are in mm in the left-camera frame.
+
+Unusual choices of the thesis, kept in the preset and noted where they act:
+
+- The reference of every relative vector is the previous *measurement* (``VabsOld := VabsNew``), not the
+  robot's position: the robot integrates the vectors, so any error in one is never corrected later
+  (drift by design).
+- The band correction moves X and Y to mean +- sigma but Z only to mean +- sigma/2.
+- An outlier is replaced by the previous point, which makes its step zero.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vision.errors import SettingsError
+
+log = logging.getLogger(__name__)
+
+
+class FilterState(enum.Enum):
+    WAITING_FOR_START = "waiting for start"
+    INITIALISING = "initialising"
+    TRIANGULATING = "triangulating"
+    OUT_OF_WORKSPACE = "out of workspace"
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """The thesis's constants (VisualServoing.m)."""
+
+    initial_point_mm: tuple[float, float, float] = (-220.0, 175.0, 1500.0)  # VabsOld at start
+    start_radius_mm: float = 200.0  # RS
+    outlier_z_mm: tuple[float, float] = (0.0, 2000.0)  # z must be in [0, 2000)
+    outlier_abs_y_mm: float = 650.0  # |y| < 650
+    outlier_abs_x_mm: float = 750.0  # |x| < 750
+    max_step_mm: float = 80.0  # r
+    window: int = 6  # S
+    workspace_max_x_mm: float = 280.0
+    workspace_init_max_x_mm: float = 235.0
+    workspace_abs_y_mm: float = 380.0
+    workspace_min_z_mm: float = 1100.0
+
+    def __post_init__(self):
+        p = np.asarray(self.initial_point_mm, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise SettingsError(f"initial_point_mm must be 3 finite numbers, got {self.initial_point_mm!r}")
+        object.__setattr__(self, "initial_point_mm", tuple(float(v) for v in p))
+        for name in ("start_radius_mm", "outlier_abs_y_mm", "outlier_abs_x_mm", "max_step_mm", "workspace_abs_y_mm"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise SettingsError(f"{name} must be a positive number of mm, got {v!r}")
+        if not isinstance(self.window, int) or self.window < 2:
+            raise SettingsError(f"window (S) must be a whole number >= 2, got {self.window!r}")
+        lo, hi = self.outlier_z_mm
+        if not lo < hi:
+            raise SettingsError(f"outlier_z_mm must be (low, high) with low < high, got {self.outlier_z_mm!r}")
+
+
+# ---------------------------------------------------------------------- the stages
+def start_gate(v_new, v_initial, radius_mm: float = 200.0) -> bool:
+    """True once the target is within ``radius_mm`` of the initial point (inclusive, as ``<= RS^2``)."""
+    d = np.asarray(v_new, dtype=float) - np.asarray(v_initial, dtype=float)
+    return bool(d @ d <= radius_mm * radius_mm)
+
+
+def outlier_gate(v_new, v_old, s: FilterSettings = FilterSettings()) -> np.ndarray:
+    """A point outside the plausible box is replaced by the previous point (thesis: not discarded)."""
+    x, y, z = np.asarray(v_new, dtype=float)
+    lo, hi = s.outlier_z_mm
+    if z >= hi or z < lo or abs(y) >= s.outlier_abs_y_mm or abs(x) >= s.outlier_abs_x_mm:
+        return np.array(v_old, dtype=float)
+    return np.array(v_new, dtype=float)
+
+
+def step_limit(v_new, v_old, max_step_mm: float = 80.0) -> np.ndarray:
+    """The step scaled by R over its largest component when that exceeds R (direction kept)."""
+    step = np.asarray(v_new, dtype=float) - np.asarray(v_old, dtype=float)
+    c = float(np.max(np.abs(step)))
+    return step * (max_step_mm / c) if c > max_step_mm else step
+
+
+def band_correction(window: np.ndarray, newest: int, v_old, z_half: bool = True) -> np.ndarray:
+    """The moving-average band: the relative vector from ``v_old`` given the S points in ``window``.
+
+    Per axis, with the mean m and the sample standard deviation s of the window: if the newest point is
+    below ``m - s/2`` the axis goes to ``m - s``, above ``m + s/2`` to ``m + s``, else it does not move.
+    The thesis moves Z only to ``m -+ s/2`` (``z_half``), unlike X and Y.
+    """
+    w = np.asarray(window, dtype=float)
+    m = w.mean(axis=1)
+    sd = w.std(axis=1, ddof=1)  # MATLAB's std normalises by N - 1
+    target = np.asarray(w[:, newest], dtype=float)
+    out = np.zeros(3)
+    reach = np.array([1.0, 1.0, 0.5 if z_half else 1.0])
+    for a in range(3):
+        if target[a] < m[a] - sd[a] / 2.0:
+            out[a] = m[a] - reach[a] * sd[a] - v_old[a]
+        elif target[a] > m[a] + sd[a] / 2.0:
+            out[a] = m[a] + reach[a] * sd[a] - v_old[a]
+    return out
+
+
+def in_workspace(v, initialising: bool, s: FilterSettings = FilterSettings()) -> bool:
+    """The MATLAB's check before sending: x <= 280 (235 while initialising), |y| < 380, z >= 1100."""
+    x, y, z = np.asarray(v, dtype=float)
+    max_x = s.workspace_init_max_x_mm if initialising else s.workspace_max_x_mm
+    return bool(x <= max_x and -s.workspace_abs_y_mm < y < s.workspace_abs_y_mm and z >= s.workspace_min_z_mm)
+
+
+# ---------------------------------------------------------------------- the chain
+@dataclass(frozen=True)
+class FilterResult:
+    state: FilterState
+    send: np.ndarray | None  # the relative vector to send (mm), or None: nothing is sent
+    v_filtered: np.ndarray | None  # VabsOld + PasoCorr (the point put in the window)
+    v_corrected: np.ndarray | None  # VabsOld + Vrel (what the workspace check sees)
+
+
+@dataclass
+class ThesisFilter:
+    """The MATLAB main loop's post-processing, point by point (one call per detected target)."""
+
+    settings: FilterSettings = field(default_factory=FilterSettings)
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self.v_old = np.array(self.settings.initial_point_mm, dtype=float)  # VabsOld
+        self.started = 0  # Empezar
+        self.window = np.zeros((3, 0))  # FILTER
+        self.slot = 0  # cont - 1
+
+    def step(self, v_new) -> FilterResult:
+        s = self.settings
+        v_new = np.asarray(v_new, dtype=float).reshape(3)
+        if self.started == 0:
+            if not start_gate(v_new, s.initial_point_mm, s.start_radius_mm):
+                return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
+            self.started = 1
+            log.info("movement starts")
+        v_new = outlier_gate(v_new, self.v_old, s)
+        v_filtered = self.v_old + step_limit(v_new, self.v_old, s.max_step_mm)
+        if self.window.shape[1] < s.window:
+            self.window = np.hstack([self.window, v_filtered.reshape(3, 1)])
+        else:
+            self.window[:, self.slot] = v_filtered
+        newest = self.slot
+        if self.window.shape[1] >= s.window:
+            vrel = band_correction(self.window, newest, self.v_old)
+        else:
+            vrel = np.zeros(3)
+        self.slot = (self.slot + 1) % s.window
+        v_corrected = self.v_old + vrel
+        initialising = self.started <= s.window
+        if in_workspace(v_corrected, initialising=False, s=s) and not initialising:
+            state, send = FilterState.TRIANGULATING, vrel
+        elif in_workspace(v_corrected, initialising=True, s=s) and initialising:
+            state, send = FilterState.INITIALISING, np.zeros(3)
+        else:
+            state, send = FilterState.OUT_OF_WORKSPACE, np.zeros(3)
+        self.v_old = v_new  # the thesis: the next reference is this measurement, not the robot
+        self.started += 1
+        return FilterResult(state, send, v_filtered, v_corrected)

@@ -1,0 +1,131 @@
+"""Vision room: `VisualServoing`, a frame pair in and a decision out (the MATLAB main loop, appendix A.1).
+
+It neither reads cameras nor writes files: a frame source feeds it and the caller sends the vector (or
+nothing, when the decision's ``send`` is None, as the thesis does while waiting for the start).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vision.camera import THESIS_ITERATIONS, StereoRig
+from vision.detect import Detection, DetectionSettings, Detector, Outcome, epipolar_distance
+from vision.errors import SettingsError
+from vision.filters import FilterSettings, FilterState, ThesisFilter
+from vision.triangulate import METHODS, triangulate
+
+log = logging.getLogger(__name__)
+
+
+class State(enum.Enum):
+    WAITING_FOR_START = "waiting for start"
+    INITIALISING = "initialising"
+    TRIANGULATING = "triangulating"
+    NOT_DETECTED = "not detected"
+    SEVERAL_OBJECTS = "several objects"
+    OUT_OF_WORKSPACE = "out of workspace"
+
+
+@dataclass(frozen=True)
+class PipelineSettings:
+    detection: DetectionSettings = field(default_factory=DetectionSettings)
+    filters: FilterSettings = field(default_factory=FilterSettings)
+    triangulation: str = "midpoint"
+    iterations: int = THESIS_ITERATIONS
+
+    def __post_init__(self):
+        if self.triangulation not in METHODS:
+            raise SettingsError(f"unknown triangulation {self.triangulation!r}: valid are {', '.join(METHODS)}")
+        if not isinstance(self.iterations, int) or self.iterations < 1:
+            raise SettingsError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
+
+
+#: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
+#: 0-based centroids, whole-blob matching in the band and the optimal triangulation.
+PRESETS: dict[str, PipelineSettings] = {
+    "thesis": PipelineSettings(),
+    "subpixel": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="blob"),
+        triangulation="optimal",
+        iterations=50,
+    ),
+}
+
+
+def preset(name: str) -> PipelineSettings:
+    if name not in PRESETS:
+        import difflib
+
+        close = difflib.get_close_matches(name, PRESETS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise SettingsError(f"unknown vision preset {name!r}: valid are {', '.join(sorted(PRESETS))}{hint}")
+    return PRESETS[name]
+
+
+@dataclass(frozen=True)
+class Decision:
+    state: State
+    send: np.ndarray | None  # relative vector (mm) to send, or None when nothing is sent
+    detection: Detection
+    raw_mm: np.ndarray | None = None  # triangulated position before the filters (left-camera frame)
+    filtered_mm: np.ndarray | None = None
+
+
+class VisualServoing:
+    """The producer's decision per stereo pair."""
+
+    def __init__(self, rig: StereoRig, settings: PipelineSettings | str = "thesis"):
+        if isinstance(settings, str):
+            settings = preset(settings)
+        self.rig = rig
+        self.settings = settings
+        self.detector = Detector(settings.detection)
+        self.filter = ThesisFilter(settings.filters)
+        self._F = None
+
+    def reset(self) -> None:
+        self.detector.reset()
+        self.filter.reset()
+
+    def step(self, left: np.ndarray, right: np.ndarray) -> Decision:
+        det = self.detector.detect(left, right)
+        if det.outcome is Outcome.DETECTED and self.settings.detection.right_mode == "epipolar":
+            det = self._epipolar_match(det)
+        if det.outcome is Outcome.SEVERAL_OBJECTS:
+            return Decision(State.SEVERAL_OBJECTS, np.zeros(3), det)
+        if det.outcome is not Outcome.DETECTED:
+            return Decision(State.NOT_DETECTED, np.zeros(3), det)
+        # centroids go to the model in the preset's convention (the thesis feeds MATLAB's 1-based ones)
+        xL = np.array(det.xL, dtype=float).reshape(2, 1)
+        xR = np.array(det.xR, dtype=float).reshape(2, 1)
+        raw = triangulate(self.rig, xL, xR, self.settings.triangulation, self.settings.iterations)[:, 0]
+        if not np.all(np.isfinite(raw)):
+            return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
+        res = self.filter.step(raw)
+        state = State(res.state.value)
+        return Decision(state, res.send, det, raw, res.v_filtered)
+
+    def _epipolar_match(self, det: Detection) -> Detection:
+        rig = self.rig
+        if self._F is None:
+            R, T = rig.R, np.array(rig.T)
+            Tx = np.array([[0, -T[2], T[1]], [T[2], 0, -T[0]], [-T[1], T[0], 0]])
+            self._F = np.linalg.inv(rig.right.K).T @ (Tx @ R) @ np.linalg.inv(rig.left.K)
+        if not det.right_blobs:
+            return replace(det, outcome=Outcome.NOT_IN_RIGHT_BAND)
+        o = self.settings.detection.pixel_origin
+        xl = np.array(det.xL, dtype=float).reshape(2, 1) - o
+        xr = np.array([b.centroid for b in det.right_blobs], dtype=float).T
+        ideal = lambda cam, x: (cam.K @ np.vstack([cam.normalize(x), np.ones(x.shape[1])]))[:2]  # noqa: E731
+        d = epipolar_distance(self._F, ideal(rig.left, xl), ideal(rig.right, xr))
+        ok = np.nonzero(d <= self.settings.detection.band_rows)[0]
+        if ok.size == 0:
+            return replace(det, outcome=Outcome.NOT_IN_RIGHT_BAND)
+        if ok.size > 1:
+            return replace(det, outcome=Outcome.SEVERAL_OBJECTS)
+        b = det.right_blobs[int(ok[0])]
+        return replace(det, xR=self.detector._convention(b.centroid), right_area=b.area)
