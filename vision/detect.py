@@ -36,6 +36,7 @@ from vision.errors import ImageError, SettingsError
 log = logging.getLogger(__name__)
 
 RIGHT_MODES = ("strip", "blob", "epipolar")
+CENTROIDS = ("binary", "weighted")
 #: An image with more than this share of pixels at full scale is refused as saturated.
 SATURATED_SHARE = 0.5
 
@@ -59,6 +60,7 @@ class DetectionSettings:
     pixel_origin: int = 1  # MATLAB counts rows and columns from 1
     right_mode: str = "strip"
     roi_margin_px: int = 48  # region of interest kept around the last detection (0 = always full image)
+    centroid: str = "binary"  # thesis: moments of the binary blob; "weighted": grey-level moments (sub-pixel)
 
     def __post_init__(self):
         if not 0.0 < float(self.threshold) < 1.0:
@@ -69,6 +71,8 @@ class DetectionSettings:
                 raise SettingsError(f"{name} must be a whole number >= 0, got {v!r}")
         if self.pixel_origin not in (0, 1):
             raise SettingsError(f"pixel_origin must be 0 (OpenCV) or 1 (MATLAB), got {self.pixel_origin!r}")
+        if self.centroid not in CENTROIDS:
+            raise SettingsError(f"unknown centroid {self.centroid!r}: valid are {', '.join(CENTROIDS)}")
         if self.right_mode not in RIGHT_MODES:
             raise SettingsError(f"unknown right_mode {self.right_mode!r}: valid are {', '.join(RIGHT_MODES)}")
 
@@ -134,6 +138,25 @@ def _label(mask: np.ndarray, dx: int = 0, dy: int = 0):
         x, y, w, h, a = (int(v) for v in stats[i])
         blobs.append(Blob(a, (float(cents[i][0]) + dx, float(cents[i][1]) + dy), (x + dx, y + dy, w, h)))
     return blobs, labels
+
+
+def weighted_centroid(img: np.ndarray, blob: Blob, pad: int = 2) -> tuple[float, float]:
+    """Grey-level centroid of a blob: moments of (I - background)+ over its box grown by ``pad`` pixels.
+
+    The background is the median of the grown box's border. For a uniformly bright target with soft
+    edges this is the centroid of its pixel coverage, free of the binary mask's quantisation.
+    """
+    x, y, w, h = blob.bbox
+    H, W = img.shape
+    x0, y0, x1, y1 = max(0, x - pad), max(0, y - pad), min(W, x + w + pad), min(H, y + h + pad)
+    patch = img[y0:y1, x0:x1].astype(np.float64)
+    border = np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]])
+    wgt = np.clip(patch - np.median(border), 0.0, None)
+    total = wgt.sum()
+    if total <= 0:
+        return blob.centroid
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    return (float((wgt * xx).sum() / total), float((wgt * yy).sum() / total))
 
 
 def _touches_inner_border(blob: Blob, roi: tuple[int, int, int, int], shape) -> bool:
@@ -221,6 +244,8 @@ class Detector:
             return Detection(outcome, tuple(blobs), area, used_roi=used_roi)
         target = blobs[0]
         self._remember(target, left.shape)
+        if s.centroid == "weighted":
+            target = Blob(target.area, weighted_centroid(left, target), target.bbox)
         cL = self._convention(target.centroid)
         row0 = int(np.floor(target.centroid[1] + 0.5))  # band centre: the left row rounded (CofG's Xmatching)
         if s.right_mode == "strip":
@@ -231,6 +256,8 @@ class Detector:
         rblobs = self.right_blobs(right, target)
         if s.right_mode == "epipolar":  # the pipeline chooses among the candidates with the rig
             return Detection(Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, None, 0, used_roi)
+        if s.centroid == "weighted":
+            rblobs = [Blob(b.area, weighted_centroid(right, b), b.bbox) for b in rblobs]
         near = [b for b in rblobs if abs(b.centroid[1] - target.centroid[1]) <= s.band_rows]
         if not near:
             return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, tuple(rblobs), cL, used_roi=used_roi)

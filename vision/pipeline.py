@@ -45,11 +45,11 @@ class PipelineSettings:
 
 
 #: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
-#: 0-based centroids, whole-blob matching in the band and the optimal triangulation.
+#: 0-based grey-level centroids, whole-blob matching in the band and the optimal triangulation.
 PRESETS: dict[str, PipelineSettings] = {
     "thesis": PipelineSettings(),
     "subpixel": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="blob"),
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="blob", centroid="weighted"),
         triangulation="optimal",
         iterations=50,
     ),
