@@ -149,14 +149,13 @@ def weighted_centroid(img: np.ndarray, blob: Blob, pad: int = 2) -> tuple[float,
     x, y, w, h = blob.bbox
     H, W = img.shape
     x0, y0, x1, y1 = max(0, x - pad), max(0, y - pad), min(W, x + w + pad), min(H, y + h + pad)
-    patch = img[y0:y1, x0:x1].astype(np.float64)
+    patch = img[y0:y1, x0:x1]
     border = np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]])
-    wgt = np.clip(patch - np.median(border), 0.0, None)
-    total = wgt.sum()
-    if total <= 0:
+    wgt = np.clip(patch.astype(np.float32) - np.float32(np.median(border)), 0.0, None)
+    m = cv2.moments(wgt)
+    if m["m00"] <= 0:
         return blob.centroid
-    yy, xx = np.mgrid[y0:y1, x0:x1]
-    return (float((wgt * xx).sum() / total), float((wgt * yy).sum() / total))
+    return (x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"])
 
 
 def _touches_inner_border(blob: Blob, roi: tuple[int, int, int, int], shape) -> bool:
