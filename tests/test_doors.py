@@ -19,6 +19,8 @@ def _loaded(module: str) -> set[str]:
         ("controller.kinematics", {"mujoco", "cv2", "twin"}),
         ("controller.rapid", {"mujoco", "cv2", "twin"}),
         ("vision", {"mujoco", "twin"}),
+        ("vision.pipeline", {"mujoco", "twin", "pinocchio"}),
+        ("vision.sources", {"mujoco", "twin"}),
     ],
 )
 def test_imports_keep_the_doors(module, forbidden):
