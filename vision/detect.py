@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import enum
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -101,7 +101,6 @@ class Detection:
     xR: tuple[float, float] | None = None
     right_area: int = 0
     used_roi: bool = False
-    notes: tuple[str, ...] = field(default_factory=tuple)
 
 
 def check_image(img, name: str) -> np.ndarray:
@@ -245,13 +244,13 @@ class Detector:
         self._remember(target, left.shape)
         if s.centroid == "weighted":
             target = Blob(target.area, weighted_centroid(left, target), target.bbox)
-        cL = self._convention(target.centroid)
+        cL = self.in_convention(target.centroid)
         row0 = int(np.floor(target.centroid[1] + 0.5))  # band centre: the left row rounded (CofG's Xmatching)
         if s.right_mode == "strip":
             c, n = self.right_strip(right, row0)
             if c is None:
                 return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, xL=cL, used_roi=used_roi)
-            return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, self._convention(c), n, used_roi)
+            return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, self.in_convention(c), n, used_roi)
         rblobs = self.right_blobs(right, target)
         if s.right_mode == "epipolar":  # the pipeline chooses among the candidates with the rig
             return Detection(Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, None, 0, used_roi)
@@ -263,10 +262,10 @@ class Detector:
         if len(near) > 1:
             return Detection(Outcome.SEVERAL_OBJECTS, tuple(blobs), area, tuple(rblobs), cL, used_roi=used_roi)
         return Detection(
-            Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, self._convention(near[0].centroid), near[0].area, used_roi
+            Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, self.in_convention(near[0].centroid), near[0].area, used_roi
         )
 
-    def _convention(self, c: tuple[float, float]) -> tuple[float, float]:
+    def in_convention(self, c: tuple[float, float]) -> tuple[float, float]:
         """A 0-based sub-pixel centroid in the settings' convention (rounding, pixel origin)."""
         s = self.settings
         x, y = c
@@ -275,9 +274,6 @@ class Detector:
             x1, y1 = np.floor(x + 1 + 0.5), np.floor(y + 1 + 0.5)
             x, y = x1 - 1, y1 - 1
         return (x + s.pixel_origin, y + s.pixel_origin)
-
-    def to_zero_based(self, c: tuple[float, float]) -> tuple[float, float]:
-        return (c[0] - self.settings.pixel_origin, c[1] - self.settings.pixel_origin)
 
 
 def epipolar_distance(F: np.ndarray, xL_ideal: np.ndarray, xR_ideal: np.ndarray) -> np.ndarray:

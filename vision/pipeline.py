@@ -15,7 +15,7 @@ import numpy as np
 from vision.camera import THESIS_ITERATIONS, StereoRig
 from vision.detect import Detection, DetectionSettings, Detector, Outcome, epipolar_distance
 from vision.errors import SettingsError
-from vision.filters import FilterSettings, FilterState, ThesisFilter
+from vision.filters import FilterSettings, ThesisFilter
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
@@ -128,4 +128,4 @@ class VisualServoing:
         if ok.size > 1:
             return replace(det, outcome=Outcome.SEVERAL_OBJECTS)
         b = det.right_blobs[int(ok[0])]
-        return replace(det, xR=self.detector._convention(b.centroid), right_area=b.area)
+        return replace(det, xR=self.detector.in_convention(b.centroid), right_area=b.area)
