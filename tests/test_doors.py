@@ -18,6 +18,7 @@ def _loaded(module: str) -> set[str]:
         ("controller", {"mujoco", "cv2", "twin"}),
         ("controller.kinematics", {"mujoco", "cv2", "twin"}),
         ("controller.rapid", {"mujoco", "cv2", "twin"}),
+        ("controller.link", {"mujoco", "cv2", "twin"}),
         ("vision", {"mujoco", "twin"}),
         ("vision.pipeline", {"mujoco", "twin", "pinocchio"}),
         ("vision.sources", {"mujoco", "twin"}),

@@ -1,0 +1,248 @@
+"""Controller room: the thesis's file-semaphore protocol, both ends, in one directory (chapter 3, A.5, B).
+
+Producer (MATLAB ``Communication.m``): wait for semaphoreB, remove it, write the buffer, create
+semaphoreA. Consumer (the RAPID loop): wait for semaphoreA, remove it, read the buffer, create semaphoreB
+by copying ``Copy.txt`` (RAPID cannot create an empty file).
+
+The twin's additions, all on the safe side of the thesis's behaviour:
+- the buffer is written atomically (a temporary file renamed in the same directory), so a reader never
+  sees half a frame;
+- the buffer is never followed through a symlink, never read past `MAX_FRAME_BYTES`, and no configured
+  name may leave the directory;
+- waits take a clock (`WallClock` or a simulated one), a poll period and a timeout.
+
+Bootstrap (the thesis creates the first semaphoreB by hand): `Consumer.start` creates ``Copy.txt`` if it is
+missing and, when neither semaphore exists, the first semaphoreB. A semaphoreA found at start is a frame
+written before the consumer came up: it is kept and consumed first (logged). Both semaphores at start is
+an inconsistent state: semaphoreB is removed, the pending frame kept (logged as a warning).
+This module is a first part of issue 4 (the emulated IRC5 builds on it).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import re
+import stat
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from controller.errors import ControllerError
+
+log = logging.getLogger(__name__)
+
+#: A frame is three numbers; anything longer than this is refused unread.
+MAX_FRAME_BYTES = 256
+PRODUCER_POLL_S = 0.1  # MATLAB's pause(0.1)
+CONSUMER_POLL_S = 0.01  # RAPID's WaitTime 0.01
+
+
+class LinkError(ControllerError):
+    """The handshake directory or one of its files is not usable."""
+
+
+class FrameError(LinkError):
+    """A buffer whose content is not a frame ``X:Y:Z`` of three finite numbers (mm)."""
+
+
+class LinkTimeout(LinkError):
+    """A wait for a semaphore ran past its timeout."""
+
+
+class Clock(Protocol):
+    def now(self) -> float: ...
+
+    def sleep(self, seconds: float) -> None: ...
+
+
+class WallClock:
+    """The real clock, for the real-time mode (`twin consumer`, `twin producer`)."""
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def sleep(self, seconds: float) -> None:
+        time.sleep(seconds)
+
+
+_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class LinkNames:
+    """File names of the protocol; defaults are the RAPID program's (the MATLAB writes ``Coordenadas.txt``)."""
+
+    semaphore_a: str = "semaphoreA.txt"
+    semaphore_b: str = "semaphoreB.txt"
+    buffer: str = "Coordinates.txt"
+    copy: str = "Copy.txt"
+
+    def __post_init__(self):
+        names = [self.semaphore_a, self.semaphore_b, self.buffer, self.copy]
+        for n in names:
+            if not isinstance(n, str) or not _NAME.fullmatch(n) or n in (".", ".."):
+                raise LinkError(
+                    f"file name {n!r} is not allowed: a plain name of letters, digits, '_', '-' and '.', "
+                    "that stays inside the handshake directory"
+                )
+        if len(set(names)) != 4:
+            raise LinkError(f"the four protocol files need four different names, got {names}")
+
+
+_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+
+
+def parse_frame(text: str) -> tuple[float, float, float]:
+    """``X:Y:Z`` (mm) as MATLAB's ``dlmwrite`` writes it: integers, decimals, exponents, a final LF or CRLF.
+
+    Raises `FrameError` naming what is wrong (empty, field count, a field that is not a number, not
+    finite) and what is accepted.
+    """
+    accepted = "accepted: three finite numbers separated by ':' (e.g. 12:-3.5:1e2), optionally ending in LF or CRLF"
+    if text.startswith("\ufeff"):
+        raise FrameError(f"frame starts with a byte-order mark; {accepted}")
+    body = text[:-2] if text.endswith("\r\n") else text[:-1] if text.endswith("\n") else text
+    if body.strip() == "":
+        raise FrameError(f"frame is empty; {accepted}")
+    fields = body.split(":")
+    if len(fields) != 3:
+        raise FrameError(f"frame has {len(fields)} field(s) {body[:40]!r}; {accepted}")
+    out = []
+    for i, f in enumerate(fields):
+        if not _NUMBER.fullmatch(f):
+            raise FrameError(f"field {i + 1} {f[:20]!r} is not a number; {accepted}")
+        v = float(f)
+        if not math.isfinite(v):
+            raise FrameError(f"field {i + 1} {f[:20]!r} is not finite; {accepted}")
+        out.append(v)
+    return out[0], out[1], out[2]
+
+
+def format_frame(v, precision: int = 6) -> str:
+    """Three numbers as a frame, ``%.{precision}g`` each (no trailing newline, like ``dlmwrite`` + LF)."""
+    vals = [float(x) for x in v]
+    if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
+        raise FrameError(f"a frame is three finite numbers, got {v!r}")
+    return ":".join(f"{x:.{precision}g}" for x in vals) + "\n"
+
+
+class _End:
+    def __init__(self, directory: Path | str, names: LinkNames | None, clock: Clock | None, poll_s: float, timeout_s):
+        self.dir = Path(directory)
+        if not self.dir.is_dir():
+            raise LinkError(f"handshake directory {self.dir} does not exist or is not a directory")
+        self.names = names or LinkNames()
+        self.clock = clock or WallClock()
+        if not poll_s > 0:
+            raise LinkError(f"poll period must be > 0 s, got {poll_s!r}")
+        self.poll_s = poll_s
+        self.timeout_s = timeout_s
+
+    def path(self, name: str) -> Path:
+        return self.dir / name
+
+    def _wait_for(self, name: str) -> None:
+        start = self.clock.now()
+        while not os.path.lexists(self.path(name)):
+            if self.timeout_s is not None and self.clock.now() - start >= self.timeout_s:
+                raise LinkTimeout(f"no {name} in {self.dir} after {self.timeout_s} s")
+            self.clock.sleep(self.poll_s)
+
+
+class Producer(_End):
+    """The vision side: one `send` per frame."""
+
+    def __init__(self, directory, names=None, clock=None, poll_s: float = PRODUCER_POLL_S, timeout_s=None):
+        super().__init__(directory, names, clock, poll_s, timeout_s)
+        self.sent = 0
+
+    def send(self, v) -> None:
+        text = format_frame(v)
+        self._wait_for(self.names.semaphore_b)
+        os.remove(self.path(self.names.semaphore_b))
+        tmp = self.path(f".{self.names.buffer}.tmp")
+        with open(tmp, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, self.path(self.names.buffer))
+        with open(self.path(self.names.semaphore_a), "w"):
+            pass
+        self.sent += 1
+
+
+class Consumer(_End):
+    """The controller side, as the RAPID loop does it: `receive` returns the buffer's raw text."""
+
+    def __init__(self, directory, names=None, clock=None, poll_s: float = CONSUMER_POLL_S, timeout_s=None):
+        super().__init__(directory, names, clock, poll_s, timeout_s)
+        self.received = 0
+
+    def start(self) -> None:
+        """Bootstrap the directory (see the module docstring)."""
+        n = self.names
+        if not os.path.lexists(self.path(n.copy)):
+            self.path(n.copy).write_bytes(b"")
+            log.info("created %s", n.copy)
+        a, b = os.path.lexists(self.path(n.semaphore_a)), os.path.lexists(self.path(n.semaphore_b))
+        if a and b:
+            log.warning("both %s and %s exist at start: removing %s, the pending frame is kept",
+                        n.semaphore_a, n.semaphore_b, n.semaphore_b)
+            os.remove(self.path(n.semaphore_b))
+        elif a:
+            log.info("%s exists at start: a frame written before this consumer started is consumed first", n.semaphore_a)
+        elif not b:
+            self.copy_semaphore_b()
+            log.info("created the first %s", n.semaphore_b)
+
+    def copy_semaphore_b(self) -> None:
+        """RAPID's ``CopyFile Copy.txt, semaphoreB.txt``: refuses to overwrite (ERR_FILEEXIST)."""
+        src, dst = self.path(self.names.copy), self.path(self.names.semaphore_b)
+        try:
+            data = src.read_bytes()
+        except OSError as exc:
+            raise LinkError(f"ERR_FILEACC: cannot read {src}: {exc}") from exc
+        try:
+            fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError as exc:
+            raise LinkError(f"ERR_FILEEXIST: {dst.name} already exists") from exc
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+
+    def read_buffer(self) -> str:
+        """The buffer's text: never through a symlink, never more than `MAX_FRAME_BYTES`, decoded as UTF-8."""
+        p = self.path(self.names.buffer)
+        try:
+            st = os.lstat(p)
+        except FileNotFoundError as exc:
+            raise FrameError(f"{p.name} is missing") from exc
+        if stat.S_ISLNK(st.st_mode):
+            raise FrameError(f"{p.name} is a symbolic link; the buffer must be a regular file")
+        if not stat.S_ISREG(st.st_mode):
+            raise FrameError(f"{p.name} is not a regular file")
+        if st.st_size > MAX_FRAME_BYTES:
+            raise FrameError(f"{p.name} holds {st.st_size} bytes; a frame is at most {MAX_FRAME_BYTES}")
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        with os.fdopen(fd, "rb") as fh:
+            raw = fh.read(MAX_FRAME_BYTES + 1)
+        if len(raw) > MAX_FRAME_BYTES:
+            raise FrameError(f"{p.name} grew past {MAX_FRAME_BYTES} bytes while read")
+        try:
+            return raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise FrameError(f"{p.name} is not text (byte {exc.start} is {raw[exc.start]:#04x})") from exc
+
+    def receive(self) -> str:
+        """Wait for semaphoreA, remove it, read the buffer, create semaphoreB; the raw text, or a FrameError.
+
+        semaphoreB is created even when the buffer is bad, so the producer is never left waiting.
+        """
+        self._wait_for(self.names.semaphore_a)
+        os.remove(self.path(self.names.semaphore_a))
+        try:
+            text = self.read_buffer()
+        finally:
+            self.copy_semaphore_b()
+            self.received += 1
+        return text

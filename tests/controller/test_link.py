@@ -1,0 +1,114 @@
+"""The file-semaphore protocol: real files, a producer in another OS process, exact frame counts."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from controller.link import (
+    MAX_FRAME_BYTES,
+    Consumer,
+    FrameError,
+    LinkError,
+    LinkNames,
+    parse_frame,
+)
+
+PRODUCER = textwrap.dedent(
+    """
+    import random, sys
+    from controller.link import Producer, WallClock
+    p = Producer(sys.argv[1], poll_s=0.0005, timeout_s=20)
+    rnd = random.Random(7)
+    for k in range(int(sys.argv[2])):
+        p.send((k, -k / 8, k * 1e-3))
+        if rnd.random() < 0.2:
+            WallClock().sleep(rnd.uniform(0, 0.002))
+    """
+)
+
+
+def test_frames_cross_between_two_processes_exactly_once_in_order(tmp_path):
+    n = 300
+    consumer = Consumer(tmp_path, poll_s=0.0005, timeout_s=20)
+    consumer.start()
+    proc = subprocess.Popen([sys.executable, "-c", PRODUCER, str(tmp_path), str(n)])
+    got = [parse_frame(consumer.receive()) for _ in range(n)]
+    assert proc.wait(timeout=30) == 0
+    assert [g[0] for g in got] == list(range(n)), "each frame once, in order"
+    assert all(g == pytest.approx((k, -k / 8, k * 1e-3), abs=1e-9) for k, g in enumerate(got))
+    assert consumer.received == n
+    assert os.path.exists(tmp_path / "semaphoreB.txt") and not os.path.exists(tmp_path / "semaphoreA.txt")
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [("12:-3.5:1e2", (12, -3.5, 100)), ("1:2:3\n", (1, 2, 3)), ("1:2:3\r\n", (1, 2, 3)), ("-0.5:.5:+7E-1", (-0.5, 0.5, 0.7))],
+)
+def test_what_dlmwrite_writes_is_accepted(text, expected):
+    assert parse_frame(text) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "empty"), ("\n", "empty"), ("1:2", "2 field"), ("1:2:3:4", "4 field"), ("a:b:c", "not a number"),
+        ("nan:0:0", "not a number"), ("inf:0:0", "not a number"), ("1e309:0:0", "not finite"),
+        ("1,5:0:0", "not a number"), ("\ufeff1:2:3", "byte-order mark"), ("\u22121:2:3", "not a number"),
+        (" 1:2:3", "not a number"), ("1:2:3\n\n", "not a number"), ("1:2:3\r", "not a number"),
+    ],
+)
+def test_bad_frames_are_named(text, message):
+    with pytest.raises(FrameError, match=message):
+        parse_frame(text)
+
+
+def test_buffer_is_never_followed_through_a_symlink_nor_read_past_the_bound(tmp_path):
+    c = Consumer(tmp_path)
+    secret = tmp_path / "elsewhere.txt"
+    secret.write_text("1:2:3")
+    (tmp_path / "Coordinates.txt").symlink_to(secret)
+    with pytest.raises(FrameError, match="symbolic link"):
+        c.read_buffer()
+    (tmp_path / "Coordinates.txt").unlink()
+    (tmp_path / "Coordinates.txt").write_bytes(b"1" * (MAX_FRAME_BYTES + 1))
+    with pytest.raises(FrameError, match="at most"):
+        c.read_buffer()
+    (tmp_path / "Coordinates.txt").write_bytes(b"\xff\xfe1:2:3")
+    with pytest.raises(FrameError, match="not text"):
+        c.read_buffer()
+
+
+def test_a_bad_frame_still_releases_the_producer(tmp_path):
+    c = Consumer(tmp_path, timeout_s=1)
+    c.start()
+    os.remove(tmp_path / "semaphoreB.txt")  # as the producer does
+    (tmp_path / "Coordinates.txt").write_text("words")
+    (tmp_path / "semaphoreA.txt").write_text("")
+    assert c.receive() == "words"
+    assert (tmp_path / "semaphoreB.txt").exists()
+
+
+def test_copyfile_refuses_to_overwrite_semaphore_b(tmp_path):
+    c = Consumer(tmp_path)
+    c.start()
+    with pytest.raises(LinkError, match="ERR_FILEEXIST"):
+        c.copy_semaphore_b()
+
+
+def test_start_with_both_semaphores_keeps_the_pending_frame(tmp_path):
+    (tmp_path / "semaphoreA.txt").write_text("")
+    (tmp_path / "semaphoreB.txt").write_text("")
+    Consumer(tmp_path).start()
+    assert (tmp_path / "semaphoreA.txt").exists() and not (tmp_path / "semaphoreB.txt").exists()
+
+
+@pytest.mark.parametrize("bad", ["../escape.txt", "sub/file.txt", "", "..", "a b.txt"])
+def test_names_cannot_leave_the_directory(bad):
+    with pytest.raises(LinkError, match="not allowed"):
+        LinkNames(buffer=bad)
+    assert LinkNames(buffer="Coordenadas.txt").buffer == "Coordenadas.txt"
