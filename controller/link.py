@@ -121,11 +121,17 @@ def parse_frame(text: str) -> tuple[float, float, float]:
     return out[0], out[1], out[2]
 
 
-def format_frame(v, precision: int = 6) -> str:
-    """Three numbers as a frame, ``%.{precision}g`` each (no trailing newline, like ``dlmwrite`` + LF)."""
+def format_frame(v, precision: int | None = None) -> str:
+    """Three numbers as a frame ``X:Y:Z`` and a line feed, as ``dlmwrite`` writes one row.
+
+    ``precision=None`` writes the shortest text that reads back to the same float (the twin's default, so
+    that a frame is exact); an integer gives ``%.{precision}g`` like dlmwrite's ``'precision'`` option.
+    """
     vals = [float(x) for x in v]
     if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
         raise FrameError(f"a frame is three finite numbers, got {v!r}")
+    if precision is None:
+        return ":".join(repr(x) for x in vals) + "\n"
     return ":".join(f"{x:.{precision}g}" for x in vals) + "\n"
 
 
@@ -236,7 +242,8 @@ class Consumer(_End):
     def receive(self) -> str:
         """Wait for semaphoreA, remove it, read the buffer, create semaphoreB; the raw text, or a FrameError.
 
-        semaphoreB is created even when the buffer is bad, so the producer is never left waiting.
+        The thesis's order (RAPID program). semaphoreB is created even when the buffer is bad, so the
+        producer is never left waiting. Not crash-safe: see `JournaledConsumer`.
         """
         self._wait_for(self.names.semaphore_a)
         os.remove(self.path(self.names.semaphore_a))
@@ -246,3 +253,105 @@ class Consumer(_End):
             self.copy_semaphore_b()
             self.received += 1
         return text
+
+
+class JournaledConsumer(Consumer):
+    """A consumer that survives being killed at any instant, speaking the same protocol to the producer.
+
+    Recovery guarantee: every frame is delivered at least once, numbered 1, 2, 3, ... in the order the
+    producer wrote them; a frame is delivered again only after a restart, and then with the same number,
+    so a caller that keeps the number of the last frame it acted on gets every frame exactly once.
+
+    How: the frame is read while semaphoreA still exists, and the journal (``.NAME.journal`` beside the
+    buffer, replaced atomically) records its number and text in three states: ``taken`` (before
+    semaphoreA is removed), ``released`` (semaphoreA removed, semaphoreB about to be created) and ``done``.
+    On `start` after a restart, the last journaled frame is delivered again (the caller may not have acted
+    on it) once its handshake is finished: a kill before ``taken`` left semaphoreA in place, so that frame
+    is simply read again later; in ``taken``, semaphoreA (still ours: the producer had no semaphoreB) is
+    removed and semaphoreB created; in ``released`` or ``done``, a semaphoreA or semaphoreB present means
+    the handshake went on, and with neither present the consumer waits ``grace_s`` for the producer to
+    finish a write in progress before it creates semaphoreB.
+    Assumption: a producer goes from removing semaphoreB to creating semaphoreA within ``grace_s``.
+    """
+
+    def __init__(self, directory, names=None, clock=None, poll_s: float = CONSUMER_POLL_S, timeout_s=None,
+                 grace_s: float = 1.0, durable: bool = False):
+        super().__init__(directory, names, clock, poll_s, timeout_s)
+        self.durable = durable  # fsync the journal: survives power loss, not only a killed process
+        self.journal = self.path(f".{self.names.buffer}.journal")
+        self.grace_s = grace_s
+        self.number, self._state, self._text = self._read_journal()
+        self._pending: str | None = None
+
+    def _read_journal(self) -> tuple[int, str, str]:
+        try:
+            raw = self.journal.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            return 0, "done", ""
+        head, _, text = raw.partition("\n")
+        try:
+            number_s, state = head.split(" ")
+            number = int(number_s)
+            if state not in ("taken", "released", "done"):
+                raise ValueError(state)
+        except ValueError as exc:
+            raise LinkError(f"journal {self.journal} is corrupt (first line {head[:40]!r}); remove it to start afresh") from exc
+        return number, state, text
+
+    def _write_journal(self, number: int, state: str, text: str) -> None:
+        tmp = self.journal.with_name(self.journal.name + ".tmp")
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(f"{number} {state}\n{text}")
+            if self.durable:
+                fh.flush()
+                os.fsync(fh.fileno())
+        os.replace(tmp, self.journal)
+
+    def start(self) -> None:
+        n = self.names
+        if self.number == 0:  # no journal: a fresh directory or a fresh consumer
+            super().start()
+            return
+        log.warning("restart after frame %d (%s): finishing its handshake, delivering it again",
+                    self.number, self._state)
+        if not os.path.lexists(self.path(n.copy)):
+            self.path(n.copy).write_bytes(b"")
+        if self._state == "taken":
+            if os.path.lexists(self.path(n.semaphore_a)):
+                os.remove(self.path(n.semaphore_a))  # still ours: the producer had no semaphoreB
+            if not os.path.lexists(self.path(n.semaphore_b)):
+                self.copy_semaphore_b()
+        elif not any(os.path.lexists(self.path(x)) for x in (n.semaphore_a, n.semaphore_b)):
+            # semaphoreB was created, or was about to be: with neither present a producer may be writing
+            start = self.clock.now()
+            while not os.path.lexists(self.path(n.semaphore_a)) and self.clock.now() - start < self.grace_s:
+                self.clock.sleep(self.poll_s)
+            if not os.path.lexists(self.path(n.semaphore_a)):
+                self.copy_semaphore_b()
+        self._pending = self._text
+        self._write_journal(self.number, "done", self._text)
+        self._state = "done"
+
+    def receive_numbered(self) -> tuple[int, str]:
+        """``(number, text)`` of the next frame; after a restart, first the frame that was in hand.
+
+        A buffer that cannot be read (`FrameError`) still takes its number and releases the producer;
+        its text is then the error message prefixed with NUL, which no frame can contain.
+        """
+        if self._pending is not None:
+            text, self._pending = self._pending, None
+            return self.number, text
+        self._wait_for(self.names.semaphore_a)
+        try:
+            text = self.read_buffer()
+        except FrameError as exc:
+            text = f"\0{exc}"
+        number = self.number + 1
+        self._write_journal(number, "taken", text)
+        os.remove(self.path(self.names.semaphore_a))
+        self._write_journal(number, "released", text)
+        self.copy_semaphore_b()
+        self._write_journal(number, "done", text)
+        self.number = number
+        self.received += 1
+        return number, text

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import random
+import signal
 import subprocess
 import sys
-import textwrap
+import time
 
 import pytest
 
@@ -17,32 +19,45 @@ from controller.link import (
     LinkNames,
     parse_frame,
 )
+from tests.conftest import scaled
 
-PRODUCER = textwrap.dedent(
-    """
-    import random, sys
-    from controller.link import Producer, WallClock
-    p = Producer(sys.argv[1], poll_s=0.0005, timeout_s=20)
-    rnd = random.Random(7)
-    for k in range(int(sys.argv[2])):
-        p.send((k, -k / 8, k * 1e-3))
-        if rnd.random() < 0.2:
-            WallClock().sleep(rnd.uniform(0, 0.002))
-    """
-)
+def _actor(*args):
+    return subprocess.Popen([sys.executable, "-m", "tests.controller.link_actors", *map(str, args)])
+
+
+def _check(out, n):
+    rows = [line.split() for line in out.read_text().splitlines()]
+    assert [int(r[0]) for r in rows] == list(range(1, n + 1)), "each frame exactly once, in order, none lost"
+    assert all(float(r[1]) == k and float(r[2]) == -k / 8 and abs(float(r[3]) - k * 1e-3) < 1e-12
+               for k, r in enumerate(rows, start=1)), "values carried by the frames"
 
 
 def test_frames_cross_between_two_processes_exactly_once_in_order(tmp_path):
-    n = 300
-    consumer = Consumer(tmp_path, poll_s=0.0005, timeout_s=20)
-    consumer.start()
-    proc = subprocess.Popen([sys.executable, "-c", PRODUCER, str(tmp_path), str(n)])
-    got = [parse_frame(consumer.receive()) for _ in range(n)]
-    assert proc.wait(timeout=30) == 0
-    assert [g[0] for g in got] == list(range(n)), "each frame once, in order"
-    assert all(g == pytest.approx((k, -k / 8, k * 1e-3), abs=1e-9) for k, g in enumerate(got))
-    assert consumer.received == n
-    assert os.path.exists(tmp_path / "semaphoreB.txt") and not os.path.exists(tmp_path / "semaphoreA.txt")
+    n = scaled(10_000)
+    out = tmp_path / "received.txt"
+    consumer = _actor("consume", tmp_path, n, 1, out)
+    producer = _actor("produce", tmp_path, n, 2)
+    assert producer.wait(timeout=300) == 0 and consumer.wait(timeout=60) == 0
+    _check(out, n)
+
+
+def test_consumer_killed_and_restarted_loses_and_repeats_nothing(tmp_path):
+    n = scaled(3_000)
+    out = tmp_path / "received.txt"
+    rnd = random.Random(11)
+    producer = _actor("produce", tmp_path, n, 3)
+    consumer = _actor("consume", tmp_path, n, 4, out)
+    kills = 0
+    while producer.poll() is None and kills < 8:
+        time.sleep(rnd.uniform(0.05, 0.4))
+        if consumer.poll() is None:
+            consumer.send_signal(signal.SIGKILL)
+            consumer.wait()
+            kills += 1
+            consumer = _actor("consume", tmp_path, n, 5 + kills, out)
+    assert producer.wait(timeout=300) == 0 and consumer.wait(timeout=60) == 0
+    assert kills >= 3
+    _check(out, n)
 
 
 @pytest.mark.parametrize(
