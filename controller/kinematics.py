@@ -203,27 +203,34 @@ class Kinematics:
             raise OutsideReachError(
                 f"position {np.round(np.array(T.translation) * 1000, 2).tolist()} mm is outside the reach of the IRB 120"
             )
-        solutions, outside = [], []
-        for q in candidates:
-            q = np.array([_wrap(v) for v in q[:5]] + [q[5]])
-            for q6 in _turns(q[5], self.lower[5], self.upper[5]):
-                qq = q.copy()
-                qq[5] = q6
-                if not self.within_limits(qq, tol=1e-12):
-                    outside.append(qq)
-                    continue
-                qq = np.clip(qq, self.lower, self.upper)
-                err = pin.log6(self.forward(qq).actInv(T)).vector
-                if np.max(np.abs(err)) > POSE_TOLERANCE * 1e3:
-                    log.debug("dropping candidate %s: pose residual %.2e", qq, np.max(np.abs(err)))
-                    continue
-                if not any(np.allclose(qq, s.q, atol=1e-12) for s in solutions):
-                    solutions.append(IKSolution(qq, self.confdata(qq)))
-        if not solutions:
-            worst = _violations(outside[0], self.lower, self.upper) if outside else "none"
+        base = np.array(candidates)
+        base[:, :5] = (base[:, :5] + math.pi) % (2.0 * math.pi) - math.pi
+        # every base solution once, verified against the pose (the closed form is exact; this guards it)
+        verified = []
+        for q in base:
+            err = pin.log6(self.forward(np.clip(q, self.lower - 2 * math.pi, self.upper + 2 * math.pi)).actInv(T)).vector
+            if np.max(np.abs(err)) <= POSE_TOLERANCE * 1e3:
+                verified.append(q)
+            else:
+                log.debug("dropping candidate %s: pose residual %.2e", q, np.max(np.abs(err)))
+        if not verified:
+            raise OutsideReachError("the closed-form inverse found no candidate that reproduces the pose")
+        # axis 6 repeats every full turn inside its range: expand, then keep what is within the limits
+        turns = 2.0 * math.pi * np.arange(-3, 4)
+        allq = np.repeat(np.array(verified), len(turns), axis=0)
+        allq[:, 5] += np.tile(turns, len(verified))
+        ok = np.all((allq >= self.lower - 1e-12) & (allq <= self.upper + 1e-12), axis=1)
+        inside = np.clip(allq[ok], self.lower, self.upper)
+        if inside.shape[0] == 0:
+            near = allq[np.argmin(np.abs(allq[:, 5] - np.clip(allq[:, 5], self.lower[5], self.upper[5])))]
             raise JointLimitError(
-                f"pose reachable only outside the joint limits ({len(outside)} candidate(s); first violates {worst})"
+                f"pose reachable only outside the joint limits ({len(verified)} arm/wrist solution(s); "
+                f"for example {_violations(near, self.lower, self.upper)})"
             )
+        solutions = []
+        for q in inside:
+            if not any(np.max(np.abs(q - s.q)) < 1e-12 for s in solutions):
+                solutions.append(IKSolution(q, self.confdata(q)))
         return solutions
 
     def select(
@@ -291,12 +298,6 @@ class Kinematics:
 def _wrap(a: float) -> float:
     """Angle into [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _turns(a: float, lo: float, hi: float) -> list[float]:
-    """Every ``a + 2 pi k`` inside ``[lo, hi]`` (at least the wrapped angle itself, even if outside)."""
-    out = [a + 2.0 * math.pi * k for k in range(-3, 4) if lo - 1e-12 <= a + 2.0 * math.pi * k <= hi + 1e-12]
-    return out or [a]
 
 
 def _violations(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> str:

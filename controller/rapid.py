@@ -151,6 +151,116 @@ class WobjData:
         return cls(*value)
 
 
+@dataclass(frozen=True)
+class SpeedData:
+    """RAPID ``speeddata`` ``[v_tcp mm/s, v_ori deg/s, v_leax mm/s, v_reax deg/s]``."""
+
+    v_tcp: float
+    v_ori: float = 500.0
+    v_leax: float = 5000.0
+    v_reax: float = 1000.0
+
+    def __post_init__(self):
+        vals = _vec((self.v_tcp, self.v_ori, self.v_leax, self.v_reax), 4, "speeddata")
+        if any(v <= 0 for v in vals):
+            raise RapidDataError(f"speeddata components must be > 0, got {list(vals)}")
+        for name, v in zip(("v_tcp", "v_ori", "v_leax", "v_reax"), vals):
+            object.__setattr__(self, name, v)
+
+
+@dataclass(frozen=True)
+class ZoneData:
+    """RAPID ``zonedata`` ``[finep, pzone_tcp mm, pzone_ori mm, pzone_eax mm, zone_ori deg, zone_leax mm, zone_reax deg]``."""
+
+    finep: bool
+    pzone_tcp: float = 0.0
+    pzone_ori: float = 0.0
+    pzone_eax: float = 0.0
+    zone_ori: float = 0.0
+    zone_leax: float = 0.0
+    zone_reax: float = 0.0
+
+    def __post_init__(self):
+        if not isinstance(self.finep, bool):
+            raise RapidDataError(f"zonedata.finep must be TRUE or FALSE, got {self.finep!r}")
+        vals = _vec((self.pzone_tcp, self.pzone_ori, self.pzone_eax, self.zone_ori, self.zone_leax, self.zone_reax),
+                    6, "zonedata sizes")
+        if any(v < 0 for v in vals):
+            raise RapidDataError(f"zonedata sizes must be >= 0, got {list(vals)}")
+
+    @property
+    def is_fine(self) -> bool:
+        return self.finep or self.pzone_tcp == 0.0
+
+
+def _speed_table() -> dict[str, SpeedData]:
+    """Predefined ``vN = [N, 500, 5000, 1000]`` and ``vmax`` (reference section 2)."""
+    table = {f"v{n}": SpeedData(float(n)) for n in (5, 10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400,
+                                                     500, 600, 800, 1000, 1500, 2000, 2500, 3000, 4000, 5000,
+                                                     6000, 7000)}
+    table["vmax"] = SpeedData(10000.0)
+    return table
+
+
+#: Predefined zones (reference section 2, ABB's table).
+ZONES: dict[str, ZoneData] = {
+    "fine": ZoneData(True, 0, 0, 0, 0, 0, 0),
+    "z0": ZoneData(False, 0.3, 0.3, 0.3, 0.03, 0.3, 0.03),
+    "z1": ZoneData(False, 1, 1, 1, 0.1, 1, 0.1),
+    "z5": ZoneData(False, 5, 8, 8, 0.8, 8, 0.8),
+    "z10": ZoneData(False, 10, 15, 15, 1.5, 15, 1.5),
+    "z15": ZoneData(False, 15, 23, 23, 2.3, 23, 2.3),
+    "z20": ZoneData(False, 20, 30, 30, 3, 30, 3),
+    "z30": ZoneData(False, 30, 45, 45, 4.5, 45, 4.5),
+    "z40": ZoneData(False, 40, 60, 60, 6, 60, 6),
+    "z50": ZoneData(False, 50, 75, 75, 7.5, 75, 7.5),
+    "z60": ZoneData(False, 60, 90, 90, 9, 90, 9),
+    "z80": ZoneData(False, 80, 120, 120, 12, 120, 12),
+    "z100": ZoneData(False, 100, 150, 150, 15, 150, 15),
+    "z150": ZoneData(False, 150, 225, 225, 23, 225, 23),
+    "z200": ZoneData(False, 200, 300, 300, 30, 300, 30),
+}
+SPEEDS: dict[str, SpeedData] = _speed_table()
+
+
+def _lookup(table: dict, kind: str, name: str):
+    if name in table:
+        return table[name]
+    import difflib
+
+    close = difflib.get_close_matches(name, table, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    raise RapidDataError(f"unknown {kind} {name!r}: predefined are {', '.join(table)}{hint}")
+
+
+def speed(name: str) -> SpeedData:
+    return _lookup(SPEEDS, "speeddata", name)
+
+
+def zone(name: str) -> ZoneData:
+    return _lookup(ZONES, "zonedata", name)
+
+
+@dataclass(frozen=True)
+class ToolData:
+    """RAPID ``tooldata`` reduced to what the emulation uses: robhold and the TCP frame in the flange."""
+
+    robhold: bool = True
+    tframe: Pose = field(default_factory=Pose)
+    mass_kg: float = 0.001
+
+    def __post_init__(self):
+        if not isinstance(self.tframe, Pose):
+            raise RapidDataError("tooldata.tframe must be a pose")
+        if not self.robhold:
+            raise RapidDataError("a stationary tool (robhold FALSE) is not supported by the emulation")
+        if not (math.isfinite(self.mass_kg) and self.mass_kg > 0):
+            raise RapidDataError(f"tooldata mass must be > 0 kg (RAPID refuses 0), got {self.mass_kg!r}")
+
+
+TOOL0 = ToolData()
+
+
 def offs(p: RobTarget, x_mm: float, y_mm: float, z_mm: float) -> RobTarget:
     """RAPID ``Offs``: p displaced by (x, y, z) mm in its own work object; rotation and robconf unchanged."""
     d = _vec((x_mm, y_mm, z_mm), 3, "Offs displacement")
