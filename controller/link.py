@@ -151,11 +151,20 @@ class _End:
         return self.dir / name
 
     def _wait_for(self, name: str) -> None:
-        start = self.clock.now()
+        for pause in self.wait_steps(name):
+            self.clock.sleep(pause)
+
+    def wait_steps(self, name: str):
+        """The wait for a file as a generator of poll pauses (s): a driver sleeps them on its own clock.
+
+        The timeout counts the pauses, so the same code times out alike in simulated and wall time.
+        """
+        waited = 0.0
         while not os.path.lexists(self.path(name)):
-            if self.timeout_s is not None and self.clock.now() - start >= self.timeout_s:
+            if self.timeout_s is not None and waited >= self.timeout_s:
                 raise LinkTimeout(f"no {name} in {self.dir} after {self.timeout_s} s")
-            self.clock.sleep(self.poll_s)
+            waited += self.poll_s
+            yield self.poll_s
 
 
 class Producer(_End):
@@ -166,8 +175,14 @@ class Producer(_End):
         self.sent = 0
 
     def send(self, v) -> None:
+        """Send one frame, sleeping on the producer's clock while semaphoreB is missing."""
+        for pause in self.send_steps(v):
+            self.clock.sleep(pause)
+
+    def send_steps(self, v):
+        """`send` as a generator of poll pauses, for a simulated-time driver (``yield from``)."""
         text = format_frame(v)
-        self._wait_for(self.names.semaphore_b)
+        yield from self.wait_steps(self.names.semaphore_b)
         os.remove(self.path(self.names.semaphore_b))
         tmp = self.path(f".{self.names.buffer}.tmp")
         with open(tmp, "w", newline="") as fh:
