@@ -13,8 +13,10 @@ up to a delimiter or a line feed, at most 80 characters, and returns ``EOF`` at 
 ``CRobT`` reads the measured state without waiting for standstill. Motion is `controller.motion`.
 
 The thesis's program as printed would not load (``\\delim=``, ``pActual``/``pCurrent``); `thesis_main`
-runs it as intended. ``strict=True`` is the variant that checks the parse flags (and reads with
-``\\RemoveCR``), skipping a bad frame without moving; it also handles a buffer that cannot be opened.
+runs it as intended. ``strict=True`` is the variant that validates the frame with the protocol's parser
+(`controller.link.parse_frame`) and checks the parse flags (reading with ``\\RemoveCR``), skipping a bad
+frame without moving, with an event that names the problem; it also handles a buffer that cannot be
+opened. Both variants stop on ERR_FILEEXIST.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 
 from controller.errors import ConfigurationError, ControllerError, JointLimitError, KinematicsError, OutsideReachError
 from controller.kinematics import Kinematics
-from controller.link import MAX_FRAME_BYTES, LinkNames
+from controller.link import MAX_FRAME_BYTES, FrameError, LinkNames, parse_frame
 from controller.motion import MotionError, MotionPlanner, MotionProfile
 from controller.rapid import (
     TOOL0,
@@ -48,6 +50,9 @@ from controller.rapid import (
 
 log = logging.getLogger(__name__)
 
+#: Where the emulated robot stands when the controller starts: the calibration pose with axis 5 at 30 deg
+#: (the calibration pose itself is a wrist singularity, through which no MoveL can start).
+START_JOINTS = np.array([0.0, 0.0, 0.0, 0.0, np.pi / 6, 0.0])
 #: RAPID's ReadStr returns at most this many characters per call.
 READSTR_MAX = 80
 EOF = "EOF"
@@ -123,8 +128,8 @@ class Wait:
 class WorldZone:
     """A box (mm, in the base) the TCP must stay in; a target outside it is refused."""
 
-    lo_mm: tuple[float, float, float] = (-700.0, -700.0, -100.0)
-    hi_mm: tuple[float, float, float] = (700.0, 700.0, 1000.0)
+    lo_mm: tuple[float, float, float] = (-1200.0, -1200.0, -100.0)  # twin default: the cell around the robot
+    hi_mm: tuple[float, float, float] = (1200.0, 1200.0, 1300.0)
 
     def contains(self, p_m: np.ndarray) -> bool:
         p = np.asarray(p_m) * 1000.0
@@ -134,8 +139,9 @@ class WorldZone:
 class IODev:
     """An open file: a bounded prefix of its bytes as ISO-8859-1 text (RAPID's strings) and a read position."""
 
-    def __init__(self, text: str):
+    def __init__(self, text: str, size: int):
         self.text = text
+        self.size = size  # the file's size in bytes (the text holds at most MAX_FRAME_BYTES of them)
         self.pos = 0
 
 
@@ -160,7 +166,7 @@ class IRC5:
         self.wobj = wobj or thesis_wobj_camera()
         self.world_zone = world_zone or WorldZone()
         self.events = EventLog(path=Path(event_file) if event_file else None)
-        q0 = np.zeros(6) if q0 is None else np.asarray(q0, dtype=float)
+        q0 = START_JOINTS if q0 is None else np.asarray(q0, dtype=float)
         self.planner = MotionPlanner(self.kin, q0, 0.0, profile)
         self.now = 0.0  # set by the driver before each resumption
         self.measure = lambda: self.planner.sample(self.now)[0]  # measured joints: ideal servo unless replaced
@@ -231,7 +237,7 @@ class IRC5:
                 raw = fh.read(MAX_FRAME_BYTES)
         except OSError as exc:
             raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
-        return IODev(raw.decode("latin-1"))
+        return IODev(raw.decode("latin-1"), st.st_size)
 
     @staticmethod
     def read_str(dev: IODev, delim: str = ":", remove_cr: bool = False) -> str:
@@ -344,6 +350,19 @@ def thesis_main(c: IRC5, home: RobTarget | None = None, spd: SpeedData | None = 
                 c.at(f"CopyFile {n.copy}, {n.semaphore_b}")
                 c.copy_file(n.copy, n.semaphore_b)
                 continue
+            if c.strict:
+                try:
+                    if dev.size > MAX_FRAME_BYTES:
+                        raise FrameError(f"{n.buffer} holds {dev.size} bytes; a frame is at most {MAX_FRAME_BYTES}")
+                    for i, v in enumerate(parse_frame(dev.text), start=1):
+                        if abs(v) > NUM_MAX:
+                            raise FrameError(f"field {i} ({v:g}) is beyond RAPID's num range (+-{NUM_MAX:.3g})")
+                except FrameError as err:
+                    c.events.add(c.now, EV_FRAME_SKIPPED, "Frame skipped", f"{err}: the robot does not move", "warning")
+                    c.counters["frames_skipped"] += 1
+                    c.at(f"CopyFile {n.copy}, {n.semaphore_b}")
+                    c.copy_file(n.copy, n.semaphore_b)
+                    continue
             c.at("ReadStr")
             s1 = c.read_str(dev, ":", remove_cr=c.strict)
             s2 = c.read_str(dev, ":", remove_cr=c.strict)
@@ -353,8 +372,6 @@ def thesis_main(c: IRC5, home: RobTarget | None = None, spd: SpeedData | None = 
             ok2, Y = c.str_to_val(s2, Y)
             ok3, Z = c.str_to_val(s3, Z)
             ok = (ok1, ok2, ok3)
-            if c.strict and c.read_str(dev, ":", remove_cr=True) != EOF:
-                ok = (False, False, False)  # more than three fields
             c.at(f"CopyFile {n.copy}, {n.semaphore_b}")
             c.copy_file(n.copy, n.semaphore_b)
             c.counters["frames"] += 1

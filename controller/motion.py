@@ -44,6 +44,10 @@ from controller.rapid import SpeedData, ZoneData
 log = logging.getLogger(__name__)
 
 
+#: A MoveL slower than this many path samples is refused (it runs through a singularity).
+MAX_PATH_SAMPLES = 20_000
+
+
 class MotionError(ControllerError):
     """A move that cannot be planned (ruckig refused it, or it leaves a supervised limit)."""
 
@@ -240,7 +244,10 @@ class MotionPlanner:
         angle = float(np.linalg.norm(pin.log3(T_now.rotation.T @ seg.target.rotation)))
         inp.minimum_duration = max(dist / (speed.v_tcp / 1000.0), math.degrees(angle) / speed.v_ori) / o.override
         traj = Trajectory(6)
-        res = self._otg.calculate(inp, traj)
+        try:
+            res = self._otg.calculate(inp, traj)
+        except ValueError as exc:
+            raise MotionError(f"ruckig cannot plan the MoveJ: {exc}") from exc
         if res not in (Result.Working, Result.Finished):
             raise MotionError(f"ruckig cannot plan the MoveJ ({res.name}); target {np.round(seg.q_goal, 4).tolist()}")
         seg.traj = traj
@@ -268,9 +275,17 @@ class MotionPlanner:
             inp.max_jerk = [o.tcp_jerk / scale]
             inp.minimum_duration = math.degrees(angle) / speed.v_ori / o.override
             traj = Trajectory(1)
-            if self._otg1.calculate(inp, traj) not in (Result.Working, Result.Finished):
+            try:
+                res = self._otg1.calculate(inp, traj)
+            except ValueError as exc:  # ruckig returned an error code its binding does not name
+                raise MotionError(f"ruckig cannot plan the MoveL path profile: {exc}") from exc
+            if res not in (Result.Working, Result.Finished):
                 raise MotionError("ruckig cannot plan the MoveL path profile")
             n = max(2, int(math.ceil(traj.duration / o.path_dt_s)) + 1)
+            if n > MAX_PATH_SAMPLES:
+                raise MotionError(
+                    f"MoveL would take {traj.duration:.1f} s to keep the joint speed limits: the line passes too "
+                    "close to a singularity (use MoveJ, or another start pose)")
             ts = np.linspace(0.0, traj.duration, n)
             qs = np.empty((n, 6))
             q_prev = q0

@@ -104,6 +104,28 @@ def cmd_scene(args) -> int:
     return 0
 
 
+def cmd_consumer(args) -> int:
+    from controller.irc5 import IRC5, run_wall
+    from controller.link import LinkNames
+
+    directory = Path(args.dir)
+    events = Path(args.events) if args.events else directory / "events.log"
+    c = IRC5(directory, names=LinkNames(buffer=args.buffer), strict=args.strict, event_file=events)
+    c.bootstrap()
+    print(f"emulated IRC5 on {directory} (buffer {args.buffer}, {'strict' if args.strict else 'faithful'} program), "
+          f"events to {events}; Ctrl-C stops", flush=True)
+    try:
+        run_wall(c, seconds=args.seconds)
+    except KeyboardInterrupt:
+        c.events.add(c.now, 90004, "Program stopped", "stopped by the user (Ctrl-C)")
+    print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
+          f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
+          f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
+    for e in c.events.events:
+        print(e.line())
+    return 1 if c.fault is not None else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twin",
@@ -117,6 +139,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/scene", help="output folder (default out/scene)")
     _add_scene_options(p)
     p.set_defaults(func=cmd_scene)
+    p = sub.add_parser("consumer", help="run the emulated IRC5 (the thesis's RAPID program) on the wall clock "
+                       "against a handshake directory")
+    p.add_argument("--dir", required=True, help="the handshake directory (semaphores and buffer)")
+    p.add_argument("--buffer", default="Coordinates.txt",
+                   help="buffer file name (default Coordinates.txt, the RAPID program's; the MATLAB writes Coordenadas.txt)")
+    p.add_argument("--strict", action="store_true", help="the strict program: validate frames, skip bad ones")
+    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: run until stopped)")
+    p.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
+    p.set_defaults(func=cmd_consumer)
     return parser
 
 

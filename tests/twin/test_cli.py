@@ -32,3 +32,23 @@ def test_bad_setting_exits_non_zero_with_one_line(tmp_path):
     r = _twin("scene", "--out", str(tmp_path), "--baseline-mm", "0")
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "baseline_mm must be in [1, 2000]" in r.stderr
+
+
+def test_consumer_runs_the_irc5_against_a_directory(tmp_path):
+    import os
+
+    from controller.link import Producer, WallClock
+
+    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--seconds", "4"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = Producer(tmp_path, poll_s=0.01, timeout_s=10)
+    clock = WallClock()
+    clock.sleep(1.5)  # the MoveL to pHome first
+    for _ in range(5):
+        p.send((2.0, 0.0, 0.0))
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "5 frame(s), 6 move(s)" in out
+    log = (tmp_path / "events.log").read_text()
+    assert "Motors ON state" in log and "Program started" in log
+    assert os.path.exists(tmp_path / "semaphoreB.txt")
