@@ -190,6 +190,17 @@ class IRC5:
         self.motors_on = on
         self.events.add(self.now, EV_MOTORS_ON if on else EV_MOTORS_OFF, "Motors ON state" if on else "Motors OFF state", "")
 
+    @property
+    def motion_pointer(self) -> str:
+        """The movement being executed at ``now``: its index, kind and target (mm, base), or 'standstill'."""
+        pl = self.planner
+        if pl.idle(self.now) or not pl.segments:
+            return "standstill"
+        seg = pl._segment_at(self.now)
+        i = pl.segments.index(seg)
+        p = np.round(np.array(seg.target.translation) * 1000.0, 2).tolist()
+        return f"segment {i} ({seg.kind}) toward {p} mm"
+
     def at(self, instruction: str) -> None:
         """Move the program pointer (for error reports)."""
         self.program_pointer = instruction

@@ -320,14 +320,14 @@ class MotionPlanner:
         Jv = self.kin.jacobian(seg.q_goal)[:3]
         lin = lambda tau: float(np.linalg.norm(Jv @ (self._eval(seg, seg.t0 + tau)[0] - seg.q_goal)))  # noqa: E731
         lo, hi = 0.0, seg.duration
-        while hi - lo > 1e-6:
+        while hi - lo > 2e-4:  # coarse: the Newton steps below finish the job on the exact distance
             mid = 0.5 * (lo + hi)
             if lin(mid) <= radius_m:
                 hi = mid
             else:
                 lo = mid
         tau = hi
-        for _ in range(4):
+        for _ in range(6):
             q, qd, _ = self._eval(seg, seg.t0 + tau)
             d_vec = self.tcp(q) - p
             d = float(np.linalg.norm(d_vec))

@@ -205,6 +205,7 @@ def test_a_frame_that_arrives_in_time_is_blended(tmp_path):
     env.run(until=4.0)
     assert c.counters["frames"] == 10
     assert c.planner.corner_paths >= 5
+    assert c.motion_pointer == "standstill"
 
 
 def test_thesis_program_generator_is_the_documented_api():
