@@ -78,6 +78,27 @@ class Pose:
 
 
 @dataclass(frozen=True)
+class ConfData:
+    """RAPID ``confdata`` ``[cf1, cf4, cf6, cfx]``: quarter turns of axes 1, 4, 6 and the arm configuration 0..7."""
+
+    cf1: int = 0
+    cf4: int = 0
+    cf6: int = 0
+    cfx: int = 0
+
+    def __post_init__(self):
+        vals = _vec((self.cf1, self.cf4, self.cf6, self.cfx), 4, "confdata [cf1, cf4, cf6, cfx]")
+        if any(v != int(v) for v in vals) or not 0 <= vals[3] <= 7 or any(abs(v) > 4 for v in vals[:3]):
+            raise RapidDataError(
+                f"confdata must be whole numbers, cf1/cf4/cf6 in -4..4 and cfx in 0..7, got {list(vals)}")
+        for name, v in zip(("cf1", "cf4", "cf6", "cfx"), vals):
+            object.__setattr__(self, name, int(v))
+
+    def as_tuple(self) -> tuple[int, int, int, int]:
+        return (self.cf1, self.cf4, self.cf6, self.cfx)
+
+
+@dataclass(frozen=True)
 class RobTarget:
     """RAPID ``robtarget``: position (mm), orientation, confdata ``[cf1, cf4, cf6, cfx]``, external axes."""
 
@@ -90,10 +111,9 @@ class RobTarget:
         pose = Pose(self.trans, self.rot)
         object.__setattr__(self, "trans", pose.trans)
         object.__setattr__(self, "rot", pose.rot)
-        conf = _vec(self.robconf, 4, "robconf [cf1, cf4, cf6, cfx]")
-        if any(c != int(c) for c in conf) or not 0 <= conf[3] <= 7:
-            raise RapidDataError(f"robconf must be 4 integers with cfx in 0..7, got {self.robconf!r}")
-        object.__setattr__(self, "robconf", tuple(int(c) for c in conf))
+        conf = self.robconf.as_tuple() if isinstance(self.robconf, ConfData) else ConfData(*_vec(
+            self.robconf, 4, "robconf [cf1, cf4, cf6, cfx]")).as_tuple()
+        object.__setattr__(self, "robconf", conf)
         object.__setattr__(self, "extax", _vec(self.extax, 6, "extax"))
 
     @property
