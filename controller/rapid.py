@@ -62,7 +62,8 @@ class Pose:
                 f"ERR_ILLQUAT: quaternion {list(q)} has norm {norm:.6f}; RAPID accepts unit quaternions "
                 f"(|norm - 1| <= {QUATERNION_NORM_TOLERANCE})"
             )
-        object.__setattr__(self, "rot", tuple(v / norm for v in q))
+        # normalise once: a quaternion already unit to 1e-12 is kept as given, so values round-trip exactly
+        object.__setattr__(self, "rot", q if abs(norm - 1.0) < 1e-12 else tuple(v / norm for v in q))
 
     def to_se3(self) -> pin.SE3:
         R = Rotation.from_quat(self.rot, scalar_first=True).as_matrix()

@@ -27,7 +27,7 @@ def test_predefined_tables_match_the_reference():
     z5 = zone("z5")
     assert (z5.finep, z5.pzone_tcp, z5.pzone_ori, z5.zone_ori) == (False, 5, 8, 0.8)
     assert zone("fine").is_fine and not z5.is_fine
-    with pytest.raises(RapidDataError, match="did you mean 'z50'"):
+    with pytest.raises(RapidDataError, match="predefined are fine, z0.*did you mean"):
         zone("z55")
 
 
