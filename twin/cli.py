@@ -126,6 +126,47 @@ def cmd_consumer(args) -> int:
     return 1 if c.fault is not None else 0
 
 
+def _parse_board(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--board must be COLSxROWS inner corners, e.g. 9x9; got {text!r}") from None
+    if cols < 3 or rows < 3:
+        raise argparse.ArgumentTypeError(f"--board needs at least 3x3 inner corners, got {text!r}")
+    return cols, rows
+
+
+def cmd_calibrate(args) -> int:
+    from twin.calibrate import calibrate_pairs, calibrate_rendered, write_outputs
+    from vision.sources import FolderSource
+
+    out = Path(args.out)
+    if args.images:
+        src = FolderSource(args.images)
+        pairs = [(p.left, p.right) for p in src]
+        size = (pairs[0][0].shape[1], pairs[0][0].shape[0])
+        result = calibrate_pairs(pairs, args.board, args.square, size, args.model, progress=True)
+        truth = None
+    else:
+        cfg = scene_config_from_args(args)
+        result, truth = calibrate_rendered(cfg, views=args.views, seed=args.seed, model=args.model,
+                                           renderer=args.renderer, progress=True)
+    report = write_outputs(out, result, truth)
+    print(f"calibration written to {out}/ (stereo.yaml, Calib_Results_stereo.mat, residuals.png, report.json)")
+    print(f"  views used     {report['views']}")
+    print(f"  RMS            left {report['rms_left_px']:.3f} px, right {report['rms_right_px']:.3f} px, "
+          f"stereo {report['rms_stereo_px']:.3f} px")
+    print(f"  baseline       {report['baseline_mm']:.3f} mm")
+    if truth is not None:
+        e = report["errors_vs_truth"]
+        print("  error against the ground truth:")
+        print(f"      focal length   left {e['fc_left_rel'] * 100:.3f} %, right {e['fc_right_rel'] * 100:.3f} %")
+        print(f"      principal pt   left {e['cc_left_px']:.2f} px, right {e['cc_right_px']:.2f} px")
+        print(f"      distortion     left {e['kc_left_abs']:.4f}, right {e['kc_right_abs']:.4f} (max |dk|)")
+        print(f"      baseline       {e['baseline_mm']:.3f} mm; T {e['T_mm']:.3f} mm; rotation {e['rotation_deg']:.4f} deg")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twin",
@@ -139,6 +180,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/scene", help="output folder (default out/scene)")
     _add_scene_options(p)
     p.set_defaults(func=cmd_scene)
+    p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
+                       "images of the 1 x 1 m board, or on your own image pairs")
+    p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
+    p.add_argument("--views", type=int, default=28, help="board poses to render (default 28)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the board poses (default 0)")
+    p.add_argument("--model", choices=("k1k2", "k1k2p", "full"), default="k1k2p",
+                   help="distortion model (default k1k2p: radial k1 k2 and tangential, Bouguet's default)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default="mujoco", help="renderer (default mujoco)")
+    p.add_argument("--images", default=None, help="calibrate your own pairs from DIR/left and DIR/right instead")
+    p.add_argument("--board", type=_parse_board, default=(9, 9), help="inner corners COLSxROWS (default 9x9)")
+    p.add_argument("--square", type=float, default=100.0, help="square size in mm (default 100)")
+    _add_scene_options(p)
+    p.set_defaults(func=cmd_calibrate)
+
     p = sub.add_parser("consumer", help="run the emulated IRC5 (the thesis's RAPID program) on the wall clock "
                        "against a handshake directory")
     p.add_argument("--dir", required=True, help="the handshake directory (semaphores and buffer)")

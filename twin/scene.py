@@ -145,6 +145,7 @@ class SceneConfig:
     target_start_mm: tuple[float, float, float] = (-220.0, 175.0, 1500.0)  # thesis initial point (camL)
     distractors: tuple[Distractor, ...] = ()
     lamp_above_arc_mm: float = 500.0
+    calibration_board: bool = False  # the thesis's 1 x 1 m, 10 x 10 squares board, as a mocap body
     wobj_literal: str = THESIS_WOBJ_CAMERA  # RAPID Wobj_camera of appendix B
     mjcf: str | None = None  # robot description; None = the shipped IRB 120
 
@@ -320,6 +321,9 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     ball.material = "white_target"
     ball.contype = ball.conaffinity = 0
 
+    if cfg.calibration_board:
+        _add_board(spec)
+
     for i, d in enumerate(cfg.distractors):
         body = world.add_body()
         body.name = f"distractor_{i}"
@@ -336,6 +340,50 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
         g.material = "white_target"
         g.contype = g.conaffinity = 0
     return spec
+
+
+BOARD_BODY = "calib_board"
+#: The thesis's board (section 2.4.3): 1 x 1 m, 10 x 10 squares of 100 mm, so 9 x 9 inner corners.
+BOARD_SQUARES = 10
+BOARD_SQUARE_M = 0.100
+BOARD_MARGIN_M = 0.08
+BOARD_TILE_LIFT_M = 0.0005
+
+
+def _add_board(spec: mujoco.MjSpec) -> None:
+    """A white plate with 50 black tiles on its +z face: the body origin is the board's centre, on the face."""
+    body = spec.worldbody.add_body()
+    body.name = BOARD_BODY
+    body.mocap = True
+    body.pos = [0.0, 0.0, -5.0]  # out of sight until posed
+    half = BOARD_SQUARES * BOARD_SQUARE_M / 2.0
+    plate = body.add_geom()
+    plate.name = "calib_board_plate"
+    plate.type = mujoco.mjtGeom.mjGEOM_BOX
+    plate.size = [half + BOARD_MARGIN_M, half + BOARD_MARGIN_M, 0.005]
+    plate.pos = [0.0, 0.0, -0.005]
+    plate.rgba = [0.92, 0.92, 0.92, 1.0]
+    plate.contype = plate.conaffinity = 0
+    for i in range(BOARD_SQUARES):
+        for j in range(BOARD_SQUARES):
+            if (i + j) % 2:
+                continue
+            tile = body.add_geom()
+            tile.name = f"calib_board_tile_{i}_{j}"
+            tile.type = mujoco.mjtGeom.mjGEOM_BOX
+            tile.size = [BOARD_SQUARE_M / 2.0, BOARD_SQUARE_M / 2.0, BOARD_TILE_LIFT_M / 2.0]
+            tile.pos = [-half + (i + 0.5) * BOARD_SQUARE_M, -half + (j + 0.5) * BOARD_SQUARE_M, BOARD_TILE_LIFT_M / 2.0]
+            tile.rgba = [0.04, 0.04, 0.04, 1.0]
+            tile.contype = tile.conaffinity = 0
+
+
+def board_corners_board_frame() -> np.ndarray:
+    """The 9 x 9 inner corners (81 x 3, m) in the board body's frame, row-major, on the tiles' top face."""
+    n = BOARD_SQUARES - 1
+    half = BOARD_SQUARES * BOARD_SQUARE_M / 2.0
+    ij = np.array([(i, j) for j in range(n) for i in range(n)], dtype=float)
+    return np.column_stack([-half + (ij[:, 0] + 1) * BOARD_SQUARE_M, -half + (ij[:, 1] + 1) * BOARD_SQUARE_M,
+                            np.full(len(ij), BOARD_TILE_LIFT_M)])
 
 
 @dataclass
@@ -365,6 +413,16 @@ class Scene:
     def set_target(self, p_camL_m: np.ndarray) -> None:
         """Put the target ball's centre at a point of the left-camera frame (metres)."""
         self.data.mocap_pos[self.model.body(TARGET_BODY).mocapid[0]] = self.cfg.camL_to_world(p_camL_m)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def set_board(self, T_camL_board) -> None:
+        """Pose the calibration board (pinocchio SE3, board in the left-camera frame)."""
+        if not self.cfg.calibration_board:
+            raise ConfigError("this scene has no calibration board (SceneConfig(calibration_board=True))")
+        T = self.cfg.T_world_camL * T_camL_board
+        mid = self.model.body(BOARD_BODY).mocapid[0]
+        self.data.mocap_pos[mid] = np.array(T.translation)
+        self.data.mocap_quat[mid] = Rotation.from_matrix(np.array(T.rotation)).as_quat(scalar_first=True)
         mujoco.mj_kinematics(self.model, self.data)
 
     def to_xml(self) -> str:
