@@ -18,3 +18,14 @@ UNDISTORT_REPROJECTED_PX = 1e-6  # normalize_pixel, reprojected, over the whole 
 TRIANGULATION_NOISE_FREE_MM = 1e-6
 DEPTH_RMS_REL = 0.15  # empirical depth RMS vs Z^2/(f B) sigma_d
 CENTROID_PX = 0.05  # sub-pixel centroid of a 5000 px disc
+
+# twin: cameras and calibration (issue 5)
+CENTROID_VS_SILHOUETTE_PX = 0.3  # rendered blob centroid vs the exact centroid of the sphere's image
+RENDERERS_AGREE_PX = 0.5
+MARKER_PX = 0.1  # rendered marker centroids vs cv2.projectPoints of their outline
+CALIB_FOCAL_REL = 0.005
+CALIB_PRINCIPAL_PX = 2.0
+CALIB_BASELINE_MM = 0.5
+CALIB_ROTATION_DEG = 0.1
+CALIB_RMS_PX = 0.3
+SKEW_DISPLACEMENT_PX = 1.0

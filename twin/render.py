@@ -130,7 +130,6 @@ class PyrenderBackend:
                          pose=pose)
         self._pscene.ambient_light = np.zeros(3)  # folded into each material's emissive colour
         self._cam_node = None
-        self._renderer = None
 
     def _geom_mesh(self, g: int):
         m, tm, pr = self.scene.model, self._trimesh, self._pyrender
@@ -138,7 +137,7 @@ class PyrenderBackend:
         size = m.geom_size[g]
         G = mujoco.mjtGeom
         if t == G.mjGEOM_SPHERE:
-            shape = tm.creation.icosphere(subdivisions=4, radius=size[0])
+            shape = tm.creation.icosphere(subdivisions=6, radius=size[0])
         elif t == G.mjGEOM_BOX:
             shape = tm.creation.box(extents=2 * size[:3])
         elif t == G.mjGEOM_CYLINDER:
@@ -182,17 +181,27 @@ class PyrenderBackend:
         if self._cam_node is not None:
             self._pscene.remove_node(self._cam_node)
         self._cam_node = self._pscene.add(cam, pose=pose)
-        if self._renderer is None:
-            self._renderer = pr.OffscreenRenderer(width, height)
-        self._renderer.viewport_width, self._renderer.viewport_height = width, height
-        color, _ = self._renderer.render(self._pscene, flags=pr.RenderFlags.SKIP_CULL_FACES)
+        renderer = _pyrender_renderer(pr, width, height)
+        color, _ = renderer.render(self._pscene, flags=pr.RenderFlags.SKIP_CULL_FACES)
         # pyrender writes sRGB-encoded colour; MuJoCo writes its lighting sum linearly: decode to match
         return _SRGB_TO_LINEAR[np.ascontiguousarray(color[:, :, :3])]
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.delete()
-            self._renderer = None
+        """Drop the scene; the process's pyrender context stays (see `_pyrender_renderer`)."""
+        self._nodes.clear()
+
+
+_PYRENDER = {}
+
+
+def _pyrender_renderer(pr, width: int, height: int):
+    """One pyrender OffscreenRenderer per process, resized as needed. Deleting one calls eglTerminate on
+    the shared EGL display, which would also end MuJoCo's contexts in the same process: it is never deleted."""
+    r = _PYRENDER.get("renderer")
+    if r is None:
+        r = _PYRENDER["renderer"] = pr.OffscreenRenderer(width, height)
+    r.viewport_width, r.viewport_height = width, height
+    return r
 
 
 def _check_camera(camera: str) -> None:

@@ -123,6 +123,7 @@ class Distractor:
     pos_camL_mm: tuple[float, float, float]
     size_mm: float = 120.0
     shape: str = "sphere"
+    marker: bool = False  # self-luminous (uniform full white, no shading): a calibration marker
 
     def __post_init__(self):
         object.__setattr__(self, "pos_camL_mm", _finite(self.pos_camL_mm, 3, "distractor position"))
@@ -245,6 +246,10 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     vis.global_.offwidth = max(cfg.optics.width_px, 640)
     vis.global_.offheight = max(cfg.optics.height_px, 480)
     vis.quality.offsamples = 0  # multisampling off: the thesis's blob areas count hard-edged pixels
+    # a finely tessellated sphere: with MuJoCo's default 28 slices the ball's outline is a polygon that
+    # moves its centroid by up to 0.25 px at 1280 x 960
+    vis.quality.numslices = 160
+    vis.quality.numstacks = 80
     vis.headlight.active = 0  # the lamp lights the scene, not the viewer
     vis.headlight.ambient = [0.0, 0.0, 0.0]
     vis.headlight.diffuse = [0.0, 0.0, 0.0]
@@ -254,6 +259,11 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     white.rgba = WHITE_RGBA
     white.emission = WHITE_EMISSION
     white.specular = 0.0
+    marker = spec.add_material()
+    marker.name = "marker"
+    marker.rgba = WHITE_RGBA
+    marker.emission = 1.0
+    marker.specular = 0.0
     floor_mat = spec.add_material()
     floor_mat.name = "floor"
     floor_mat.rgba = FLOOR_RGBA
@@ -337,7 +347,7 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
         else:
             g.type = mujoco.mjtGeom.mjGEOM_BOX
             g.size = [half, half, half]
-        g.material = "white_target"
+        g.material = "marker" if d.marker else "white_target"
         g.contype = g.conaffinity = 0
     return spec
 
