@@ -246,10 +246,8 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     vis.global_.offwidth = max(cfg.optics.width_px, 640)
     vis.global_.offheight = max(cfg.optics.height_px, 480)
     vis.quality.offsamples = 0  # multisampling off: the thesis's blob areas count hard-edged pixels
-    # a finely tessellated sphere: with MuJoCo's default 28 slices the ball's outline is a polygon that
-    # moves its centroid by up to 0.25 px at 1280 x 960
-    vis.quality.numslices = 160
-    vis.quality.numstacks = 80
+    # MuJoCo's default tessellation (28 slices) is kept: a finer one costs render time in the software
+    # rasteriser and does not move the ball's centroid (the polygon is symmetric); see tests/twin/test_cameras
     vis.headlight.active = 0  # the lamp lights the scene, not the viewer
     vis.headlight.ambient = [0.0, 0.0, 0.0]
     vis.headlight.diffuse = [0.0, 0.0, 0.0]

@@ -75,13 +75,13 @@ def load_yaml(path: Path | str) -> StereoRig:
         raise CalibrationError(f"calibration file {p} not found")
     try:
         fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
+    except Exception as exc:  # cv2.error, or SystemError from the binding on a parse failure
         raise CalibrationError(f"{p} is not an OpenCV YAML/XML file: {exc}") from exc
     if not fs.isOpened():
         raise CalibrationError(f"{p} is not an OpenCV YAML/XML file")
     try:
         vals = {}
-        for name in YAML_FIELDS + ("image_width", "image_height"):
+        for name in YAML_FIELDS + ("om", "image_width", "image_height"):
             node = fs.getNode(name)
             if node.empty():
                 vals[name] = None
@@ -103,6 +103,11 @@ def load_yaml(path: Path | str) -> StereoRig:
     if vals["image_width"] is not None and vals["image_height"] is not None:
         size = (int(vals["image_width"]), int(vals["image_height"]))
     om = cv2.Rodrigues(R)[0].ravel()
+    if vals["om"] is not None:  # written beside R: the exact rotation vector, checked against R
+        om_file = _field(vals["om"], "om", (3,), p)
+        if np.max(np.abs(cv2.Rodrigues(om_file)[0] - R)) > 1e-9:
+            raise CalibrationError(f"{p}: fields 'om' and 'R' describe different rotations")
+        om = om_file
     return StereoRig(BouguetCamera.from_opencv(K1, d1, size), BouguetCamera.from_opencv(K2, d2, size), tuple(om), tuple(T))
 
 
