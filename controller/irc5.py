@@ -175,6 +175,7 @@ class IRC5:
         self.motors_on = False
         self.fault: RapidError | None = None
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
+        self.received: list[str] = []  # the buffer's text of every frame read, in order
 
     # ------------------------------------------------------------------ state
     def q_ref(self, t: float) -> np.ndarray:
@@ -369,11 +370,13 @@ def thesis_main(c: IRC5, home: RobTarget | None = None, spd: SpeedData | None = 
                         if abs(v) > NUM_MAX:
                             raise FrameError(f"field {i} ({v:g}) is beyond RAPID's num range (+-{NUM_MAX:.3g})")
                 except FrameError as err:
+                    c.received.append(dev.text)
                     c.events.add(c.now, EV_FRAME_SKIPPED, "Frame skipped", f"{err}: the robot does not move", "warning")
                     c.counters["frames_skipped"] += 1
                     c.at(f"CopyFile {n.copy}, {n.semaphore_b}")
                     c.copy_file(n.copy, n.semaphore_b)
                     continue
+            c.received.append(dev.text)
             c.at("ReadStr")
             s1 = c.read_str(dev, ":", remove_cr=c.strict)
             s2 = c.read_str(dev, ":", remove_cr=c.strict)

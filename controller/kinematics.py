@@ -8,8 +8,10 @@ the MJCF, and the model is checked to have the structure the closed form assumes
 
 Selection rule (what the emulated IRC5 uses, `Kinematics.select`):
 
-1. With a programmed configuration (ConfJ/ConfL on, the IRC5 default), keep only the solutions whose
-   confdata ``[cf1, cf4, cf6, cfx]`` equals it; if none does, raise `ConfigurationError` (event 50080).
+1. With a programmed configuration (ConfJ/ConfL on, the IRC5 default), keep the solutions with the same
+   ``cfx`` whose ``cf1``, ``cf4``, ``cf6`` are the programmed quarter turns or an adjacent one (a joint a
+   hair across 0 deg changes its quarter count; the IRC5's configuration check tolerates one quadrant
+   [likely]); prefer an exact match among them. If none is left, raise `ConfigurationError` (event 50080).
 2. Among what is left (all solutions when no configuration is programmed), take the one closest to the
    current joints in the Euclidean norm of the joint difference (rad); ties go to the first found.
 
@@ -244,7 +246,9 @@ class Kinematics:
         pool = solutions
         if conf is not None:
             conf = tuple(int(c) for c in conf)
-            pool = [s for s in solutions if s.conf == conf]
+            exact = [s for s in solutions if s.conf == conf]
+            pool = exact or [s for s in solutions if s.conf[3] == conf[3]
+                             and all(abs(a - b) <= 1 for a, b in zip(s.conf[:3], conf[:3]))]
             if not pool:
                 have = sorted({s.conf for s in solutions})
                 raise ConfigurationError(f"no solution with confdata {list(conf)}; reachable configurations: {have}")

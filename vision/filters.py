@@ -123,6 +123,7 @@ class FilterResult:
     send: np.ndarray | None  # the relative vector to send (mm), or None: nothing is sent
     v_filtered: np.ndarray | None  # VabsOld + PasoCorr (the point put in the window)
     v_corrected: np.ndarray | None  # VabsOld + Vrel (what the workspace check sees)
+    step_scaled: bool = False  # the step limiter shortened this step
 
 
 @dataclass
@@ -150,6 +151,7 @@ class ThesisFilter:
             log.info("movement starts")
         v_new = outlier_gate(v_new, self.v_old, s)
         v_filtered = self.v_old + step_limit(v_new, self.v_old, s.max_step_mm)
+        scaled = bool(np.max(np.abs(v_new - self.v_old)) > s.max_step_mm)
         if self.window.shape[1] < s.window:
             self.window = np.hstack([self.window, v_filtered.reshape(3, 1)])
         else:
@@ -170,4 +172,4 @@ class ThesisFilter:
             state, send = FilterState.OUT_OF_WORKSPACE, np.zeros(3)
         self.v_old = v_new  # the thesis: the next reference is this measurement, not the robot
         self.started += 1
-        return FilterResult(state, send, v_filtered, v_corrected)
+        return FilterResult(state, send, v_filtered, v_corrected, scaled)

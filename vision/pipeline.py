@@ -73,6 +73,7 @@ class Decision:
     detection: Detection
     raw_mm: np.ndarray | None = None  # triangulated position before the filters (left-camera frame)
     filtered_mm: np.ndarray | None = None
+    step_scaled: bool = False  # the step limiter acted
 
 
 class VisualServoing:
@@ -107,7 +108,7 @@ class VisualServoing:
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
         res = self.filter.step(raw)
         state = State(res.state.value)
-        return Decision(state, res.send, det, raw, res.v_filtered)
+        return Decision(state, res.send, det, raw, res.v_filtered, res.step_scaled)
 
     def _epipolar_match(self, det: Detection) -> Detection:
         rig = self.rig

@@ -115,6 +115,10 @@ def test_selection_rule(kin, rng):
     assert kin.select(sols, q, conf=other.conf).conf == other.conf
     with pytest.raises(ConfigurationError, match="no solution with confdata"):
         kin.select(sols, q, conf=(3, 3, 3, 7))
+    # a joint a hair across 0 deg: the adjacent quarter turn is accepted, the exact one preferred
+    q0 = np.array([0.3, 0.2, -0.4, -1e-4, 0.8, -0.2])
+    near = kin.select(kin.inverse(kin.forward(q0)), q0, conf=(0, 0, -1, kin.confdata(q0)[3]))
+    assert np.allclose(near.q, q0, atol=1e-8) and near.conf[1] == -1
 
 
 def test_unreachable_poses_raise_named_errors(kin):

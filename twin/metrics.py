@@ -1,0 +1,120 @@
+"""Twin room: what a closed-loop run measured, reduced to numbers (``metrics.json``).
+
+Frames: both the TCP (in ``Wobj_camera``) and the target (in the left-camera frame) are in mm in the same
+axes, which is the thesis's equivalence. The relative-vector design cannot remove the offset between
+the robot and the target when the movement starts (pHome is not the initial point: 57 mm apart), so the
+tracking error is measured on displacements: ``e(t) = (tcp(t) - tcp(t0)) - (target(t) - target(t0))``
+from the start of the movement t0, and the absolute distance is reported beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+METRICS_VERSION = 1
+
+
+def _stats(x: np.ndarray) -> dict:
+    if x.size == 0:
+        return {"rms": None, "p95": None, "max": None}
+    return {"rms": float(np.sqrt(np.mean(x * x))), "p95": float(np.percentile(x, 95)), "max": float(np.max(x))}
+
+
+def _path_length(p: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) if len(p) > 1 else 0.0
+
+
+def best_lag(t: np.ndarray, tcp: np.ndarray, target: np.ndarray, max_lag_s: float = 3.0) -> tuple[float, float]:
+    """The delay tau that best explains tcp(t) ~ target(t - tau) (displacements), and the RMS error then."""
+    if len(t) < 3:
+        return 0.0, float("nan")
+    dt = float(np.median(np.diff(t)))
+    best = (0.0, float("inf"))
+    for k in range(0, int(max_lag_s / dt) + 1):
+        a, b = tcp[k:], target[: len(target) - k]
+        if len(a) < max(3, len(t) // 4):
+            break
+        rms = float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+        if rms < best[1]:
+            best = (k * dt, rms)
+    return best
+
+
+def frame_accounting(sent: list[str], received: list[str], pending: bool) -> dict:
+    """Frames sent by the producer and read by the consumer, compared in order."""
+    n_common = min(len(sent), len(received))
+    mismatch = sum(1 for a, b in zip(sent[:n_common], received[:n_common]) if a != b)
+    in_flight = 1 if pending and len(sent) == len(received) + 1 else 0
+    lost = max(0, len(sent) - len(received) - in_flight)
+    return {"sent": len(sent), "received": len(received), "in_flight": in_flight, "lost": lost,
+            "read_twice": max(0, len(received) - len(sent)), "out_of_order": mismatch}
+
+
+def compute(log, irc5, scenario, pending_frame: bool) -> dict:
+    t = np.array(log.t)
+    tcp = np.array(log.tcp_wobj_mm)
+    target = np.array(log.target_mm)
+    q = np.array(log.q)
+    qd = np.array(log.qd)
+    cycles = log.cycles
+    start = next((c["t_left"] for c in cycles if c["state"] in ("initialising", "triangulating")), None)
+    out = {"version": METRICS_VERSION, "scenario": scenario.name, "seed": scenario.seed,
+           "duration_s": scenario.duration_s, "movement_start_s": start}
+    if start is not None and len(t):
+        i0 = int(np.searchsorted(t, start))
+        tt, a, b = t[i0:], tcp[i0:] - tcp[i0], target[i0:] - target[i0]
+        err = a - b
+        norm = np.linalg.norm(err, axis=1)
+        lag, lag_rms = best_lag(tt, a, b)
+        out["tracking_mm"] = {**_stats(norm), "per_axis_rms": [float(v) for v in np.sqrt(np.mean(err ** 2, axis=0))],
+                              "lag_s": lag, "rms_at_lag": lag_rms}
+        out["final_drift_mm"] = [float(v) for v in err[-1]]
+        out["final_drift_norm_mm"] = float(norm[-1])
+        out["start_offset_mm"] = [float(v) for v in (tcp[i0] - target[i0])]
+        out["absolute_distance_mm"] = _stats(np.linalg.norm(tcp[i0:] - target[i0:], axis=1))
+        out["path_length_mm"] = {"robot": _path_length(tcp[i0:]), "target": _path_length(target[i0:])}
+    else:
+        out["tracking_mm"] = None
+        out["final_drift_mm"] = None
+        out["path_length_mm"] = {"robot": _path_length(tcp), "target": _path_length(target)}
+    tri = [(np.array(c["raw_mm"]) - np.array(c["true_mm"])) for c in cycles if c["raw_mm"] is not None]
+    if tri:
+        e = np.array(tri)
+        out["triangulation_error_mm"] = {"mean": [float(v) for v in e.mean(axis=0)],
+                                         "rms": [float(v) for v in np.sqrt(np.mean(e ** 2, axis=0))],
+                                         "count": len(tri)}
+    else:
+        out["triangulation_error_mm"] = None
+    states = Counter(c["state"] for c in cycles)
+    out["vision"] = {"cycles": len(cycles), "states": dict(sorted(states.items())),
+                     "step_limited": int(sum(1 for c in cycles if c.get("step_limited"))),
+                     "loop_rate_hz": len(cycles) / scenario.duration_s}
+    acct = frame_accounting(log.sent_texts, irc5.received, pending_frame)
+    out["frames"] = {**acct, "rate_hz": acct["sent"] / scenario.duration_s,
+                     "consumer_counters": dict(irc5.counters)}
+    if len(qd):
+        dt = np.diff(t)[:, None]
+        qdd = np.diff(qd, axis=0) / dt if len(qd) > 1 else np.zeros((0, 6))
+        out["joints"] = {"peak_speed_rad_s": [float(v) for v in np.max(np.abs(qd), axis=0)],
+                         "peak_accel_rad_s2": [float(v) for v in (np.max(np.abs(qdd), axis=0) if len(qdd) else np.zeros(6))],
+                         "range_rad": [float(v) for v in np.ptp(q, axis=0)]}
+    out["motion"] = {"moves": irc5.counters["moves"], "corner_paths": irc5.planner.corner_paths,
+                     "stop_points": irc5.planner.stop_points}
+    out["events"] = {str(k): v for k, v in sorted(Counter(e.code for e in irc5.events.events).items())}
+    out["controller_fault"] = None if irc5.fault is None else {"name": irc5.fault.name, "message": str(irc5.fault),
+                                                                 "program_pointer": irc5.program_pointer}
+    return _clean(out)
+
+
+def _clean(x):
+    """Floats rounded to 1e-9 and NaN/inf as None, so that metrics.json is stable and valid JSON."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, float):
+        return None if not math.isfinite(x) else round(x, 9)
+    return x
