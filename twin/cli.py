@@ -170,6 +170,92 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def _scenario_from_args(args):
+    from dataclasses import replace
+
+    from twin.operator import OperatorSettings
+    from twin.scenario import scenario
+
+    sc = scenario(args.scenario)
+    if args.operator:
+        sc = sc.with_(operator=OperatorSettings(args.operator, sc.operator.speed_scale, sc.operator.tremor_mm))
+    if args.seconds is not None:
+        sc = sc.with_(duration_s=args.seconds)
+    if args.seed is not None:
+        sc = sc.with_(seed=args.seed)
+    if args.renderer:
+        sc = sc.with_(cameras=replace(sc.cameras, renderer=args.renderer))
+    if args.width:
+        sc = sc.with_(scene=replace(sc.scene, optics=sc.scene.optics.at_width(args.width)))
+    if args.vision_preset:
+        from twin.scenario import VisionSettings
+
+        sc = sc.with_(vision=VisionSettings(args.vision_preset, sc.vision.calibration))
+    return sc
+
+
+def print_summary(m: dict) -> None:
+    tr = m.get("tracking_mm") or {}
+    tri = m.get("triangulation_error_mm") or {}
+    fr = m["frames"]
+    f = lambda v, fmt="{:.1f}": "-" if v is None else fmt.format(v)  # noqa: E731
+    rows = [
+        ("scenario", f"{m['scenario']} (seed {m['seed']}, {m['duration_s']:g} s simulated)"),
+        ("movement starts", f(m.get("movement_start_s"), "{:.2f} s")),
+        ("tracking error", f"RMS {f(tr.get('rms'))} mm, p95 {f(tr.get('p95'))} mm, max {f(tr.get('max'))} mm"),
+        ("  per axis RMS", "-" if not tr else " / ".join(f"{v:.1f}" for v in tr["per_axis_rms"]) + " mm (X / Y / Z)"),
+        ("  lag", f"{f(tr.get('lag_s'), '{:.2f}')} s (RMS at that lag {f(tr.get('rms_at_lag'))} mm)"),
+        ("final drift", "-" if m.get("final_drift_mm") is None else
+         " / ".join(f"{v:.1f}" for v in m["final_drift_mm"]) + f" mm (|d| {m['final_drift_norm_mm']:.1f} mm)"),
+        ("triangulation error", "-" if not tri else "RMS " + " / ".join(f"{v:.1f}" for v in tri["rms"])
+         + " mm, mean " + " / ".join(f"{v:.1f}" for v in tri["mean"]) + " mm"),
+        ("vision states", ", ".join(f"{k} {v}" for k, v in m["vision"]["states"].items())),
+        ("step limiter", f"{m['vision']['step_limited']} of {m['vision']['cycles']} cycles"),
+        ("frames", f"sent {fr['sent']}, received {fr['received']}, lost {fr['lost']}, read twice {fr['read_twice']}, "
+                   f"{fr['rate_hz']:.2f} Hz"),
+        ("motion", f"{m['motion']['moves']} moves, {m['motion']['corner_paths']} corner paths, "
+                   f"{m['motion']['stop_points']} stop points"),
+        ("path length", f"robot {m['path_length_mm']['robot']:.0f} mm, target {m['path_length_mm']['target']:.0f} mm"),
+        ("events", ", ".join(f"{k}: {v}" for k, v in m["events"].items())),
+    ]
+    if m.get("controller_fault"):
+        rows.append(("controller stopped", f"{m['controller_fault']['name']} at {m['controller_fault']['program_pointer']}"))
+    if "timing" in m:
+        rows.append(("real-time factor", f"{m['timing']['real_time_factor']:.2f} (simulated s per wall s)"))
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+
+
+def cmd_run(args) -> int:
+    from twin.loop import run
+
+    sc = _scenario_from_args(args)
+    out = Path(args.out)
+    print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
+          f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
+    m = run(sc, out, record=not args.no_record, progress=True)
+    print_summary(m)
+    print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, plots/*.png"
+          + ("" if args.no_record else ", run.rrd"))
+    if args.view and not args.no_record:
+        import shutil
+        import subprocess
+
+        viewer = shutil.which("rerun")
+        if viewer:
+            subprocess.Popen([viewer, str(out / "run.rrd")])
+        else:
+            print("no Rerun viewer here: open run.rrd with `rerun run.rrd` on a machine with a display")
+    return 0
+
+
+def cmd_producer(args) -> int:
+    from twin.producer import run_producer
+
+    return run_producer(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twin",
@@ -185,6 +271,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ideal-lens", action="store_true", help="no distortion (default: the webcam-like barrel)")
     _add_scene_options(p)
     p.set_defaults(func=cmd_scene)
+    p = sub.add_parser("run", help="the closed loop: operator, cameras, vision, files, emulated IRC5, MuJoCo")
+    p.add_argument("--scenario", default="thesis-demo", help="a registered scenario (thesis-demo, figure-eight, steps, "
+                   "random-walk, distractor, fast-operator, tremor) or a TOML file (default thesis-demo)")
+    p.add_argument("--operator", default=None, help="override the operator: a registered motion or a CSV of t_s,x_mm,y_mm,z_mm")
+    p.add_argument("--seconds", type=float, default=None, help="simulated seconds (default: the scenario's, 30)")
+    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's, 0)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
+    p.add_argument("--width", type=int, default=None, help="image width in px, field of view kept (default 1280)")
+    p.add_argument("--vision-preset", default=None, help="thesis, subpixel, or a preset TOML written by `twin tune`")
+    p.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
+    p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, the thesis's pipeline, "
+                       "frames into a handshake directory")
+    p.add_argument("--dir", required=True, help="the handshake directory")
+    p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
+    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: the scenario's)")
+    p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
+    p.add_argument("--width", type=int, default=None, help="image width in px (default 1280)")
+    p.set_defaults(func=cmd_producer)
+
     p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
                        "images of the 1 x 1 m board, or on your own image pairs")
     p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")

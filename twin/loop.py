@@ -118,8 +118,12 @@ def _vision_settings(scenario: Scenario):
     return settings
 
 
-def simulate(scenario: Scenario, run_dir: Path, recorder=None, progress=None) -> tuple[RunLog, IRC5, World]:
-    """Run a scenario in simulated time with its files in ``run_dir``."""
+def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None) -> tuple[RunLog, IRC5, World]:
+    """Run a scenario in simulated time with its files in ``run_dir``.
+
+    ``recorder_factory(scene, T_base_wobj, cameras)`` makes a recorder (`twin.record.Recorder`) once the
+    world exists; it is closed before this returns. ``progress(t)`` is called with the simulated time.
+    """
     run_dir = Path(run_dir)
     handshake = run_dir / "handshake"
     if handshake.exists():
@@ -146,6 +150,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder=None, progress=None) ->
     vs = VisualServoing(_rig_for_vision(scenario, cams), _vision_settings(scenario))
     producer = Producer(handshake, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None)
     wobj = irc5.wobj.T_base_obj
+    recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
     log_ = RunLog()
     env = simpy.Environment()
     acq = scenario.cameras.capture.skew_s
@@ -227,10 +232,57 @@ def simulate(scenario: Scenario, run_dir: Path, recorder=None, progress=None) ->
     wall["physics"] = world.wall_s
     accounted = sum(v for k, v in wall.items() if k not in ("total", "motion"))
     wall["motion"] = max(0.0, (time.perf_counter() - w_motion0) - accounted)  # controller + SimPy + sampling
+    if recorder is not None:
+        recorder.close()
+    cams.close()
     warnings = mujoco_warnings(world.data)
     if warnings:
         raise TwinError(f"MuJoCo warnings during the run: {warnings}")
-    cams.close()
     return log_, irc5, world
 
+
+
+
+def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False) -> dict:
+    """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
+    ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing")."""
+    import json
+
+    from tqdm import tqdm
+
+    from twin.metrics import compute
+    from twin.record import Recorder, plots
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=round(scenario.duration_s, 2), unit="sim s", disable=not progress, leave=False,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
+    last = [0.0]
+
+    def tick(t):
+        if t - last[0] >= 0.2:
+            bar.update(round(t - last[0], 3))
+            last[0] = t
+
+    factory = (lambda scene, wobj_T, cams: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams)) if record else None
+    try:
+        log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)
+    finally:
+        bar.close()
+    pending = (out / "handshake" / irc5.names.semaphore_a).exists()
+    metrics = compute(log_, irc5, scenario, pending)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+    # wall-clock figures vary from run to run: they go beside metrics.json, which is repeatable
+    timing = {"wall_s": {k: round(v, 4) for k, v in log_.wall.items()},
+              "real_time_factor": round(scenario.duration_s / max(log_.wall["total"], 1e-9), 4),
+              "physics_steps": world.steps}
+    (out / "timing.json").write_text(json.dumps(timing, indent=2, sort_keys=True))
+    metrics = {**metrics, "timing": timing}
+    with open(out / "samples.csv", "w") as fh:
+        fh.write("t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n")
+        for t, a, b in zip(log_.t, log_.tcp_wobj_mm, log_.target_mm):
+            fh.write(f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n")
+    if make_plots:
+        plots(out / "plots", log_, metrics)
+    return metrics
 

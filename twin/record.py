@@ -1,0 +1,175 @@
+"""Twin room: a Rerun recording of a run (``run.rrd``) with a blueprint, and the PNG plots.
+
+Entities (world = robot base, metres; time line ``sim`` in seconds):
+
+- ``world/robot`` the links as a polyline through the joint origins and tool0; ``world/tcp_path``;
+  ``world/wobj_camera`` the work object's axes; ``world/target_equivalent`` the target mapped into
+  ``Wobj_camera`` (where the relative-vector design wants the robot), ``world/triangulated`` likewise;
+- ``station/cam_left|cam_right`` the cameras with their frustums, ``station/target`` the ball where it
+  physically is; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids;
+- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, as time series.
+
+Images are logged at half size and JPEG-compressed: a 30 s run stays a few tens of MB.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+STATE_CODES = {"waiting for start": 0, "initialising": 1, "triangulating": 2, "not detected": -1,
+               "several objects": -2, "out of workspace": -3}
+
+
+class Recorder:
+    """Streams a run into a Rerun file; `frame` per vision cycle, `sample` per metrics sample."""
+
+    def __init__(self, path: Path, scenario, scene, wobj_T, cams, image_scale: float = 0.5, every_nth_sample: int = 5):
+        import rerun as rr
+        import rerun.blueprint as rrb
+
+        self.rr = rr
+        self.rec = rr.RecordingStream("irb120-twin", recording_id=f"{scenario.name}-seed{scenario.seed}")
+        blueprint = rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="/", contents=["world/**", "station/**"], name="3D"),
+                rrb.Vertical(
+                    rrb.Spatial2DView(origin="station/cam_left/image", name="left image"),
+                    rrb.Spatial2DView(origin="station/cam_right/image", name="right image"),
+                    rrb.TimeSeriesView(origin="plots", name="errors and state"),
+                ),
+                column_shares=[3, 2],
+            ),
+            collapse_panels=True,
+        )
+        self.rec.save(str(path), default_blueprint=blueprint)
+        self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
+        self.scale = image_scale
+        self.every = every_nth_sample
+        self._n = 0
+        self._tcp_path: list[np.ndarray] = []
+        self._static(scenario)
+
+    def _static(self, scenario) -> None:
+        rr, rec = self.rr, self.rec
+        T = self.wobj_T
+        rec.log("world/wobj_camera", rr.Transform3D(translation=np.array(T.translation), mat3x3=np.array(T.rotation)),
+                static=True)
+        rec.log("world/wobj_camera/axes", rr.Arrows3D(vectors=np.eye(3) * 0.15, colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]]),
+                static=True)
+        cfg = self.scene.cfg
+        for name, Tc in (("cam_left", cfg.T_world_camL), ("cam_right", cfg.T_world_camR)):
+            cam = self.cams.cameras[name].bouguet
+            rec.log(f"station/{name}", rr.Transform3D(translation=np.array(Tc.translation), mat3x3=np.array(Tc.rotation)),
+                    static=True)
+            w, h = cam.image_size
+            rec.log(f"station/{name}/image", rr.Pinhole(focal_length=[cam.fc[0] * self.scale, cam.fc[1] * self.scale],
+                                                        principal_point=[cam.cc[0] * self.scale, cam.cc[1] * self.scale],
+                                                        resolution=[int(w * self.scale), int(h * self.scale)],
+                                                        image_plane_distance=0.3),
+                    static=True)
+        rec.log("world/floor", rr.Boxes3D(centers=[[0, 0, -0.001]], half_sizes=[[3.0, 3.0, 0.001]], colors=[[90, 90, 90]]),
+                static=True)
+
+    def frame(self, t: float, left, right, decision, cycle) -> None:
+        import cv2
+
+        rr, rec = self.rr, self.rec
+        rec.set_time("sim", duration=t)
+        for name, img, c in (("cam_left", left, decision.detection.xL), ("cam_right", right, decision.detection.xR)):
+            small = cv2.resize(img, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
+            rec.log(f"station/{name}/image", rr.Image(small).compress(jpeg_quality=80))
+            if c is not None:
+                rec.log(f"station/{name}/image/centroid", rr.Points2D([[c[0] * self.scale, c[1] * self.scale]], radii=4,
+                                                                      colors=[[255, 60, 60]]))
+            else:
+                rec.log(f"station/{name}/image/centroid", rr.Clear(recursive=False))
+        rec.log("plots/state", rr.Scalars([STATE_CODES.get(cycle["state"], -9)]))
+        rec.log("log/vision", rr.TextLog(f"{cycle['state']}; sent {cycle['sent']}"))
+        if cycle["raw_mm"] is not None:
+            p = np.asarray(cycle["raw_mm"]) / 1000.0
+            rec.log("world/triangulated", rr.Points3D([self.wobj_T.act(p)], radii=0.008, colors=[[255, 200, 0]]))
+            rec.log("station/triangulated", rr.Points3D([self.scene.cfg.camL_to_world(p)], radii=0.008, colors=[[255, 200, 0]]))
+
+    def sample(self, t: float, world, log_) -> None:
+        self._n += 1
+        if self._n % self.every:
+            return
+        rr, rec = self.rr, self.rec
+        rec.set_time("sim", duration=t)
+        d, m = world.data, world.model
+        pts = [d.xpos[m.body(n).id] for n in ("base_link", "link_1", "link_2", "link_3", "link_4", "link_5", "link_6")]
+        pts.append(d.site_xpos[world.tool0])
+        rec.log("world/robot", rr.LineStrips3D([np.array(pts)], radii=0.02, colors=[[235, 235, 230]]))
+        tcp = d.site_xpos[world.tool0].copy()
+        self._tcp_path.append(tcp)
+        rec.log("world/tcp_path", rr.LineStrips3D([np.array(self._tcp_path)], radii=0.002, colors=[[60, 160, 255]]))
+        target = np.asarray(log_.target_mm[-1]) / 1000.0
+        rec.log("world/target_equivalent", rr.Points3D([self.wobj_T.act(target)], radii=0.06, colors=[[255, 255, 255]]))
+        rec.log("station/target", rr.Points3D([self.scene.cfg.camL_to_world(target)], radii=0.06, colors=[[255, 255, 255]]))
+        e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
+        for axis, v in zip("xyz", e):
+            rec.log(f"plots/error/{axis}_mm", rr.Scalars([float(v)]))
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()
+
+
+def plots(out: Path, log_, metrics: dict) -> list[Path]:
+    """``tracking_error.png`` and ``paths.png`` (target and TCP, XY and XZ, in Wobj_camera = left camera)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.array(log_.t)
+    tcp = np.array(log_.tcp_wobj_mm)
+    target = np.array(log_.target_mm)
+    start = metrics.get("movement_start_s")
+    files = []
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
+    if start is not None and len(t):
+        i0 = int(np.searchsorted(t, start))
+        err = (tcp[i0:] - tcp[i0]) - (target[i0:] - target[i0])
+        for k, axis in enumerate("XYZ"):
+            ax.plot(t[i0:], err[:, k], label=f"{axis}", lw=1)
+        ax.plot(t[i0:], np.linalg.norm(err, axis=1), "k", label="|e|", lw=1.5)
+        ax.axvline(start, color="grey", ls=":", lw=1)
+    ax.set_xlabel("simulated time (s)")
+    ax.set_ylabel("tracking error of displacements (mm)")
+    tr = metrics.get("tracking_mm") or {}
+    ax.set_title(f"{metrics['scenario']} (seed {metrics['seed']}): RMS {tr.get('rms') or float('nan'):.1f} mm, "
+                 f"lag {tr.get('lag_s') or 0:.2f} s")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", ncol=4)
+    fig.tight_layout()
+    files.append(out / "tracking_error.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), dpi=110)
+    offset = np.asarray(metrics.get("start_offset_mm") or [0, 0, 0])
+    if start is not None and len(t):  # from the start of the movement on
+        i0 = int(np.searchsorted(t, start))
+        tcp, target = tcp[i0:], target[i0:]
+    for ax, (i, j, name) in zip(axes, ((0, 1, "XY"), (0, 2, "XZ"))):
+        ax.plot(target[:, i] + offset[i], target[:, j] + offset[j], color="0.5", lw=1.5, label="target + start offset")
+        ax.plot(tcp[:, i], tcp[:, j], color="tab:blue", lw=1, label="TCP")
+        ax.set_xlabel(f"{name[0]} (mm)")
+        ax.set_ylabel(f"{name[1]} (mm)")
+        ax.set_title(f"{name} in Wobj_camera (= left camera)")
+        ax.set_aspect("equal", adjustable="datalim")
+        if name == "XZ":
+            ax.invert_yaxis()  # z is depth, down from the arc
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best")
+    fig.tight_layout()
+    files.append(out / "paths.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+    return files
