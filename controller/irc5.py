@@ -176,6 +176,10 @@ class IRC5:
         self.fault: RapidError | None = None
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
         self.received: list[str] = []  # the buffer's text of every frame read, in order
+        # what CRobT's "where the robot is now" dropped of the previous move: the previous target minus the
+        # position CRobT read, summed (mm, work object); the relative-vector design loses this
+        self.crobt_shortfall_mm = np.zeros(3)
+        self._last_target: RobTarget | None = None
 
     # ------------------------------------------------------------------ state
     def q_ref(self, t: float) -> np.ndarray:
@@ -396,8 +400,12 @@ def thesis_main(c: IRC5, home: RobTarget | None = None, spd: SpeedData | None = 
             continue
         c.at("pCurrent := CRobT(\\Tool:=tool0 \\WObj:=Wobj_camera)")
         p_current = c.crobt()
+        if c._last_target is not None:
+            c.crobt_shortfall_mm += np.array(c._last_target.trans) - np.array(p_current.trans)
         c.at(f"MoveJ Offs(pCurrent, {X:g}, {Y:g}, {Z:g}), v100, z5, tool0 \\WObj:=Wobj_camera")
-        yield from c.move_j(offs(p_current, X, Y, Z), spd, zn)
+        target = offs(p_current, X, Y, Z)
+        c._last_target = target
+        yield from c.move_j(target, spd, zn)
 
 
 # ---------------------------------------------------------------------- drivers

@@ -38,7 +38,9 @@ DEFAULT_KC = {
     "cam_left": (-0.12, 0.08, 6e-4, -4e-4, 0.0),
     "cam_right": (-0.135, 0.09, -3e-4, 5e-4, 0.0),
 }
-DEFAULT_CC_OFFSET = {"cam_left": (4.0, -3.0), "cam_right": (-5.0, 2.0)}  # px, principal point off centre
+#: Principal points off centre (px). The rows differ by 2.5 px between the cameras: within the thesis's
+#: +-4-row band, which assumes a nearly rectified rig (standard configuration, section 2.7.2.1).
+DEFAULT_CC_OFFSET = {"cam_left": (4.0, -1.5), "cam_right": (-5.0, 1.0)}
 MAP_TOLERANCE = 1e-13  # normalised units, the inverse map's convergence criterion
 MAP_MAX_ITERATIONS = 200
 

@@ -102,7 +102,8 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
                          "peak_accel_rad_s2": [float(v) for v in (np.max(np.abs(qdd), axis=0) if len(qdd) else np.zeros(6))],
                          "range_rad": [float(v) for v in np.ptp(q, axis=0)]}
     out["motion"] = {"moves": irc5.counters["moves"], "corner_paths": irc5.planner.corner_paths,
-                     "stop_points": irc5.planner.stop_points}
+                     "stop_points": irc5.planner.stop_points,
+                     "crobt_shortfall_mm": [float(v) for v in irc5.crobt_shortfall_mm]}
     out["events"] = {str(k): v for k, v in sorted(Counter(e.code for e in irc5.events.events).items())}
     out["controller_fault"] = None if irc5.fault is None else {"name": irc5.fault.name, "message": str(irc5.fault),
                                                                  "program_pointer": irc5.program_pointer}

@@ -9,8 +9,8 @@ the arc). A speed scale stretches time; an optional hand tremor (8-12 Hz, 1-2 mm
 - ``figure-eight``: a horizontal figure eight around the initial point, with a gentle depth wave.
 - ``steps``: 100 mm squares (holds at the corners, quick moves between them).
 - ``random-walk``: a smooth seeded random path (sum of random sinusoids) inside the box.
-- a CSV file of ``t_s, x_mm, y_mm, z_mm`` (header optional), interpolated with a C2 cubic spline and held
-  at its ends.
+- a CSV file of ``t_s, x_mm, y_mm, z_mm`` (header optional), interpolated smoothly with a monotone cubic
+  (PCHIP: C1, no overshoot between the rows, so a hold in the file is a hold) and held at its ends.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PchipInterpolator
 
 from twin.errors import ConfigError, unknown_name
 
@@ -86,7 +86,7 @@ class RandomWalk:
 
 
 def csv_path(path: Path | str) -> Callable[[float], np.ndarray]:
-    """A path from a CSV of ``t_s, x_mm, y_mm, z_mm``: a C2 cubic spline through the rows."""
+    """A path from a CSV of ``t_s, x_mm, y_mm, z_mm``: a monotone cubic (PCHIP) through the rows."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"operator CSV {p} not found")
@@ -108,7 +108,7 @@ def csv_path(path: Path | str) -> Callable[[float], np.ndarray]:
         raise ConfigError(f"{p}: needs at least 2 rows of t_s, x_mm, y_mm, z_mm")
     if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
         raise ConfigError(f"{p}: times must be finite and strictly increasing")
-    spline = CubicSpline(data[:, 0], data[:, 1:], bc_type="clamped")
+    spline = PchipInterpolator(data[:, 0], data[:, 1:])
     t0, t1 = data[0, 0], data[-1, 0]
     return lambda t: spline(min(max(t, t0), t1))
 

@@ -45,11 +45,12 @@ class PipelineSettings:
 
 
 #: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
-#: 0-based grey-level centroids, whole-blob matching in the band and the optimal triangulation.
+#: 0-based grey-level centroids, the right blob matched along the calibrated rig's true epipolar line
+#: (within 4 px) instead of the rows band, and the optimal triangulation.
 PRESETS: dict[str, PipelineSettings] = {
     "thesis": PipelineSettings(),
     "subpixel": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="blob", centroid="weighted"),
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal",
         iterations=50,
     ),

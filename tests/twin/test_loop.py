@@ -1,0 +1,150 @@
+"""The closed loop: the robot follows, the protocol counts, the thesis's failure modes, repeatability."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin.cameras import CaptureSettings
+from twin.errors import ConfigError
+from twin.loop import run, simulate
+from twin.metrics import compute
+from twin.operator import OperatorSettings
+from twin.scenario import REGISTRY, CameraSettings, VisionSettings, load_toml, scenario
+from twin.scene import C270Optics
+from vision.filters import ThesisFilter
+
+DATA = Path(__file__).parent / "data"
+
+
+def small(sc, width=640, seconds=None):
+    sc = sc.with_(scene=replace(sc.scene, optics=C270Optics().at_width(width)))
+    return sc.with_(duration_s=seconds) if seconds else sc
+
+
+def test_robot_follows_a_csv_step_within_the_derived_bound(tmp_path):
+    """A CSV path: hold at the initial point, a 72 mm step, hold. The bound, per axis X and Y:
+
+    expected robot displacement = what the thesis's filter sends for the noise-free target at the same
+    capture times, minus what CRobT dropped of unfinished moves (both measured in the run); the noise
+    of the triangulation enters the summed vectors as the difference of two noisy terms, so the
+    displacement lies within 3 * sqrt(2) * sigma_tri (+1 mm for the servos) of that.
+    """
+    sc = small(scenario("thesis-demo").with_(operator=OperatorSettings(str(DATA / "step.csv"))), seconds=10.0)
+    log, irc5, _ = simulate(sc, tmp_path)
+    m = compute(log, irc5, sc, pending_frame=(tmp_path / "handshake" / "semaphoreA.txt").exists())
+    replay = ThesisFilter()
+    expected = np.zeros(3)
+    for c in log.cycles:
+        r = replay.step(np.array(c["true_mm"]))
+        if r.send is not None:
+            expected += r.send
+    expected -= irc5.crobt_shortfall_mm
+    tcp = np.array(log.tcp_wobj_mm)
+    moved = tcp[-1] - tcp[0]
+    sigma = np.array(m["triangulation_error_mm"]["rms"])
+    for axis in (0, 1):
+        assert abs(moved[axis] - expected[axis]) <= 3 * np.sqrt(2) * sigma[axis] + 1.0, (axis, moved, expected, sigma)
+        assert np.sign(moved[axis]) == np.sign((60.0, -40.0)[axis]), "the robot moves the target's way"
+    assert m["frames"]["lost"] == 0 and m["frames"]["read_twice"] == 0 and m["frames"]["out_of_order"] == 0
+    assert m["frames"]["sent"] == m["frames"]["received"] + m["frames"]["in_flight"] > 30
+    assert m["controller_fault"] is None
+
+
+def test_same_seed_same_metrics_and_another_seed_differs(tmp_path):
+    sc = small(scenario("tremor"), width=320, seconds=4.0)  # the seed draws the hand's tremor and the sensor noise
+    sc = sc.with_(cameras=CameraSettings(capture=CaptureSettings(noise_sigma=3.0)))
+    a = run(sc, tmp_path / "a", record=False, make_plots=False)
+    b = run(sc, tmp_path / "b", record=False, make_plots=False)
+    assert (tmp_path / "a" / "metrics.json").read_bytes() == (tmp_path / "b" / "metrics.json").read_bytes()
+    c = run(sc.with_(seed=1), tmp_path / "c", record=False, make_plots=False)
+    assert c["path_length_mm"] != a["path_length_mm"]
+    del b
+
+
+def test_a_second_white_object_stops_the_robot(tmp_path):
+    sc = small(scenario("distractor"), seconds=4.0)
+    m = run(sc, tmp_path, record=False, make_plots=False)
+    assert set(m["vision"]["states"]) == {"several objects"}
+    assert m["path_length_mm"]["robot"] < 0.1
+    assert m["frames"]["sent"] > 10, "zero vectors are still sent, as the thesis does"
+
+
+def test_a_target_outside_the_workspace_gets_zero_vectors(tmp_path):
+    sc = small(scenario("thesis-demo").with_(operator=OperatorSettings(str(DATA / "out_of_workspace.csv"))),
+               seconds=12.0)
+    log, irc5, _ = simulate(sc, tmp_path)
+    out = [c for c in log.cycles if c["state"] == "out of workspace"]
+    assert len(out) >= 3
+    assert all(c["sent"] == [0.0, 0.0, 0.0] for c in out)
+
+
+def test_a_fast_operator_works_the_step_limiter(tmp_path):
+    slow = run(small(scenario("figure-eight"), seconds=8.0), tmp_path / "slow", record=False, make_plots=False)
+    fast = run(small(scenario("fast-operator"), seconds=8.0), tmp_path / "fast", record=False, make_plots=False)
+    assert fast["vision"]["step_limited"] > slow["vision"]["step_limited"]
+    assert fast["vision"]["step_limited"] >= 3
+
+
+def test_drift_of_the_relative_design_is_measured(tmp_path):
+    sc = small(scenario("steps"), seconds=11.0)  # one full square: the target is back where it started
+    m = run(sc, tmp_path, record=False, make_plots=False)
+    target_back = np.linalg.norm(np.array(json.loads((tmp_path / "metrics.json").read_text())["final_drift_mm"]))
+    assert m["final_drift_norm_mm"] == pytest.approx(target_back)
+    assert m["final_drift_norm_mm"] > 1.0, "the robot does not come back: drift"
+    assert len(m["motion"]["crobt_shortfall_mm"]) == 3
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_registered_scenario_is_repeatable_and_clean(tmp_path, name):
+    sc = small(REGISTRY[name], width=320, seconds=1.5)
+    a = run(sc, tmp_path / "a", record=False, make_plots=False)  # simulate() raises on MuJoCo warnings
+    b = run(sc, tmp_path / "b", record=False, make_plots=False)
+    assert (tmp_path / "a" / "metrics.json").read_text() == (tmp_path / "b" / "metrics.json").read_text()
+    assert a["vision"]["cycles"] >= 4
+    del b
+
+
+def test_scenario_toml(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('name = "mine"\nseed = 3\nduration_s = 2.0\n[scene]\nbaseline_mm = 120\nwidth_px = 320\n'
+                 '[operator]\nname = "steps"\n[vision]\npreset = "subpixel"\n[timing]\nprocessing_s = 0.02\n')
+    sc = load_toml(f)
+    assert sc.name == "mine" and sc.scene.baseline_mm == 120 and sc.scene.optics.width_px == 320
+    assert sc.operator.name == "steps" and sc.vision == VisionSettings("subpixel") and sc.timing.processing_s == 0.02
+    f.write_text("[scene]\nbaseline = 120\n")
+    with pytest.raises(ConfigError, match="unknown key\\(s\\) 'baseline' \\(did you mean 'baseline_mm'\\?\\)"):
+        load_toml(f)
+    with pytest.raises(ConfigError, match="did you mean 'figure-eight'"):
+        scenario("figure-8")
+
+
+def test_twin_run_writes_its_files(tmp_path):
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "3", "--width", "320", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    for name in ("metrics.json", "timing.json", "events.log", "samples.csv", "run.rrd", "plots/tracking_error.png",
+                 "plots/paths.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert "tracking error" in r.stdout and "frames" in r.stdout and "real-time factor" in r.stdout
+
+
+def test_producer_and_consumer_in_two_processes_on_the_wall_clock(tmp_path):
+    d = tmp_path / "hs"
+    d.mkdir()
+    consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--seconds", "9"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    producer = subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--dir", str(d), "--seconds", "6",
+                               "--width", "320"], capture_output=True, text=True, timeout=120)
+    out, err = consumer.communicate(timeout=60)
+    assert producer.returncode == 0, producer.stderr
+    sent = int(producer.stdout.strip().splitlines()[-1].split()[0])
+    assert sent >= 5
+    assert f"{sent} frame(s)" in out or f"{sent - 1} frame(s)" in out, out
