@@ -134,6 +134,13 @@ def test_twin_run_writes_its_files(tmp_path):
                  "plots/paths.png"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert "tracking error" in r.stdout and "frames" in r.stdout and "real-time factor" in r.stdout
+    rerun = Path(sys.executable).parent / "rerun"
+    if rerun.exists():  # the viewer's own reader accepts the recording and finds the entities
+        v = subprocess.run([str(rerun), "rrd", "verify", str(out / "run.rrd")], capture_output=True, text=True)
+        assert v.returncode == 0, v.stderr
+        p = subprocess.run([str(rerun), "rrd", "print", str(out / "run.rrd")], capture_output=True, text=True)
+        for entity in ("world/robot", "world/tcp_path", "station/cam_left/image", "plots/error/x_mm", "world/wobj_camera"):
+            assert entity in p.stdout, entity
 
 
 def test_producer_and_consumer_in_two_processes_on_the_wall_clock(tmp_path):
