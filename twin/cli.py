@@ -256,6 +256,33 @@ def cmd_producer(args) -> int:
     return run_producer(args)
 
 
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def cmd_geometry(args) -> int:
+    from twin.geometry import Constraints, Geometry, StudySettings, evaluate, grid, heatmaps, run_study, verdict, write_csv
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    readings = ("diagonal", "horizontal") if args.fov_reading == "both" else (args.fov_reading,)
+    geoms = grid(args.baselines, args.heights, args.toe_ins, readings)
+    s = StudySettings(sigma_px=args.sigma_px, speed_m_s=args.speed, coverage_samples=args.samples, seed=args.seed)
+    rows = run_study(geoms, s, progress=True)
+    write_csv(out / "geometry.csv", rows)
+    files = heatmaps(out, rows, toe_in=args.toe_ins[0], reading=readings[0])
+    thesis = evaluate(Geometry(), s)
+    text = verdict(rows, Constraints(args.min_coverage, args.max_depth_sigma), thesis)
+    (out / "verdict.txt").write_text(text + "\n")
+    print(text)
+    print(f"\nwritten to {out}/: geometry.csv ({len(rows)} geometries), verdict.txt, "
+          + ", ".join(f.name for f in files))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twin",
@@ -293,6 +320,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
     p.add_argument("--width", type=int, default=None, help="image width in px (default 1280)")
     p.set_defaults(func=cmd_producer)
+
+    p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
+                       "area and capture skew over a grid of baselines, arc heights and toe-in angles")
+    p.add_argument("--out", default="out/geometry", help="output folder (default out/geometry)")
+    p.add_argument("--baselines", type=_floats, default=[30, 50, 70, 100, 150, 200, 300, 400],
+                   help="baselines in mm, comma-separated (default 30,...,400)")
+    p.add_argument("--heights", type=_floats, default=[1200, 1500, 2000, 2500, 3000],
+                   help="arc heights in mm (default 1200,1500,2000,2500,3000)")
+    p.add_argument("--toe-ins", type=_floats, default=[0, 2.5, 5, 10], help="toe-in angles in deg (default 0,2.5,5,10)")
+    p.add_argument("--fov-reading", choices=("diagonal", "horizontal", "both"), default="both",
+                   help="reading of the C270's 60 deg (default both)")
+    p.add_argument("--sigma-px", type=float, default=0.5, help="centroid noise in px (default 0.5)")
+    p.add_argument("--speed", type=float, default=0.1, help="target speed in m/s for the skew error (default 0.1)")
+    p.add_argument("--samples", type=int, default=3000, help="points per workspace for coverage (default 3000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
+    p.add_argument("--min-coverage", type=float, default=0.95, help="constraint: reach coverage (default 0.95)")
+    p.add_argument("--max-depth-sigma", type=float, default=10.0, help="constraint: depth sigma at the floor, mm (default 10)")
+    p.set_defaults(func=cmd_geometry)
 
     p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
                        "images of the 1 x 1 m board, or on your own image pairs")
