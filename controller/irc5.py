@@ -156,13 +156,15 @@ class IRC5:
     def __init__(self, directory: Path | str, kin: Kinematics | None = None, q0: np.ndarray | None = None,
                  names: LinkNames | None = None, strict: bool = False, wobj: WobjData | None = None,
                  world_zone: WorldZone | None = None, profile: MotionProfile | None = None,
-                 event_file: Path | str | None = None):
+                 event_file: Path | str | None = None, feedback: str | None = None):
         self.dir = Path(directory)
         if not self.dir.is_dir():
             raise ControllerError(f"controller directory {self.dir} does not exist")
         self.kin = kin or Kinematics()
         self.names = names or LinkNames()
         self.strict = strict
+        # the absolute-target mode's feedback file (off by default: the thesis's protocol is unchanged)
+        self.feedback = feedback
         self.wobj = wobj or thesis_wobj_camera()
         self.world_zone = world_zone or WorldZone()
         self.events = EventLog(path=Path(event_file) if event_file else None)
@@ -190,6 +192,12 @@ class IRC5:
         from controller.link import Consumer
 
         Consumer(self.dir, self.names).start()
+
+    def write_feedback(self, p: RobTarget) -> None:
+        """``X:Y:Z:N`` (mm in the work object, N = frames read so far) beside the buffer, replaced atomically."""
+        tmp = self._path(f".{self.feedback}.tmp")
+        tmp.write_text(f"{p.trans[0]!r}:{p.trans[1]!r}:{p.trans[2]!r}:{self.counters['frames']}\n")
+        os.replace(tmp, self._path(self.feedback))
 
     def set_motors(self, on: bool) -> None:
         self.motors_on = on
@@ -402,6 +410,8 @@ def thesis_main(c: IRC5, home: RobTarget | None = None, spd: SpeedData | None = 
         p_current = c.crobt()
         if c._last_target is not None:
             c.crobt_shortfall_mm += np.array(c._last_target.trans) - np.array(p_current.trans)
+        if c.feedback:
+            c.write_feedback(p_current)
         c.at(f"MoveJ Offs(pCurrent, {X:g}, {Y:g}, {Z:g}), v100, z5, tool0 \\WObj:=Wobj_camera")
         target = offs(p_current, X, Y, Z)
         c._last_target = target

@@ -135,6 +135,22 @@ def format_frame(v, precision: int | None = None) -> str:
     return ":".join(f"{x:.{precision}g}" for x in vals) + "\n"
 
 
+def read_feedback(path: Path) -> tuple[tuple[float, float, float], int] | None:
+    """The robot's reported position ``X:Y:Z:N`` (mm, frame count N) from the feedback file, or None."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    with os.fdopen(fd, "rb") as fh:
+        raw = fh.read(MAX_FRAME_BYTES + 1)
+    try:
+        *xyz, n = raw.decode("ascii").strip().split(":")
+        return parse_frame(":".join(xyz)), int(n)
+    except (UnicodeDecodeError, ValueError, FrameError):
+        log.warning("feedback file %s is malformed: %r", path, raw[:40])
+        return None
+
+
 class _End:
     def __init__(self, directory: Path | str, names: LinkNames | None, clock: Clock | None, poll_s: float, timeout_s):
         self.dir = Path(directory)

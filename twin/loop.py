@@ -28,7 +28,7 @@ import simpy
 
 from controller.irc5 import IRC5, run_simpy
 from controller.kinematics import Kinematics
-from controller.link import LinkNames, Producer, format_frame
+from controller.link import LinkNames, Producer, format_frame, read_feedback
 from twin.cameras import C270Rig, LensModel
 from twin.errors import TwinError
 from twin.operator import Operator
@@ -137,8 +137,10 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     from controller.motion import MotionProfile
 
     profile = MotionProfile(dt_lookahead_s=scenario.controller.dt_lookahead_s, override=scenario.controller.override)
+    vision_settings = _vision_settings(scenario)
+    feedback = scenario.controller.feedback or ("Feedback.txt" if vision_settings.absolute else None)
     irc5 = IRC5(handshake, kin=kin, q0=q_home, names=names, strict=scenario.controller.strict, profile=profile,
-                event_file=run_dir / "events.log")
+                event_file=run_dir / "events.log", feedback=feedback)
     (run_dir / "events.log").write_text("")
     operator = Operator(scenario.operator, scenario.seed)
     world = World(scene, irc5, operator)
@@ -147,7 +149,20 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     rng = np.random.default_rng(scenario.seed)
     lenses = {n: LensModel.webcam(n) if scenario.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
     cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng)
-    vs = VisualServoing(_rig_for_vision(scenario, cams), _vision_settings(scenario))
+    vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
+    home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
+    sent_vectors: list[np.ndarray] = []
+
+    def robot_expected() -> np.ndarray | None:
+        """Absolute mode: the last reported position plus the vectors sent since that frame."""
+        if not vision_settings.absolute:
+            return None
+        fb = read_feedback(handshake / feedback)
+        if fb is None:
+            return home_mm + (np.sum(sent_vectors, axis=0) if sent_vectors else 0.0)
+        p, n = fb
+        later = sent_vectors[n - 1:]
+        return np.array(p) + (np.sum(later, axis=0) if later else 0.0)
     producer = Producer(handshake, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None)
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
@@ -176,7 +191,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             wall["render"] += w4 - w3
             yield env.timeout(acq)
             w5 = time.perf_counter()
-            decision = vs.step(left, right)
+            decision = vs.step(left, right, robot_expected(), t0)
             w6 = time.perf_counter()
             wall["vision"] += w6 - w5
             yield env.timeout(scenario.timing.processing_s)
@@ -200,6 +215,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
                     w7 = time.perf_counter()
                 wall["protocol"] += time.perf_counter() - w7
                 log_.sent_texts.append(text)
+                sent_vectors.append(np.array(decision.send, dtype=float))
                 cycle["t_sent"] = env.now
             log_.cycles.append(cycle)
             k += 1

@@ -76,6 +76,10 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
         out["start_offset_mm"] = [float(v) for v in (tcp[i0] - target[i0])]
         out["absolute_distance_mm"] = _stats(np.linalg.norm(tcp[i0:] - target[i0:], axis=1))
         out["path_length_mm"] = {"robot": _path_length(tcp[i0:]), "target": _path_length(target[i0:])}
+        if len(tt) > 2:
+            dt = float(np.median(np.diff(tt)))
+            acc = np.diff(tcp[i0:], n=2, axis=0) / (dt * dt)
+            out["tcp_jitter_mm_s2"] = float(np.sqrt(np.mean(np.sum(acc * acc, axis=1))))
     else:
         out["tracking_mm"] = None
         out["final_drift_mm"] = None

@@ -20,7 +20,7 @@ from pathlib import Path
 from twin.errors import ConfigError, unknown_name
 from vision.detect import DetectionSettings
 from vision.errors import VisionError
-from vision.filters import FilterSettings
+from vision.filters import FilterSettings, SmootherSettings
 from vision.pipeline import PRESETS, PipelineSettings
 
 
@@ -41,7 +41,8 @@ def load_preset(path: Path | str) -> PipelineSettings:
         data = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
-    allowed = {"base", "triangulation", "iterations", "detection", "filters"}
+    allowed = {"base", "triangulation", "iterations", "detection", "filters", "smoother", "absolute",
+               "skew_compensation_s"}
     extra = sorted(set(data) - allowed)
     if extra:
         raise ConfigError(f"{p}: unknown key(s) {', '.join(extra)}; valid are {', '.join(sorted(allowed))}")
@@ -55,6 +56,10 @@ def load_preset(path: Path | str) -> PipelineSettings:
             filters=_table(FilterSettings, base.filters, data.get("filters", {}), f"{p} [filters]"),
             triangulation=data.get("triangulation", base.triangulation),
             iterations=int(data.get("iterations", base.iterations)),
+            smoother=(None if "smoother" not in data and base.smoother is None else _table(
+                SmootherSettings, base.smoother or SmootherSettings(), data.get("smoother", {}), f"{p} [smoother]")),
+            absolute=bool(data.get("absolute", base.absolute)),
+            skew_compensation_s=float(data.get("skew_compensation_s", base.skew_compensation_s)),
         )
     except VisionError as exc:
         raise ConfigError(f"{p}: {exc}") from exc
@@ -72,9 +77,13 @@ def _toml_value(v) -> str:
 
 def save_preset(path: Path | str, settings: PipelineSettings, comment: str = "") -> None:
     lines = [f"# {line}" for line in comment.splitlines()] if comment else []
-    lines += [f"triangulation = {_toml_value(settings.triangulation)}", f"iterations = {settings.iterations}", "",
-              "[detection]"]
+    lines += [f"triangulation = {_toml_value(settings.triangulation)}", f"iterations = {settings.iterations}",
+              f"absolute = {_toml_value(settings.absolute)}", f"skew_compensation_s = {settings.skew_compensation_s!r}",
+              "", "[detection]"]
     lines += [f"{f.name} = {_toml_value(getattr(settings.detection, f.name))}" for f in dataclasses.fields(DetectionSettings)]
     lines += ["", "[filters]"]
     lines += [f"{f.name} = {_toml_value(getattr(settings.filters, f.name))}" for f in dataclasses.fields(FilterSettings)]
+    if settings.smoother is not None:
+        lines += ["", "[smoother]"]
+        lines += [f"{f.name} = {_toml_value(getattr(settings.smoother, f.name))}" for f in dataclasses.fields(SmootherSettings)]
     Path(path).write_text("\n".join(lines) + "\n")

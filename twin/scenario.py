@@ -49,6 +49,7 @@ class ControllerSettings:
     buffer: str = "Coordinates.txt"
     dt_lookahead_s: float = 0.1
     override: float = 1.0
+    feedback: str | None = None  # absolute-target mode: the robot's position file beside the buffer (off)
 
 
 @dataclass(frozen=True)

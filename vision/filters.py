@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -173,3 +174,153 @@ class ThesisFilter:
         self.v_old = v_new  # the thesis: the next reference is this measurement, not the robot
         self.started += 1
         return FilterResult(state, send, v_filtered, v_corrected, scaled)
+
+
+# ---------------------------------------------------------------------- beyond the thesis: the smoother slot
+@dataclass(frozen=True)
+class SmootherSettings:
+    """Alternatives to the moving-average band, in the same slot of the chain.
+
+    ``kind``: ``kalman`` (constant-velocity Kalman filter per axis: white-acceleration process noise
+    ``q_mm_s2`` [mm/s^2 spectral density], measurement noise per axis ``r_mm``), or ``one-euro`` (Casiez et al.
+    2012: cutoff ``min_cutoff_hz`` at rest, rising with speed by ``beta``, derivative cutoff
+    ``d_cutoff_hz``). ``dt_s`` is the nominal frame period (the thesis's loop runs at about 5 Hz).
+    """
+
+    kind: str = "kalman"
+    q_mm_s2: float = 2000.0
+    r_mm: tuple[float, float, float] = (3.0, 3.0, 40.0)
+    min_cutoff_hz: float = 1.0
+    beta: float = 0.02
+    d_cutoff_hz: float = 1.0
+    dt_s: float = 0.2
+
+    def __post_init__(self):
+        if self.kind not in ("kalman", "one-euro"):
+            raise SettingsError(f"unknown smoother {self.kind!r}: valid are kalman, one-euro")
+        r = tuple(float(v) for v in self.r_mm)
+        if len(r) != 3 or min(r) <= 0:
+            raise SettingsError(f"r_mm must be 3 positive numbers, got {self.r_mm!r}")
+        object.__setattr__(self, "r_mm", r)
+        for name in ("q_mm_s2", "min_cutoff_hz", "d_cutoff_hz", "dt_s"):
+            if not getattr(self, name) > 0:
+                raise SettingsError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if self.beta < 0:
+            raise SettingsError(f"beta must be >= 0, got {self.beta!r}")
+
+
+class _Kalman:
+    """Constant-velocity Kalman filter, independent per axis (state: position, velocity)."""
+
+    def __init__(self, s: SmootherSettings, p0: np.ndarray):
+        self.s = s
+        self.x = np.zeros((3, 2))
+        self.x[:, 0] = p0
+        self.P = np.array([np.diag([r * r, 1e4]) for r in s.r_mm])
+
+    def update(self, z: np.ndarray) -> np.ndarray:
+        dt, q = self.s.dt_s, self.s.q_mm_s2
+        F = np.array([[1.0, dt], [0.0, 1.0]])
+        Q = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        for a in range(3):
+            x = F @ self.x[a]
+            P = F @ self.P[a] @ F.T + Q
+            S = P[0, 0] + self.s.r_mm[a] ** 2
+            K = P[:, 0] / S
+            x = x + K * (z[a] - x[0])
+            P = P - np.outer(K, P[0, :])
+            self.x[a], self.P[a] = x, P
+        return self.x[:, 0].copy()
+
+
+class _OneEuro:
+    """The One Euro filter (Casiez, Roussel, Vogel, CHI 2012), per axis, at a fixed frame period."""
+
+    def __init__(self, s: SmootherSettings, p0: np.ndarray):
+        self.s = s
+        self.x = np.array(p0, dtype=float)
+        self.dx = np.zeros(3)
+
+    @staticmethod
+    def _alpha(cutoff: np.ndarray | float, dt: float):
+        tau = 1.0 / (2.0 * math.pi * cutoff)
+        return 1.0 / (1.0 + tau / dt)
+
+    def update(self, z: np.ndarray) -> np.ndarray:
+        dt = self.s.dt_s
+        dz = (z - self.x) / dt
+        a_d = self._alpha(self.s.d_cutoff_hz, dt)
+        self.dx = a_d * dz + (1.0 - a_d) * self.dx
+        cutoff = self.s.min_cutoff_hz + self.s.beta * np.abs(self.dx)
+        a = self._alpha(cutoff, dt)
+        self.x = a * z + (1.0 - a) * self.x
+        return self.x.copy()
+
+
+@dataclass
+class SmoothedFilter:
+    """The thesis's chain with a modern smoother in the band's slot.
+
+    Start gate, outlier gate, step limiter, initialisation (the first S frames send zeros) and workspace
+    check are the thesis's. The smoother estimates the target's position; the vector sent is the change of
+    that estimate since the last frame sent — its reference is the filter's own estimate, not the previous
+    raw measurement, so noise does not accumulate. In the absolute-target mode (`absolute_step`) the vector
+    is instead the estimate minus the robot's reported position.
+    """
+
+    settings: FilterSettings = field(default_factory=FilterSettings)
+    smoother: SmootherSettings = field(default_factory=SmootherSettings)
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self.v_old = np.array(self.settings.initial_point_mm, dtype=float)
+        self.started = 0
+        self.estimate = self.v_old.copy()
+        self._impl = None
+        self.window = np.zeros((3, 0))
+
+    def _smooth(self, z: np.ndarray) -> np.ndarray:
+        if self._impl is None:
+            self._impl = (_Kalman if self.smoother.kind == "kalman" else _OneEuro)(self.smoother, z)
+            return z.copy()
+        return self._impl.update(z)
+
+    def step(self, v_new, robot_mm=None) -> FilterResult:
+        s = self.settings
+        v_new = np.asarray(v_new, dtype=float).reshape(3)
+        if self.started == 0:
+            if not start_gate(v_new, s.initial_point_mm, s.start_radius_mm):
+                return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
+            self.started = 1
+            self.estimate = v_new.copy()
+        v_new = outlier_gate(v_new, self.v_old, s)
+        scaled = bool(np.max(np.abs(v_new - self.v_old)) > s.max_step_mm)
+        limited = self.v_old + step_limit(v_new, self.v_old, s.max_step_mm)
+        est = self._smooth(limited)
+        initialising = self.started <= s.window
+        if robot_mm is not None:  # absolute-target mode: toward the estimate from where the robot is
+            vrel = step_limit(est, np.asarray(robot_mm, dtype=float), s.max_step_mm)
+            reference = np.asarray(robot_mm, dtype=float)
+        else:
+            vrel = est - self.estimate
+            reference = self.estimate
+        v_corrected = reference + vrel
+        if initialising:
+            ok = in_workspace(v_corrected, initialising=True, s=s)
+            state, send = (FilterState.INITIALISING if ok else FilterState.OUT_OF_WORKSPACE), np.zeros(3)
+            if robot_mm is None:
+                vrel = np.zeros(3)
+        elif in_workspace(v_corrected, initialising=False, s=s):
+            state, send = FilterState.TRIANGULATING, vrel
+        else:
+            state, send = FilterState.OUT_OF_WORKSPACE, np.zeros(3)
+            vrel = np.zeros(3)
+        if robot_mm is None:
+            self.estimate = self.estimate + (vrel if state is FilterState.TRIANGULATING else np.zeros(3))
+            if initialising:
+                self.estimate = est.copy()
+        self.v_old = limited
+        self.started += 1
+        return FilterResult(state, send, est, v_corrected, scaled)

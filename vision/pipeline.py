@@ -15,7 +15,7 @@ import numpy as np
 from vision.camera import THESIS_ITERATIONS, StereoRig
 from vision.detect import Detection, DetectionSettings, Detector, Outcome, epipolar_distance
 from vision.errors import SettingsError
-from vision.filters import FilterSettings, ThesisFilter
+from vision.filters import FilterSettings, SmoothedFilter, SmootherSettings, ThesisFilter
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
@@ -36,10 +36,19 @@ class PipelineSettings:
     filters: FilterSettings = field(default_factory=FilterSettings)
     triangulation: str = "midpoint"
     iterations: int = THESIS_ITERATIONS
+    smoother: SmootherSettings | None = None  # None: the thesis's moving-average band
+    absolute: bool = False  # send toward the estimate from the robot's reported position (needs feedback)
+    # skew compensation: the right image is taken this long after the left one (thesis: 0.071 s); the left
+    # centroid is extrapolated to the right image's instant from its motion between frames (0: off)
+    skew_compensation_s: float = 0.0
 
     def __post_init__(self):
+        if self.absolute and self.smoother is None:
+            raise SettingsError("the absolute-target mode needs a smoother (kalman or one-euro) in the filter slot")
         if self.triangulation not in METHODS:
             raise SettingsError(f"unknown triangulation {self.triangulation!r}: valid are {', '.join(METHODS)}")
+        if not 0.0 <= self.skew_compensation_s <= 1.0:
+            raise SettingsError(f"skew_compensation_s must be in [0, 1] s, got {self.skew_compensation_s!r}")
         if not isinstance(self.iterations, int) or self.iterations < 1:
             raise SettingsError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
 
@@ -53,6 +62,19 @@ PRESETS: dict[str, PipelineSettings] = {
         detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal",
         iterations=50,
+    ),
+    "kalman": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071,
+    ),
+    "one-euro": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("one-euro"), skew_compensation_s=0.071,
+    ),
+    "kalman-absolute": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
+        skew_compensation_s=0.071,
     ),
 }
 
@@ -86,14 +108,20 @@ class VisualServoing:
         self.rig = rig
         self.settings = settings
         self.detector = Detector(settings.detection)
-        self.filter = ThesisFilter(settings.filters)
+        self.filter = (ThesisFilter(settings.filters) if settings.smoother is None
+                       else SmoothedFilter(settings.filters, settings.smoother))
         self._F = None
+        self._last_left: tuple[float, np.ndarray] | None = None
 
     def reset(self) -> None:
+        self._last_left = None
         self.detector.reset()
         self.filter.reset()
 
-    def step(self, left: np.ndarray, right: np.ndarray) -> Decision:
+    def step(self, left: np.ndarray, right: np.ndarray, robot_mm: np.ndarray | None = None,
+             t: float | None = None) -> Decision:
+        """One pair. ``robot_mm``: where the robot is expected to be (absolute-target mode only); ``t``: the
+        left image's time (s), used by the skew compensation."""
         det = self.detector.detect(left, right)
         if det.outcome is Outcome.DETECTED and self.settings.detection.right_mode == "epipolar":
             det = self._epipolar_match(det)
@@ -104,10 +132,17 @@ class VisualServoing:
         # centroids go to the model in the preset's convention (the thesis feeds MATLAB's 1-based ones)
         xL = np.array(det.xL, dtype=float).reshape(2, 1)
         xR = np.array(det.xR, dtype=float).reshape(2, 1)
+        if self.settings.skew_compensation_s > 0 and t is not None:
+            if self._last_left is not None and 0 < t - self._last_left[0] < 1.0:
+                velocity = (xL - self._last_left[1]) / (t - self._last_left[0])
+                self._last_left = (t, xL.copy())
+                xL = xL + velocity * self.settings.skew_compensation_s
+            else:
+                self._last_left = (t, xL.copy())
         raw = triangulate(self.rig, xL, xR, self.settings.triangulation, self.settings.iterations)[:, 0]
         if not np.all(np.isfinite(raw)):
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
-        res = self.filter.step(raw)
+        res = self.filter.step(raw, robot_mm) if self.settings.absolute else self.filter.step(raw)
         state = State(res.state.value)
         return Decision(state, res.send, det, raw, res.v_filtered, res.step_scaled)
 
