@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 import sys
@@ -283,6 +284,30 @@ def cmd_geometry(args) -> int:
     return 0
 
 
+def cmd_tune(args) -> int:
+    from twin.tune import load_space, pareto_plot, rank, sweep, write_best
+
+    out = Path(args.out)
+    space = load_space(args.space)
+    rows = sweep(space, args.scenarios, args.seeds, out, seconds=args.seconds, width=args.width,
+                 scheduler=args.scheduler, workers=args.workers, progress=True)
+    ranked = rank(rows)
+    pareto_plot(out / "pareto.png", ranked)
+    best = write_best(out, ranked, rows)
+    print(f"{len(rows)} evaluation(s) of {len(ranked)} configuration(s) on {', '.join(args.scenarios)} "
+          f"x {args.seeds} seed(s), {args.seconds:g} s at {args.width} px")
+    print(f"  {'rank':>4}  {'tracking mm':>11}  {'lag s':>5}  {'jitter':>8}  {'drift mm':>8}  {'rejects':>7}  "
+          f"{'Hz':>4}  {'faults':>6}  configuration")
+    for i, t in enumerate(ranked[:15], start=1):
+        print(f"  {i:4d}  {t['score_mm']:11.1f}  {t['lag_s']:5.2f}  {t['jitter_mm_s2']:8.0f}  {t['final_drift_mm']:8.1f}  "
+              f"{t['false_rejections']:7.1f}  {t['handshake_hz']:4.1f}  {t['faults']:6d}  {json.dumps(t['config'], sort_keys=True)}")
+    thesis = next((t for t in ranked if t["config"] == {"preset": "thesis"}), None)
+    if thesis is not None and ranked[0] is not thesis:
+        print(f"  the best improves the thesis's tracking RMS by a factor {thesis['score_mm'] / ranked[0]['score_mm']:.2f}")
+    print(f"written to {out}/: evaluations.csv, pareto.png, {best.name} (use: twin run --vision-preset {best})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twin",
@@ -338,6 +363,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-coverage", type=float, default=0.95, help="constraint: reach coverage (default 0.95)")
     p.add_argument("--max-depth-sigma", type=float, default=10.0, help="constraint: depth sigma at the floor, mm (default 10)")
     p.set_defaults(func=cmd_geometry)
+
+    p = sub.add_parser("tune", help="sweep vision and filter settings over closed-loop runs; write the best as a preset")
+    p.add_argument("--scenarios", nargs="+", default=["figure-eight", "steps"], help="scenarios (default figure-eight steps)")
+    p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (default 1)")
+    p.add_argument("--space", default=None, help="search space TOML (default: the presets thesis, kalman, kalman-absolute)")
+    p.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per evaluation (default 20)")
+    p.add_argument("--width", type=int, default=640, help="image width per evaluation, px (default 640)")
+    p.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786) instead of the local pool")
+    p.add_argument("--out", default="out/tune", help="output folder (default out/tune); an interrupted sweep resumes from it")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
                        "images of the 1 x 1 m board, or on your own image pairs")

@@ -1,0 +1,80 @@
+"""Filter tuning: reproducible sweeps, resume, the preset round trip through `twin run`, and Dask."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from twin.tune import config_id, rank, sweep, write_best
+
+SPACE = {"preset": ["thesis", "kalman-absolute"]}
+SCENARIOS = ["figure-eight", "steps"]
+KW = dict(seconds=8.0, width=320)
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return sorted(csv.DictReader(fh), key=lambda r: (r["config_id"], r["scenario"], r["seed"]))
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tune")
+    rows = sweep(SPACE, SCENARIOS, 1, out, workers=2, **KW)
+    return out, rows
+
+
+def test_sweep_ranks_reproducibly_and_beats_the_thesis(local, tmp_path):
+    out, rows = local
+    again = sweep(SPACE, SCENARIOS, 1, tmp_path, workers=1, **KW)
+    assert _rows(out / "evaluations.csv") == _rows(tmp_path / "evaluations.csv")
+    ranked, ranked2 = rank(rows), rank(again)
+    assert [t["config_id"] for t in ranked] == [t["config_id"] for t in ranked2]
+    thesis = next(t for t in ranked if t["config"] == {"preset": "thesis"})
+    assert ranked[0]["config"] == {"preset": "kalman-absolute"}
+    assert thesis["score_mm"] / ranked[0]["score_mm"] > 1.2
+
+
+def test_interrupted_sweep_resumes(local, tmp_path):
+    out, rows = local
+    lines = (out / "evaluations.csv").read_text().splitlines()
+    (tmp_path / "evaluations.csv").write_text("\n".join(lines[:-1]) + "\n")  # the last evaluation lost
+    resumed = sweep(SPACE, SCENARIOS, 1, tmp_path, workers=1, **KW)
+    assert len(resumed) == len(rows)
+    assert _rows(tmp_path / "evaluations.csv") == _rows(out / "evaluations.csv")
+
+
+def test_best_preset_is_loaded_and_reproduced_by_twin_run(local, tmp_path):
+    out, rows = local
+    ranked = rank(rows)
+    preset = write_best(tmp_path, ranked, rows)
+    row = next(r for r in rows if r["config_id"] == ranked[0]["config_id"] and r["scenario"] == "steps")
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--scenario", "steps", "--seconds", "8", "--width", "320",
+                        "--seed", "0", "--no-record", "--vision-preset", str(preset), "--out", str(tmp_path / "run")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["tracking_mm"]["rms"] == pytest.approx(float(row["tracking_rms_mm"]), abs=1e-6)
+
+
+def test_dask_gives_the_local_pool_results(local, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out, rows = local
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        sweep(SPACE, SCENARIOS, 1, tmp_path, scheduler=cluster.scheduler_address, **KW)
+    assert _rows(tmp_path / "evaluations.csv") == _rows(out / "evaluations.csv")
+
+
+def test_bad_space_is_refused_before_running(tmp_path):
+    from twin.errors import ConfigError
+    from twin.tune import load_space
+
+    f = tmp_path / "s.toml"
+    f.write_text('"filters.max_stp_mm" = [40.0]\n')
+    with pytest.raises(ConfigError, match="did you mean 'max_step_mm'"):
+        load_space(f)
+    assert config_id({"preset": "thesis"}) == config_id({"preset": "thesis"})

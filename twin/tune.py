@@ -1,0 +1,267 @@
+"""Twin room: filter tuning — sweeps of vision and filter settings over closed-loop runs.
+
+Each evaluation is a closed-loop run (the consumer's timing decides which frames are taken), scored by:
+tracking RMS and lag, jitter (RMS of the TCP's acceleration), final drift, false rejections (cycles the
+detector refused while the one target was in view), handshake rate, and whether the controller stopped.
+
+The space is a TOML file of lists; every combination is a configuration::
+
+    preset = ["thesis", "kalman"]                 # the base preset of each configuration
+    "filters.max_step_mm" = [40.0, 80.0]          # any PipelineSettings field, dotted into its table
+    "smoother.q_mm_s2" = [500.0, 2000.0]          # (applies to presets with a smoother)
+    skew_compensation_s = [0.0, 0.071]
+
+Evaluations run in a local process pool, or on a Dask cluster (``scheduler``); each is independent and
+seeded, so both give the same results. Rows go to a CSV as they finish; a sweep that is interrupted
+resumes from it, skipping what is there.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import logging
+import tempfile
+import tomllib
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from twin.errors import ConfigError, unknown_name
+from vision.pipeline import PRESETS, PipelineSettings
+
+log = logging.getLogger(__name__)
+
+SCORES = ("tracking_rms_mm", "lag_s", "jitter_mm_s2", "final_drift_mm", "false_rejections", "handshake_hz", "fault")
+DEFAULT_SPACE = {"preset": ["thesis", "kalman", "kalman-absolute"]}
+
+
+def load_space(path: Path | str | None) -> dict[str, list]:
+    if path is None:
+        return dict(DEFAULT_SPACE)
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"search space {p} not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
+    space = {}
+    for k, v in data.items():
+        space[k] = v if isinstance(v, list) else [v]
+        if not space[k]:
+            raise ConfigError(f"{p}: {k} has no values")
+    for k in space:
+        _check_key(k)
+    return space
+
+
+def _check_key(key: str) -> None:
+    if key == "preset":
+        return
+    top = {f.name for f in fields(PipelineSettings)}
+    if "." in key:
+        table, name = key.split(".", 1)
+        classes = {"detection": "DetectionSettings", "filters": "FilterSettings", "smoother": "SmootherSettings"}
+        if table not in classes:
+            raise unknown_name("settings table", table, classes)
+        import vision.detect as d
+        import vision.filters as f
+
+        cls = {"detection": d.DetectionSettings, "filters": f.FilterSettings, "smoother": f.SmootherSettings}[table]
+        if name not in {x.name for x in fields(cls)}:
+            raise unknown_name(f"{table} setting", name, {x.name for x in fields(cls)})
+    elif key not in top:
+        raise unknown_name("setting", key, top | {"preset"})
+
+
+def configurations(space: dict[str, list]) -> list[dict]:
+    keys = sorted(space)
+    return [dict(zip(keys, values)) for values in itertools.product(*(space[k] for k in keys))]
+
+
+def config_id(config: dict) -> str:
+    return hashlib.sha1(json.dumps(config, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def build_settings(config: dict) -> PipelineSettings:
+    """PipelineSettings from a configuration (its base preset, then each dotted override)."""
+    name = config.get("preset", "thesis")
+    if name not in PRESETS:
+        raise unknown_name("preset", name, PRESETS)
+    s = PRESETS[name]
+    for key, value in config.items():
+        if key == "preset":
+            continue
+        if isinstance(value, list):
+            value = tuple(value)
+        if "." in key:
+            table, field_name = key.split(".", 1)
+            sub = getattr(s, table)
+            if sub is None:  # e.g. a smoother setting on a preset without a smoother: not applicable
+                continue
+            s = replace(s, **{table: replace(sub, **{field_name: value})})
+        else:
+            s = replace(s, **{key: value})
+    return s
+
+
+@dataclass(frozen=True)
+class Task:
+    config: dict
+    scenario: str
+    seed: int
+    seconds: float
+    width: int
+
+
+def evaluate(task: Task) -> dict:
+    """One closed-loop run of a configuration; returns the CSV row (configuration, scores)."""
+    from twin.loop import run
+    from twin.scenario import VisionSettings, scenario
+    from twin.presets import save_preset
+
+    settings = build_settings(task.config)
+    with tempfile.TemporaryDirectory(prefix="twin-tune-") as d:
+        preset = Path(d) / "preset.toml"
+        save_preset(preset, settings)
+        sc = scenario(task.scenario)
+        sc = sc.with_(seed=task.seed, duration_s=task.seconds, vision=VisionSettings(str(preset), sc.vision.calibration),
+                      scene=replace(sc.scene, optics=sc.scene.optics.at_width(task.width)))
+        m = run(sc, Path(d) / "run", record=False, make_plots=False)
+    tr = m.get("tracking_mm") or {}
+    states = m["vision"]["states"]
+    rejections = states.get("not detected", 0) + (states.get("several objects", 0) if not sc.scene.distractors else 0)
+    return {
+        "config_id": config_id(task.config), "config": json.dumps(task.config, sort_keys=True),
+        "scenario": task.scenario, "seed": task.seed, "seconds": task.seconds, "width": task.width,
+        "tracking_rms_mm": tr.get("rms"), "lag_s": tr.get("lag_s"), "jitter_mm_s2": m.get("tcp_jitter_mm_s2"),
+        "final_drift_mm": m.get("final_drift_norm_mm"), "false_rejections": rejections,
+        "handshake_hz": m["frames"]["rate_hz"], "fault": (m["controller_fault"] or {}).get("name", ""),
+    }
+
+
+FIELDS = ["config_id", "config", "scenario", "seed", "seconds", "width", *SCORES]
+
+
+def _read_csv(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, seconds: float = 20.0,
+          width: int = 640, scheduler: str | None = None, workers: int = 2, progress: bool = False) -> list[dict]:
+    """Evaluate every configuration on every scenario and seed; returns all rows (old and new)."""
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "evaluations.csv"
+    done = _read_csv(path)
+    have = {(r["config_id"], r["scenario"], int(r["seed"])) for r in done}
+    tasks = [Task(c, s, k, seconds, width) for c in configurations(space) for s in scenarios for k in range(seeds)
+             if (config_id(c), s, k) not in have]
+    for t in tasks:
+        build_settings(t.config)  # refuse a bad space before any run starts
+    if done:
+        log.info("resuming: %d evaluation(s) in %s, %d to go", len(done), path, len(tasks))
+    new_file = not path.exists()
+    with open(path, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=FIELDS)
+        if new_file:
+            w.writeheader()
+        bar = tqdm(total=len(tasks), desc="evaluations", unit="run", disable=not progress)
+        for row in _run_tasks(tasks, scheduler, workers):
+            w.writerow(row)
+            fh.flush()
+            bar.update(1)
+        bar.close()
+    rows = _read_csv(path)
+    key = {(r["config_id"], r["scenario"], int(r["seed"])) for r in rows}
+    return [r for r in rows if (r["config_id"], r["scenario"], int(r["seed"])) in key]
+
+
+def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
+    if not tasks:
+        return
+    if scheduler:
+        from distributed import Client, as_completed
+
+        with Client(scheduler) as client:
+            futures = client.map(evaluate, tasks, pure=False)
+            for fut in as_completed(futures):
+                yield fut.result()
+        return
+    if workers <= 1:
+        for t in tasks:
+            yield evaluate(t)
+        return
+    import multiprocessing
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield from pool.map(evaluate, tasks)
+
+
+def rank(rows: list[dict]) -> list[dict]:
+    """Configurations by mean tracking RMS over their evaluations (a fault counts as 1 m); ties by id."""
+    by = {}
+    for r in rows:
+        by.setdefault(r["config_id"], []).append(r)
+    table = []
+    for cid, rs in by.items():
+        def mean(key, rs=rs):
+            vals = [float(r[key]) for r in rs if r[key] not in ("", "None", None)]
+            return float(np.mean(vals)) if vals else float("nan")
+
+        faults = sum(1 for r in rs if r["fault"])
+        score = np.mean([float(r["tracking_rms_mm"]) if r["tracking_rms_mm"] not in ("", "None") and not r["fault"]
+                         else 1000.0 for r in rs])
+        table.append({"config_id": cid, "config": json.loads(rs[0]["config"]), "score_mm": float(score),
+                      "tracking_rms_mm": mean("tracking_rms_mm"), "lag_s": mean("lag_s"),
+                      "jitter_mm_s2": mean("jitter_mm_s2"), "final_drift_mm": mean("final_drift_mm"),
+                      "false_rejections": mean("false_rejections"), "handshake_hz": mean("handshake_hz"),
+                      "faults": faults, "evaluations": len(rs)})
+    return sorted(table, key=lambda t: (round(t["score_mm"], 9), t["config_id"]))
+
+
+def pareto_plot(path: Path, ranked: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = np.array([t["jitter_mm_s2"] for t in ranked])
+    y = np.array([t["score_mm"] for t in ranked])
+    front = [i for i in range(len(ranked)) if not any((x[j] <= x[i] and y[j] < y[i]) or (x[j] < x[i] and y[j] <= y[i])
+                                                      for j in range(len(ranked)))]
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    ax.scatter(x, y, c="0.6", s=20, label="configurations")
+    f = sorted(front, key=lambda i: x[i])
+    ax.plot(x[f], y[f], "o-", color="tab:red", label="Pareto front")
+    for i in f:
+        ax.annotate(ranked[i]["config"].get("preset", ""), (x[i], y[i]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("jitter: RMS TCP acceleration (mm/s²)")
+    ax.set_ylabel("tracking RMS (mm, faults as 1000)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_best(out: Path, ranked: list[dict], rows: list[dict]) -> Path:
+    from twin.presets import save_preset
+
+    best = ranked[0]
+    path = out / "best_preset.toml"
+    scen = sorted({r["scenario"] for r in rows})
+    save_preset(path, build_settings(best["config"]),
+                comment=f"best of {len(ranked)} configurations by `twin tune` on {', '.join(scen)}\n"
+                        f"configuration {json.dumps(best['config'], sort_keys=True)}: mean tracking RMS "
+                        f"{best['score_mm']:.1f} mm")
+    return path
