@@ -19,4 +19,6 @@ def test_notebook_executes(path):
     NotebookClient(nb, timeout=60, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
     assert time.perf_counter() - t0 < 60
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
-    assert "Thesis geometry" in text and "coverage" in text
+    expected = {"01-geometry.ipynb": ("Thesis geometry", "coverage"), "02-tuning.ipynb": ("kalman-absolute", "ThesisFilter")}
+    for word in expected.get(path.name, ()):
+        assert word in text, word

@@ -1,0 +1,47 @@
+"""Benchmark: closed-loop evaluations per minute for `twin tune` (20 s scenarios, local process pool).
+
+Prints a table and writes JSON (default benchmarks/results/tune.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from twin.tune import sweep
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per evaluation (default 20)")
+    ap.add_argument("--widths", type=int, nargs="+", default=[640, 1280], help="image widths (default 640 1280)")
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--json", default="benchmarks/results/tune.json", help="where to write the figures")
+    args = ap.parse_args(argv)
+    space = {"preset": ["thesis", "kalman-absolute"]}
+    rows = []
+    for width in args.widths:
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            done = sweep(space, ["figure-eight", "steps"], 1, Path(d), seconds=args.seconds, width=width, workers=args.workers)
+            wall = time.perf_counter() - t0
+        rows.append({"width": width, "evaluations": len(done), "wall_s": wall, "per_minute": 60.0 * len(done) / wall})
+    print(f"twin tune evaluations, {args.seconds:g} s scenarios, {args.workers} processes, machine: {platform.node()} "
+          f"({os.cpu_count()} cpus)")
+    print(f"{'width':>6}  {'evaluations':>11}  {'wall s':>7}  {'per minute':>10}")
+    for r in rows:
+        print(f"{r['width']:>6}  {r['evaluations']:>11}  {r['wall_s']:7.1f}  {r['per_minute']:10.1f}")
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"benchmark": "tune", "machine": platform.node(), "rows": rows}, indent=2))
+    print(f"written {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
