@@ -301,9 +301,21 @@ def cmd_tune(args) -> int:
     for i, t in enumerate(ranked[:15], start=1):
         print(f"  {i:4d}  {t['score_mm']:11.1f}  {t['lag_s']:5.2f}  {t['jitter_mm_s2']:8.0f}  {t['final_drift_mm']:8.1f}  "
               f"{t['false_rejections']:7.1f}  {t['handshake_hz']:4.1f}  {t['faults']:6d}  {json.dumps(t['config'], sort_keys=True)}")
-    thesis = next((t for t in ranked if t["config"] == {"preset": "thesis"}), None)
+    from twin.tune import build_settings
+    from vision.pipeline import PRESETS
+
+    thesis = next((t for t in ranked if build_settings(t["config"]) == PRESETS["thesis"]), None)
     if thesis is not None and ranked[0] is not thesis:
-        print(f"  the best improves the thesis's tracking RMS by a factor {thesis['score_mm'] / ranked[0]['score_mm']:.2f}")
+        print(f"  score (mean tracking RMS, a run the controller stopped counts 1000 mm): best {ranked[0]['score_mm']:.1f} "
+              f"mm, thesis constants {thesis['score_mm']:.1f} mm, factor {thesis['score_mm'] / ranked[0]['score_mm']:.2f}")
+        for scen in args.scenarios:
+            b = [r for r in rows if r["config_id"] == ranked[0]["config_id"] and r["scenario"] == scen]
+            t = [r for r in rows if r["config_id"] == thesis["config_id"] and r["scenario"] == scen]
+            if b and t:
+                fb, ft = b[0]["fault"] or "no fault", t[0]["fault"] or "no fault"
+                print(f"    {scen}: tracking RMS {float(b[0]['tracking_rms_mm']):.1f} mm ({fb}) vs thesis "
+                      f"{float(t[0]['tracking_rms_mm']):.1f} mm ({ft}): factor "
+                      f"{float(t[0]['tracking_rms_mm']) / float(b[0]['tracking_rms_mm']):.2f}")
     print(f"written to {out}/: evaluations.csv, pareto.png, {best.name} (use: twin run --vision-preset {best})")
     return 0
 
