@@ -23,3 +23,19 @@ def unknown_name(kind: str, name: str, valid) -> ConfigError:
     close = difflib.get_close_matches(name, valid, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     return ConfigError(f"unknown {kind} {name!r}: valid are {', '.join(valid)}{hint}")
+
+
+def read_toml(path, what: str) -> dict:
+    """A TOML file as a dict, or a `ConfigError` that says which file and what is wrong with it."""
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{what} {p} not found")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p} is not a text file") from exc

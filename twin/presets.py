@@ -13,11 +13,10 @@ Layout (every key optional; defaults are the thesis's)::
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from twin.errors import ConfigError, unknown_name
+from twin.errors import ConfigError, read_toml, unknown_name
 from vision.detect import DetectionSettings
 from vision.errors import VisionError
 from vision.filters import FilterSettings, SmootherSettings
@@ -35,12 +34,7 @@ def _table(cls, base, values: dict, where: str):
 
 def load_preset(path: Path | str) -> PipelineSettings:
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"vision preset {p} not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
+    data = read_toml(p, "vision preset")
     allowed = {"base", "triangulation", "iterations", "detection", "filters", "smoother", "absolute",
                "skew_compensation_s"}
     extra = sorted(set(data) - allowed)

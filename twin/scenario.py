@@ -21,12 +21,11 @@ setting has the thesis's value as its default. TOML layout (all tables and keys 
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from twin.cameras import CaptureSettings
-from twin.errors import ConfigError, unknown_name
+from twin.errors import ConfigError, read_toml, unknown_name
 from twin.operator import OperatorSettings
 from twin.scene import C270Optics, Distractor, SceneConfig
 
@@ -183,14 +182,7 @@ def from_dict(d: dict, where: str = "scenario") -> Scenario:
 
 def load_toml(path: Path | str) -> Scenario:
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"scenario file {p} not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p} is not a text file") from exc
+    data = read_toml(p, "scenario file")
     try:
         return from_dict(data, str(p))
     except TypeError as exc:

@@ -24,14 +24,13 @@ import itertools
 import json
 import logging
 import tempfile
-import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
-from twin.errors import ConfigError, unknown_name
+from twin.errors import ConfigError, read_toml, unknown_name
 from vision.pipeline import PRESETS, PipelineSettings
 
 log = logging.getLogger(__name__)
@@ -44,12 +43,7 @@ def load_space(path: Path | str | None) -> dict[str, list]:
     if path is None:
         return dict(DEFAULT_SPACE)
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"search space {p} not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
+    data = read_toml(p, "search space")
     space = {}
     for k, v in data.items():
         space[k] = v if isinstance(v, list) else [v]

@@ -118,6 +118,21 @@ def in_workspace(v, initialising: bool, s: FilterSettings = FilterSettings()) ->
 
 
 # ---------------------------------------------------------------------- the chain
+def thesis_front(f, v_new) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """The stages before the smoothing slot, on a filter ``f`` with ``settings``, ``v_old`` and ``started``:
+    start gate (None while waiting), outlier gate, step limiter. Returns (gated point, limited point, whether
+    the limiter acted); marks the start."""
+    s = f.settings
+    v_new = np.asarray(v_new, dtype=float).reshape(3)
+    if f.started == 0:
+        if not start_gate(v_new, s.initial_point_mm, s.start_radius_mm):
+            return None
+        f.started = 1
+        log.info("movement starts")
+    v_new = outlier_gate(v_new, f.v_old, s)
+    limited = f.v_old + step_limit(v_new, f.v_old, s.max_step_mm)
+    return v_new, limited, bool(np.max(np.abs(v_new - f.v_old)) > s.max_step_mm)
+
 @dataclass(frozen=True)
 class FilterResult:
     state: FilterState
@@ -144,15 +159,10 @@ class ThesisFilter:
 
     def step(self, v_new) -> FilterResult:
         s = self.settings
-        v_new = np.asarray(v_new, dtype=float).reshape(3)
-        if self.started == 0:
-            if not start_gate(v_new, s.initial_point_mm, s.start_radius_mm):
-                return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
-            self.started = 1
-            log.info("movement starts")
-        v_new = outlier_gate(v_new, self.v_old, s)
-        v_filtered = self.v_old + step_limit(v_new, self.v_old, s.max_step_mm)
-        scaled = bool(np.max(np.abs(v_new - self.v_old)) > s.max_step_mm)
+        front = thesis_front(self, v_new)
+        if front is None:
+            return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
+        v_new, v_filtered, scaled = front
         if self.window.shape[1] < s.window:
             self.window = np.hstack([self.window, v_filtered.reshape(3, 1)])
         else:
@@ -289,15 +299,13 @@ class SmoothedFilter:
 
     def step(self, v_new, robot_mm=None) -> FilterResult:
         s = self.settings
-        v_new = np.asarray(v_new, dtype=float).reshape(3)
-        if self.started == 0:
-            if not start_gate(v_new, s.initial_point_mm, s.start_radius_mm):
-                return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
-            self.started = 1
-            self.estimate = v_new.copy()
-        v_new = outlier_gate(v_new, self.v_old, s)
-        scaled = bool(np.max(np.abs(v_new - self.v_old)) > s.max_step_mm)
-        limited = self.v_old + step_limit(v_new, self.v_old, s.max_step_mm)
+        first = self.started == 0
+        front = thesis_front(self, v_new)
+        if front is None:
+            return FilterResult(FilterState.WAITING_FOR_START, None, None, None)
+        if first:
+            self.estimate = np.asarray(v_new, dtype=float).reshape(3).copy()
+        v_new, limited, scaled = front
         est = self._smooth(limited)
         initialising = self.started <= s.window
         if robot_mm is not None:  # absolute-target mode: toward the estimate from where the robot is
