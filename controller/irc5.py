@@ -25,7 +25,6 @@ import logging
 import math
 import os
 import re
-import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +32,16 @@ import numpy as np
 
 from controller.errors import ConfigurationError, ControllerError, JointLimitError, KinematicsError, OutsideReachError
 from controller.kinematics import Kinematics
-from controller.link import MAX_FRAME_BYTES, FrameError, LinkNames, parse_frame
+from controller.link import (
+    MAX_FRAME_BYTES,
+    FrameError,
+    LinkNames,
+    UnsafeFile,
+    copy_exclusive,
+    is_plain_name,
+    parse_frame,
+    read_bounded,
+)
 from controller.motion import MotionError, MotionPlanner, MotionProfile
 from controller.rapid import (
     TOOL0,
@@ -219,7 +227,7 @@ class IRC5:
         self.program_pointer = instruction
 
     def _path(self, name: str) -> Path:
-        if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name) or name in (".", ".."):
+        if not is_plain_name(name):
             raise RapidError("ERR_FILEACC", f"{name!r} is not a plain file name inside {self.dir}")
         return self.dir / name
 
@@ -234,34 +242,25 @@ class IRC5:
             raise RapidError("ERR_FILEACC", f"RemoveFile {name}: {exc.strerror}") from exc
 
     def copy_file(self, src: str, dst: str) -> None:
-        s, d = self._path(src), self._path(dst)
         try:
-            data = s.read_bytes()
-        except OSError as exc:
-            raise RapidError("ERR_FILEACC", f"CopyFile: cannot read {src}: {exc.strerror}") from exc
-        try:
-            fd = os.open(d, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            copy_exclusive(self._path(src), self._path(dst))
         except FileExistsError as exc:
             raise RapidError("ERR_FILEEXIST", f"CopyFile: {dst} already exists") from exc
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+        except OSError as exc:
+            raise RapidError("ERR_FILEACC", f"CopyFile: cannot read {src}: {exc.strerror}") from exc
 
     def open(self, name: str) -> IODev:
         """``Open ... \\Read``: never through a symlink, and at most `MAX_FRAME_BYTES` are read.
 
         Three ReadStr calls consume at most 3 x 81 bytes, so the bound changes nothing the program sees.
         """
-        p = self._path(name)
         try:
-            st = os.lstat(p)
-            if stat.S_ISLNK(st.st_mode) or not stat.S_ISREG(st.st_mode):
-                raise RapidError("ERR_FILEOPEN", f"Open {name}: not a regular file (symbolic links are refused)")
-            fd = os.open(p, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-            with os.fdopen(fd, "rb") as fh:
-                raw = fh.read(MAX_FRAME_BYTES)
+            raw, size = read_bounded(self._path(name), MAX_FRAME_BYTES)
+        except UnsafeFile as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc} (symbolic links are refused)") from exc
         except OSError as exc:
             raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
-        return IODev(raw.decode("latin-1"), st.st_size)
+        return IODev(raw[:MAX_FRAME_BYTES].decode("latin-1"), size)
 
     @staticmethod
     def read_str(dev: IODev, delim: str = ":", remove_cr: bool = False) -> str:
@@ -472,13 +471,7 @@ def run_wall(c: IRC5, seconds: float | None = None, clock=None, program=None) ->
             clock.sleep(delay)
 
 
-def pose_error_mm(c: IRC5, target: RobTarget, t: float) -> float:
-    """Distance (mm) between the TCP at t and a robtarget in the controller's work object."""
-    T = c.wobj.to_base(target)
-    return float(np.linalg.norm(np.array(c.kin.forward(c.q_ref(t)).translation) - np.array(T.translation)) * 1000.0)
-
-
 __all__ = [
-    "EOF", "Event", "EventLog", "IODev", "IRC5", "RapidError", "Wait", "WorldZone", "pose_error_mm",
+    "EOF", "Event", "EventLog", "IODev", "IRC5", "RapidError", "Wait", "WorldZone",
     "run_simpy", "run_wall", "step_program", "thesis_main",
 ]

@@ -71,6 +71,39 @@ class WallClock:
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
+def is_plain_name(name) -> bool:
+    """A file name of letters, digits, '_', '-' and '.' that stays inside its directory."""
+    return isinstance(name, str) and bool(_NAME.fullmatch(name)) and name not in (".", "..")
+
+
+class UnsafeFile(LinkError):
+    """A protocol file that is a symbolic link or not a regular file: it is never followed or read."""
+
+
+def read_bounded(path: Path, limit: int) -> tuple[bytes, int]:
+    """At most ``limit + 1`` bytes of a regular file, never through a symlink, and the file's size.
+
+    Raises `UnsafeFile` for a link or a non-regular file; a missing file raises FileNotFoundError.
+    """
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode):
+        raise UnsafeFile(f"{Path(path).name} is a symbolic link; protocol files must be regular files")
+    if not stat.S_ISREG(st.st_mode):
+        raise UnsafeFile(f"{Path(path).name} is not a regular file")
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    with os.fdopen(fd, "rb") as fh:
+        return fh.read(limit + 1), st.st_size
+
+
+def copy_exclusive(src: Path, dst: Path) -> None:
+    """Copy ``src`` to a new file ``dst`` (RAPID's CopyFile): FileExistsError if ``dst`` exists, OSError
+    if ``src`` cannot be read."""
+    data = Path(src).read_bytes()
+    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+
+
 @dataclass(frozen=True)
 class LinkNames:
     """File names of the protocol; defaults are the RAPID program's (the MATLAB writes ``Coordenadas.txt``)."""
@@ -83,7 +116,7 @@ class LinkNames:
     def __post_init__(self):
         names = [self.semaphore_a, self.semaphore_b, self.buffer, self.copy]
         for n in names:
-            if not isinstance(n, str) or not _NAME.fullmatch(n) or n in (".", ".."):
+            if not is_plain_name(n):
                 raise LinkError(
                     f"file name {n!r} is not allowed: a plain name of letters, digits, '_', '-' and '.', "
                     "that stays inside the handshake directory"
@@ -138,11 +171,9 @@ def format_frame(v, precision: int | None = None) -> str:
 def read_feedback(path: Path) -> tuple[tuple[float, float, float], int] | None:
     """The robot's reported position ``X:Y:Z:N`` (mm, frame count N) from the feedback file, or None."""
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-    except OSError:
+        raw, _ = read_bounded(path, MAX_FRAME_BYTES)
+    except (OSError, UnsafeFile):
         return None
-    with os.fdopen(fd, "rb") as fh:
-        raw = fh.read(MAX_FRAME_BYTES + 1)
     try:
         *xyz, n = raw.decode("ascii").strip().split(":")
         return parse_frame(":".join(xyz)), int(n)
@@ -237,32 +268,23 @@ class Consumer(_End):
         """RAPID's ``CopyFile Copy.txt, semaphoreB.txt``: refuses to overwrite (ERR_FILEEXIST)."""
         src, dst = self.path(self.names.copy), self.path(self.names.semaphore_b)
         try:
-            data = src.read_bytes()
-        except OSError as exc:
-            raise LinkError(f"ERR_FILEACC: cannot read {src}: {exc}") from exc
-        try:
-            fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            copy_exclusive(src, dst)
         except FileExistsError as exc:
             raise LinkError(f"ERR_FILEEXIST: {dst.name} already exists") from exc
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+        except OSError as exc:
+            raise LinkError(f"ERR_FILEACC: cannot read {src}: {exc}") from exc
 
     def read_buffer(self) -> str:
         """The buffer's text: never through a symlink, never more than `MAX_FRAME_BYTES`, decoded as UTF-8."""
         p = self.path(self.names.buffer)
         try:
-            st = os.lstat(p)
+            raw, size = read_bounded(p, MAX_FRAME_BYTES)
         except FileNotFoundError as exc:
             raise FrameError(f"{p.name} is missing") from exc
-        if stat.S_ISLNK(st.st_mode):
-            raise FrameError(f"{p.name} is a symbolic link; the buffer must be a regular file")
-        if not stat.S_ISREG(st.st_mode):
-            raise FrameError(f"{p.name} is not a regular file")
-        if st.st_size > MAX_FRAME_BYTES:
-            raise FrameError(f"{p.name} holds {st.st_size} bytes; a frame is at most {MAX_FRAME_BYTES}")
-        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-        with os.fdopen(fd, "rb") as fh:
-            raw = fh.read(MAX_FRAME_BYTES + 1)
+        except UnsafeFile as exc:
+            raise FrameError(str(exc)) from exc
+        if size > MAX_FRAME_BYTES:
+            raise FrameError(f"{p.name} holds {size} bytes; a frame is at most {MAX_FRAME_BYTES}")
         if len(raw) > MAX_FRAME_BYTES:
             raise FrameError(f"{p.name} grew past {MAX_FRAME_BYTES} bytes while read")
         try:

@@ -289,7 +289,6 @@ class SmoothedFilter:
         self.started = 0
         self.estimate = self.v_old.copy()
         self._impl = None
-        self.window = np.zeros((3, 0))
 
     def _smooth(self, z: np.ndarray) -> np.ndarray:
         if self._impl is None:
