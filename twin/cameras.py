@@ -120,6 +120,22 @@ class StereoFrame:
     right: Frame
 
 
+def lens_camera(optics, lens: LensModel) -> BouguetCamera:
+    """The true Bouguet model of a C270 with these optics and this lens (principal point off the centre)."""
+    f = optics.f_px
+    cx = (optics.width_px - 1) / 2.0 + lens.cc_offset_px[0]
+    cy = (optics.height_px - 1) / 2.0 + lens.cc_offset_px[1]
+    return BouguetCamera((f, f), (cx, cy), lens.kc, lens.alpha_c, (optics.width_px, optics.height_px))
+
+
+def stereo_truth(cfg, left: BouguetCamera, right: BouguetCamera, units: str = "mm") -> StereoRig:
+    """The station's stereo calibration in Bouguet's form (``X_R = R X_L + T``), T in mm or m."""
+    T_R_L = cfg.T_camL_camR.inverse()
+    om = cv2.Rodrigues(np.array(T_R_L.rotation))[0].ravel()
+    scale = 1000.0 if units == "mm" else 1.0
+    return StereoRig(left, right, tuple(om), tuple(np.array(T_R_L.translation) * scale))
+
+
 class C270Camera:
     """One rendered C270: true intrinsics, distortion map, grayscale formation."""
 
@@ -127,10 +143,7 @@ class C270Camera:
         self.scene, self.name, self.lens, self.backend = scene, name, lens, backend
         o = scene.cfg.optics
         self.width, self.height = o.width_px, o.height_px
-        f = o.f_px
-        cx = (o.width_px - 1) / 2.0 + lens.cc_offset_px[0]
-        cy = (o.height_px - 1) / 2.0 + lens.cc_offset_px[1]
-        self.bouguet = BouguetCamera((f, f), (cx, cy), lens.kc, lens.alpha_c, (o.width_px, o.height_px))
+        self.bouguet = lens_camera(o, lens)
         self._build_map()
 
     @property
@@ -231,11 +244,7 @@ class C270Rig:
 
     def true_rig(self, units: str = "mm") -> StereoRig:
         """The true stereo calibration in Bouguet's form (``X_R = R X_L + T``), T in mm or m."""
-        T_L_R = self.scene.cfg.T_camL_camR
-        T_R_L = T_L_R.inverse()
-        om = cv2.Rodrigues(np.array(T_R_L.rotation))[0].ravel()
-        scale = 1000.0 if units == "mm" else 1.0
-        return StereoRig(self.left.bouguet, self.right.bouguet, tuple(om), tuple(np.array(T_R_L.translation) * scale))
+        return stereo_truth(self.scene.cfg, self.left.bouguet, self.right.bouguet, units)
 
     def truth(self) -> dict:
         """Every true parameter, in Bouguet's names (lengths in mm) and OpenCV's (K, dist, R, T)."""

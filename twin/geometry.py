@@ -31,12 +31,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pinocchio as pin
 
 from controller.kinematics import Kinematics
-from twin.cameras import DEFAULT_CC_OFFSET, DEFAULT_KC
+from twin.cameras import LensModel, lens_camera, stereo_truth
 from twin.errors import ConfigError
 from twin.scene import C270Optics, SceneConfig
-from vision.camera import BouguetCamera, StereoRig
+from vision.camera import StereoRig
 from vision.triangulate import stereo_triangulation
 
 log = logging.getLogger(__name__)
@@ -64,19 +65,10 @@ class Geometry:
                            optics=optics)
 
     def rig(self, width_px: int = 1280) -> StereoRig:
-        """The rig in Bouguet's form (T in mm), with the C270 lens model of `twin.cameras`."""
+        """The rig in Bouguet's form (T in mm): the rendered cameras' truth for this geometry."""
         cfg = self.scene_config(width_px)
-        o = cfg.optics
-        cams = []
-        for name in ("cam_left", "cam_right"):
-            kc = DEFAULT_KC[name] if self.distortion else (0.0,) * 5
-            off = DEFAULT_CC_OFFSET[name] if self.distortion else (0.0, 0.0)
-            # the same lens as the rendered camera (`twin.cameras.C270Camera`), offsets in px at any width
-            cams.append(BouguetCamera((o.f_px, o.f_px), ((o.width_px - 1) / 2 + off[0], (o.height_px - 1) / 2 + off[1]),
-                                      kc, 0.0, (o.width_px, o.height_px)))
-        T_R_L = cfg.T_camL_camR.inverse()
-        om = cv2.Rodrigues(np.array(T_R_L.rotation))[0].ravel()
-        return StereoRig(cams[0], cams[1], tuple(om), tuple(np.array(T_R_L.translation) * 1000.0))
+        lens = LensModel.webcam if self.distortion else (lambda name: LensModel.ideal())
+        return stereo_truth(cfg, lens_camera(cfg.optics, lens("cam_left")), lens_camera(cfg.optics, lens("cam_right")))
 
     @property
     def depth_range_m(self) -> tuple[float, float]:
@@ -126,9 +118,7 @@ def _toe(g: Geometry, X_station_mm: np.ndarray) -> np.ndarray:
     """Points given in the untoed station frame (at the left camera) into the left camera's own frame."""
     if not g.toe_in_deg:
         return X_station_mm
-    t = math.radians(g.toe_in_deg)
-    R = np.array([[math.cos(t), 0, -math.sin(t)], [0, 1, 0], [math.sin(t), 0, math.cos(t)]])  # Ry(-toe)
-    return R @ X_station_mm
+    return pin.utils.rotate("y", -math.radians(g.toe_in_deg)) @ X_station_mm
 
 
 _REACH_CACHE: dict = {}
