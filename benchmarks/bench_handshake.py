@@ -1,4 +1,4 @@
-"""Benchmark: handshakes per second between two processes (controller.link), on local disk and on tmpfs.
+"""Benchmark: handshakes per second between two processes (controller.transport.files), on local disk and on tmpfs.
 
 Each row is a producer process and a consumer process exchanging frames through a fresh directory, with
 the thesis's poll periods (producer 0.1 s, consumer 0.01 s) or the shortest poll. Prints a table and

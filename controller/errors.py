@@ -31,3 +31,7 @@ class ConfigurationError(KinematicsError):
 
 class ModelError(ControllerError):
     """The robot description file is missing, unreadable or lacks a required element."""
+
+
+class RapidDataError(ControllerError):
+    """A RAPID data value that is malformed or not allowed (for example ERR_ILLQUAT)."""

@@ -35,7 +35,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
+from ruckig import (
+    ControlInterface,
+    InputParameter,
+    Result,
+    Ruckig,
+    Synchronization,
+    Trajectory,
+)
 
 from controller.errors import ControllerError
 from controller.kinematics import Kinematics

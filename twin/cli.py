@@ -109,8 +109,9 @@ def cmd_scene(args) -> int:
 
 
 def cmd_consumer(args) -> int:
-    from controller.irc5 import IRC5, run_wall
-    from controller.link import LinkNames
+    from controller.irc5 import IRC5, EventCode, run_wall
+    from controller.programs import thesis_main
+    from controller.transport.files import LinkNames
 
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
@@ -119,9 +120,9 @@ def cmd_consumer(args) -> int:
     print(f"emulated IRC5 on {directory} (buffer {args.buffer}, {'strict' if args.strict else 'faithful'} program), "
           f"events to {events}; Ctrl-C stops", flush=True)
     try:
-        run_wall(c, seconds=args.seconds)
+        run_wall(c, thesis_main(c), seconds=args.seconds)
     except KeyboardInterrupt:
-        c.events.add(c.now, 90004, "Program stopped", "stopped by the user (Ctrl-C)")
+        c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
     print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
           f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
           f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")

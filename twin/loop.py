@@ -27,8 +27,9 @@ import numpy as np
 import simpy
 
 from controller.irc5 import IRC5, run_simpy
+from controller.programs import thesis_main
 from controller.kinematics import Kinematics
-from controller.link import LinkNames, Producer, format_frame, read_feedback
+from controller.transport.files import LinkNames, Producer, format_frame, read_feedback
 from twin.cameras import C270Rig, LensModel
 from twin.errors import TwinError
 from twin.operator import Operator
@@ -238,7 +239,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
                 progress(env.now)
             yield env.timeout(period)
 
-    env.process(run_simpy(env, irc5))
+    env.process(run_simpy(env, irc5, thesis_main(irc5)))
     env.process(vision_process(env))
     env.process(sampler(env))
     w_motion0 = time.perf_counter()

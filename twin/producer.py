@@ -11,7 +11,7 @@ import logging
 from dataclasses import replace
 from pathlib import Path
 
-from controller.link import LinkNames, Producer, WallClock
+from controller.transport.files import LinkNames, Producer, WallClock
 from twin.cameras import C270Rig, LensModel
 from twin.scene import CAMERA_NAMES, Scene
 

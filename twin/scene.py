@@ -29,7 +29,8 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from controller.kinematics import default_mjcf_path
-from controller.rapid import THESIS_WOBJ_CAMERA, Pose, WobjData
+from controller.programs.thesis_data import THESIS_WOBJ_CAMERA
+from controller.rapid import Pose, WobjData
 from twin.errors import ConfigError, unknown_name
 
 log = logging.getLogger(__name__)

@@ -6,7 +6,7 @@ import random
 import sys
 from pathlib import Path
 
-from controller.link import JournaledConsumer, Producer, WallClock, parse_frame
+from controller.transport.files import JournaledConsumer, Producer, WallClock, parse_frame
 
 
 def produce(directory: str, n: int, seed: int) -> None:

@@ -9,9 +9,11 @@ import pytest
 import simpy
 
 from controller import irc5 as ir
-from controller.irc5 import IRC5, run_simpy, thesis_main
-from controller.link import LinkNames
-from controller.rapid import RobTarget, thesis_phome
+from controller.irc5 import IRC5, run_simpy
+from controller.programs.thesis import thesis_main
+from controller.transport.files import LinkNames
+from controller.rapid import RobTarget
+from controller.programs.thesis_data import thesis_phome
 
 Q_HOME = np.array([-1.0511856959, 0.0372526128, 0.1363677781, 0.0001622365, 1.3960249144, 0.9375421358])
 N = LinkNames()
@@ -38,7 +40,7 @@ def run_case(tmp_path, setup, strict: bool, first=b"4:5:6\n", until=4.0):
     c = IRC5(tmp_path, q0=Q_HOME, strict=strict)
     c.bootstrap()
     env = simpy.Environment()
-    env.process(run_simpy(env, c))
+    env.process(run_simpy(env, c, thesis_main(c)))
     seen = {}
 
     def producer(env):
@@ -90,7 +92,7 @@ def test_bad_frame_in_the_faithful_program(tmp_path, name):
     assert c.fault is None, "the thesis program keeps running"
     assert np.allclose(moved, vector, atol=0.01), f"{name}: moved {moved}, the thesis program moves by {vector}"
     if tuple(vector) != (1, 2, 3):
-        assert c.events.count(ir.EV_STRTOVAL_FAILED) >= 1, "each failed StrToVal is an event"
+        assert c.events.count(ir.EventCode.STRTOVAL_FAILED) >= 1, "each failed StrToVal is an event"
 
 
 @pytest.mark.parametrize("name", sorted(set(BAD_FRAMES) - {"CRLF"}))
@@ -99,8 +101,8 @@ def test_bad_frame_in_strict_mode_never_moves_the_robot(tmp_path, name):
     c, moved = run_case(tmp_path, _raw(data), strict=True)
     assert c.fault is None
     assert np.allclose(moved, 0.0, atol=1e-6), f"{name}: strict mode moved {moved}"
-    assert c.counters["frames_skipped"] == 1 and c.events.count(ir.EV_FRAME_SKIPPED) == 1
-    skip = next(e for e in c.events.events if e.code == ir.EV_FRAME_SKIPPED)
+    assert c.counters["frames_skipped"] == 1 and c.events.count(ir.EventCode.FRAME_SKIPPED) == 1
+    skip = next(e for e in c.events.events if e.code == ir.EventCode.FRAME_SKIPPED)
     assert any(w in skip.description for w in ("field", "frame", "byte-order")), skip.description
 
 
@@ -155,7 +157,7 @@ def test_movel_phome_ends_on_phome(tmp_path):
     c = IRC5(tmp_path, q0=q0)
     c.bootstrap()
     env = simpy.Environment()
-    env.process(run_simpy(env, c))
+    env.process(run_simpy(env, c, thesis_main(c)))
     env.run(until=6.0)
     T = c.wobj.to_base(thesis_phome())
     err = np.linalg.norm(np.array(c.kin.forward(c.q_ref(6.0)).translation) - np.array(T.translation)) * 1000
@@ -167,7 +169,7 @@ def test_unreachable_offs_target_gives_50050_and_no_jump(tmp_path):
     c = IRC5(tmp_path, q0=Q_HOME)
     c.bootstrap()
     env = simpy.Environment()
-    env.process(run_simpy(env, c))
+    env.process(run_simpy(env, c, thesis_main(c)))
     q_log = []
 
     def producer(env):
@@ -182,7 +184,7 @@ def test_unreachable_offs_target_gives_50050_and_no_jump(tmp_path):
     env.process(producer(env))
     env.process(sampler(env))
     env.run(until=2.0)
-    assert c.events.count(ir.EV_OUTSIDE_REACH) == 1
+    assert c.events.count(ir.EventCode.OUTSIDE_REACH) == 1
     assert c.fault is not None and c.fault.name == "ERR_OUTSIDE_REACH"
     q_log = np.array(q_log)
     assert np.max(np.abs(q_log - Q_HOME)) < 1e-9, "the robot stays where it was"
@@ -193,7 +195,7 @@ def test_a_frame_that_arrives_in_time_is_blended(tmp_path):
     c = IRC5(tmp_path, q0=Q_HOME)
     c.bootstrap()
     env = simpy.Environment()
-    env.process(run_simpy(env, c))
+    env.process(run_simpy(env, c, thesis_main(c)))
 
     def producer(env):
         yield env.timeout(0.3)

@@ -11,7 +11,7 @@ import pytest
 
 from controller.errors import ConfigurationError, JointLimitError, OutsideReachError
 from controller.kinematics import Kinematics, default_mjcf_path, quarter_revolutions
-from controller.rapid import thesis_phome, thesis_wobj_camera
+from controller.programs.thesis_data import thesis_phome, thesis_wobj_camera
 from tests import tolerances as tol
 from tests.conftest import scaled
 

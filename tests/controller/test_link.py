@@ -11,14 +11,7 @@ import time
 
 import pytest
 
-from controller.link import (
-    MAX_FRAME_BYTES,
-    Consumer,
-    FrameError,
-    LinkError,
-    LinkNames,
-    parse_frame,
-)
+from controller.transport.files import MAX_FRAME_BYTES, Consumer, FrameError, LinkError, LinkNames, parse_frame
 from tests.conftest import scaled
 
 def _actor(*args):

@@ -5,20 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.rapid import (
-    ConfData,
-    Pose,
-    RapidDataError,
-    RobTarget,
-    SpeedData,
-    WobjData,
-    offs,
-    parse_aggregate,
-    speed,
-    thesis_phome,
-    thesis_wobj_camera,
-    zone,
-)
+from controller.rapid import ConfData, Pose, RobTarget, SpeedData, WobjData, offs, parse_aggregate, speed, zone
+from controller.errors import RapidDataError
+from controller.programs.thesis_data import thesis_phome, thesis_wobj_camera
 
 
 def test_predefined_tables_match_the_reference():

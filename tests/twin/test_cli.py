@@ -37,7 +37,7 @@ def test_bad_setting_exits_non_zero_with_one_line(tmp_path):
 def test_consumer_runs_the_irc5_against_a_directory(tmp_path):
     import os
 
-    from controller.link import Producer, WallClock
+    from controller.transport.files import Producer, WallClock
 
     proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--seconds", "4"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

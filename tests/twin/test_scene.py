@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controller.rapid import thesis_wobj_camera
+from controller.programs.thesis_data import thesis_wobj_camera
 from tests import tolerances as tol
 from twin.cameras import MujocoCameras
 from twin.errors import ConfigError

@@ -1,4 +1,4 @@
-"""Controller room: RAPID data values (pose, robtarget, wobjdata), Offs, and a reader of RAPID aggregates.
+"""Controller room: RAPID data values (pose, confdata, robtarget, wobjdata, speeddata, zonedata, tooldata) and Offs.
 
 RAPID speaks mm and quaternions ``[q1, q2, q3, q4] = [w, x, y, z]``; inside, poses are pinocchio `SE3`
 in metres. The conversion happens here and nowhere else.
@@ -6,34 +6,22 @@ in metres. The conversion happens here and nowhere else.
 
 from __future__ import annotations
 
-import logging
 import math
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from controller.errors import ControllerError
-
-log = logging.getLogger(__name__)
+from controller.errors import RapidDataError
+from controller.rapid.literals import parse_aggregate
 
 #: RAPID refuses a quaternion whose norm differs from 1 by more than this (ERR_ILLQUAT) [likely value].
 QUATERNION_NORM_TOLERANCE = 1e-4
+
+
 #: 9E+09 marks an unused external axis in RAPID.
 EXTAX_UNUSED = 9e9
-
-# The thesis's RAPID data, as printed in appendix B of the seed (numbers carried over verbatim).
-THESIS_WOBJ_CAMERA = '[FALSE,TRUE,"", [[0,0,0],[1,0,0,0]], [[0,0,2000],[0,0.707106781,0.707106781,0]]]'
-THESIS_PHOME = (
-    "[[-277.49,158.75,1495.41],[0.978243,-0.000442788,-0.00037621, 0.207462],[-1,0,0,0],"
-    "[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]"
-)
-
-
-class RapidDataError(ControllerError):
-    """A RAPID data value that is malformed or not allowed (for example ERR_ILLQUAT)."""
 
 
 def _vec(values, n: int, what: str) -> tuple[float, ...]:
@@ -214,54 +202,6 @@ class ZoneData:
         return self.finep or self.pzone_tcp == 0.0
 
 
-def _speed_table() -> dict[str, SpeedData]:
-    """Predefined ``vN = [N, 500, 5000, 1000]`` and ``vmax`` (reference section 2)."""
-    table = {f"v{n}": SpeedData(float(n)) for n in (5, 10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, 400,
-                                                     500, 600, 800, 1000, 1500, 2000, 2500, 3000, 4000, 5000,
-                                                     6000, 7000)}
-    table["vmax"] = SpeedData(10000.0)
-    return table
-
-
-#: Predefined zones (reference section 2, ABB's table).
-ZONES: dict[str, ZoneData] = {
-    "fine": ZoneData(True, 0, 0, 0, 0, 0, 0),
-    "z0": ZoneData(False, 0.3, 0.3, 0.3, 0.03, 0.3, 0.03),
-    "z1": ZoneData(False, 1, 1, 1, 0.1, 1, 0.1),
-    "z5": ZoneData(False, 5, 8, 8, 0.8, 8, 0.8),
-    "z10": ZoneData(False, 10, 15, 15, 1.5, 15, 1.5),
-    "z15": ZoneData(False, 15, 23, 23, 2.3, 23, 2.3),
-    "z20": ZoneData(False, 20, 30, 30, 3, 30, 3),
-    "z30": ZoneData(False, 30, 45, 45, 4.5, 45, 4.5),
-    "z40": ZoneData(False, 40, 60, 60, 6, 60, 6),
-    "z50": ZoneData(False, 50, 75, 75, 7.5, 75, 7.5),
-    "z60": ZoneData(False, 60, 90, 90, 9, 90, 9),
-    "z80": ZoneData(False, 80, 120, 120, 12, 120, 12),
-    "z100": ZoneData(False, 100, 150, 150, 15, 150, 15),
-    "z150": ZoneData(False, 150, 225, 225, 23, 225, 23),
-    "z200": ZoneData(False, 200, 300, 300, 30, 300, 30),
-}
-SPEEDS: dict[str, SpeedData] = _speed_table()
-
-
-def _lookup(table: dict, kind: str, name: str):
-    if name in table:
-        return table[name]
-    import difflib
-
-    close = difflib.get_close_matches(name, table, n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    raise RapidDataError(f"unknown {kind} {name!r}: predefined are {', '.join(table)}{hint}")
-
-
-def speed(name: str) -> SpeedData:
-    return _lookup(SPEEDS, "speeddata", name)
-
-
-def zone(name: str) -> ZoneData:
-    return _lookup(ZONES, "zonedata", name)
-
-
 @dataclass(frozen=True)
 class ToolData:
     """RAPID ``tooldata`` reduced to what the emulation uses: robhold and the TCP frame in the flange."""
@@ -279,73 +219,7 @@ class ToolData:
             raise RapidDataError(f"tooldata mass must be > 0 kg (RAPID refuses 0), got {self.mass_kg!r}")
 
 
-TOOL0 = ToolData()
-
-
 def offs(p: RobTarget, x_mm: float, y_mm: float, z_mm: float) -> RobTarget:
     """RAPID ``Offs``: p displaced by (x, y, z) mm in its own work object; rotation and robconf unchanged."""
     d = _vec((x_mm, y_mm, z_mm), 3, "Offs displacement")
     return RobTarget(tuple(a + b for a, b in zip(p.trans, d)), p.rot, p.robconf, p.extax)
-
-
-_TOKEN = re.compile(
-    r"""\s*(?:(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|(?P<bool>TRUE|FALSE)
-    |(?P<str>"[^"]*")|(?P<punct>[\[\],]))""",
-    re.VERBOSE | re.IGNORECASE,
-)
-
-
-def parse_aggregate(text: str):
-    """Read a RAPID aggregate literal (``[...]`` of numbers, TRUE/FALSE, strings) into nested lists."""
-    tokens = []
-    pos = 0
-    text = text.strip()
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if not m or m.end() == pos:
-            raise RapidDataError(f"unexpected text in RAPID literal at {pos}: {text[pos:pos + 20]!r}")
-        pos = m.end()
-        if m.group("num") is not None:
-            tokens.append(float(m.group("num")))
-        elif m.group("bool") is not None:
-            tokens.append(m.group("bool").upper() == "TRUE")
-        elif m.group("str") is not None:
-            tokens.append(m.group("str")[1:-1])
-        else:
-            tokens.append(m.group("punct"))
-        while pos < len(text) and text[pos].isspace():
-            pos += 1
-
-    def value(i):
-        tok = tokens[i] if i < len(tokens) else None
-        if tok == "[":
-            items, i = [], i + 1
-            if i < len(tokens) and tokens[i] == "]":
-                return items, i + 1
-            while True:
-                item, i = value(i)
-                items.append(item)
-                if i < len(tokens) and tokens[i] == ",":
-                    i += 1
-                    continue
-                if i < len(tokens) and tokens[i] == "]":
-                    return items, i + 1
-                raise RapidDataError(f"RAPID literal: expected ',' or ']' in {text!r}")
-        if tok is None or tok in (",", "]"):
-            raise RapidDataError(f"RAPID literal: expected a value in {text!r}")
-        return tok, i + 1
-
-    result, end = value(0)
-    if end != len(tokens):
-        raise RapidDataError(f"RAPID literal: trailing text after the value in {text!r}")
-    return result
-
-
-def thesis_wobj_camera() -> WobjData:
-    """``Wobj_camera`` of the thesis: the left-camera frame, 2000 mm above the base, z pointing down."""
-    return WobjData.parse(THESIS_WOBJ_CAMERA)
-
-
-def thesis_phome() -> RobTarget:
-    """``pHome`` of the thesis, in ``Wobj_camera``."""
-    return RobTarget.parse(THESIS_PHOME)

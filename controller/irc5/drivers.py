@@ -1,0 +1,58 @@
+"""Controller room: the drivers of a RAPID program — simulated time (SimPy) and the wall clock, one code path."""
+
+from __future__ import annotations
+
+from controller.irc5.controller import IRC5, RapidError
+from controller.irc5.events import EventCode
+
+
+# ---------------------------------------------------------------------- drivers
+def step_program(c: IRC5, program, t: float):
+    """Resume the program at time t until its next wait; returns the Wait, or None when it ended/faulted."""
+    c.now = t
+    try:
+        return next(program)
+    except StopIteration:
+        c.running = False
+        return None
+    except RapidError as err:
+        c.handle_fault(err)
+        return None
+
+
+def run_simpy(env, c: IRC5, program):
+    """A SimPy process running the program in simulated time: ``env.process(run_simpy(env, c, thesis_main(c)))``."""
+    c.running = True
+    c.now = env.now
+    if not c.motors_on:
+        c.set_motors(True)
+    c.events.add(env.now, EventCode.PROGRAM_START, "Program started", f"strict={c.strict}, directory {c.dir}")
+    while True:
+        w = step_program(c, program, env.now)
+        if w is None:
+            return
+        yield env.timeout(max(0.0, w.until - env.now))
+
+
+def run_wall(c: IRC5, program, seconds: float | None = None, clock=None) -> None:
+    """Run the program on the wall clock for ``seconds`` (None: until it ends or faults)."""
+    from controller.transport.files import WallClock
+
+    clock = clock or WallClock()
+    t0 = clock.now()
+    c.running = True
+    c.now = 0.0
+    if not c.motors_on:
+        c.set_motors(True)
+    c.events.add(0.0, EventCode.PROGRAM_START, "Program started", f"strict={c.strict}, directory {c.dir}")
+    while True:
+        w = step_program(c, program, clock.now() - t0)
+        if w is None:
+            return
+        if seconds is not None and w.until >= seconds:
+            c.now = seconds
+            c.running = False
+            return
+        delay = w.until - (clock.now() - t0)
+        if delay > 0:
+            clock.sleep(delay)
