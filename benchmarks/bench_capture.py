@@ -17,8 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from twin.cameras import C270Rig
-from twin.scene import Scene
+from twin.world.cameras import C270Rig
+from twin.world.scene import Scene
 
 
 def main(argv=None) -> int:

@@ -14,8 +14,8 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from twin.loop import run
-from twin.scenario import scenario
+from twin.experiment.loop import run
+from twin.experiment.scenario import scenario
 
 
 def main(argv=None) -> int:

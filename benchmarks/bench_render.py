@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.cameras import MujocoCameras
-from twin.scene import C270Optics, Scene, SceneConfig
+from twin.world.cameras import MujocoCameras
+from twin.station.optics import C270Optics
+from twin.world.scene import Scene
+from twin.station.config import SceneConfig
 
 
 def main(argv=None) -> int:

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from twin.tune import sweep
+from twin.studies.tune import sweep
 
 
 def main(argv=None) -> int:

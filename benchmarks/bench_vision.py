@@ -21,7 +21,8 @@ import numpy as np
 
 from vision.camera import BouguetCamera, StereoRig
 from vision.filters import ThesisFilter
-from vision.pipeline import PRESETS, VisualServoing
+from vision.pipeline import VisualServoing
+from vision.presets import PRESETS
 from vision.triangulate import triangulate
 
 W, H = 1280, 960

@@ -20,10 +20,16 @@ def _loaded(module: str) -> set[str]:
         ("controller.rapid", {"mujoco", "cv2", "twin"}),
         ("controller.irc5", {"mujoco", "cv2", "twin"}),
         ("controller.programs", {"mujoco", "cv2", "twin"}),
-        ("controller.transport", {"mujoco", "cv2", "twin"}),
+        ("controller.transport", {"mujoco", "cv2", "twin", "vision"}),
+        ("controller.transport.files", {"mujoco", "cv2", "twin", "vision"}),
         ("vision", {"mujoco", "twin"}),
         ("vision.pipeline", {"mujoco", "twin", "pinocchio"}),
         ("vision.sources", {"mujoco", "twin"}),
+        ("vision.presets", {"mujoco", "twin", "pinocchio"}),
+        ("vision.calibrate", {"mujoco", "twin", "pinocchio"}),
+        ("vision.filters", {"mujoco", "twin", "pinocchio", "cv2"}),
+        ("twin.station", {"mujoco", "pyrender"}),
+        ("twin.studies.geometry", {"mujoco", "pyrender"}),
     ],
 )
 def test_imports_keep_the_doors(module, forbidden):
@@ -32,5 +38,29 @@ def test_imports_keep_the_doors(module, forbidden):
 
 
 def test_doors_test_can_fail():
-    """The probe sees a module that is loaded: importing twin.scene does load mujoco."""
-    assert "mujoco" in _loaded("twin.scene")
+    """The probe sees a module that is loaded: importing the world does load mujoco."""
+    assert "mujoco" in _loaded("twin.world.scene")
+
+
+def test_vision_alone_loads_a_preset_and_calibrates_from_image_files(tmp_path):
+    """With MuJoCo and twin unimportable, vision reads a preset file and calibrates from PNG pairs."""
+    from tests.vision.synthetic import write_board_pairs
+
+    write_board_pairs(tmp_path / "pairs", views=8)
+    code = f"""
+import sys
+sys.modules['mujoco'] = None  # importing it now raises ImportError
+sys.modules['twin'] = None
+from vision.presets import PRESETS, load_preset, save_preset
+save_preset({str(tmp_path / 'p.toml')!r}, PRESETS['kalman-absolute'])
+assert load_preset({str(tmp_path / 'p.toml')!r}) == PRESETS['kalman-absolute']
+from vision.calibrate import calibrate_pairs
+from vision.sources import FolderSource
+pairs = [(p.left, p.right) for p in FolderSource({str(tmp_path / 'pairs')!r})]
+r = calibrate_pairs(pairs, (6, 5), 30.0, (pairs[0][0].shape[1], pairs[0][0].shape[0]))
+assert r.views == 8 and r.rms_stereo < 0.5, (r.views, r.rms_stereo)
+print('baseline', round(r.rig.baseline, 2))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "baseline 70.0" in out.stdout

@@ -13,9 +13,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vision.camera import THESIS_ITERATIONS, StereoRig
-from vision.detect import Detection, DetectionSettings, Detector, Outcome, epipolar_distance
+from vision.detect import (
+    Detection,
+    DetectionSettings,
+    Detector,
+    Outcome,
+    epipolar_distance,
+)
 from vision.errors import SettingsError
-from vision.filters import FilterSettings, SmoothedFilter, SmootherSettings, ThesisFilter
+from vision.filters import (
+    FilterSettings,
+    SmoothedFilter,
+    SmootherSettings,
+    ThesisFilter,
+)
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
@@ -53,42 +64,6 @@ class PipelineSettings:
             raise SettingsError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
 
 
-#: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
-#: 0-based grey-level centroids, the right blob matched along the calibrated rig's true epipolar line
-#: (within 4 px) instead of the rows band, and the optimal triangulation.
-PRESETS: dict[str, PipelineSettings] = {
-    "thesis": PipelineSettings(),
-    "subpixel": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal",
-        iterations=50,
-    ),
-    "kalman": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071,
-    ),
-    "one-euro": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("one-euro"), skew_compensation_s=0.071,
-    ),
-    "kalman-absolute": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
-        skew_compensation_s=0.071,
-    ),
-}
-
-
-def preset(name: str) -> PipelineSettings:
-    if name not in PRESETS:
-        import difflib
-
-        close = difflib.get_close_matches(name, PRESETS, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise SettingsError(f"unknown vision preset {name!r}: valid are {', '.join(sorted(PRESETS))}{hint}")
-    return PRESETS[name]
-
-
 @dataclass(frozen=True)
 class Decision:
     state: State
@@ -104,6 +79,10 @@ class VisualServoing:
 
     def __init__(self, rig: StereoRig, settings: PipelineSettings | str = "thesis"):
         if isinstance(settings, str):
+            from vision.presets import (
+                preset,  # presets are built from this module's settings
+            )
+
             settings = preset(settings)
         self.rig = rig
         self.settings = settings
@@ -142,7 +121,7 @@ class VisualServoing:
         raw = triangulate(self.rig, xL, xR, self.settings.triangulation, self.settings.iterations)[:, 0]
         if not np.all(np.isfinite(raw)):
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
-        res = self.filter.step(raw, robot_mm) if self.settings.absolute else self.filter.step(raw)
+        res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
         state = State(res.state.value)
         return Decision(state, res.send, det, raw, res.v_filtered, res.step_scaled)
 

@@ -10,7 +10,8 @@ import pytest
 from scipy.io import loadmat
 
 from tests import tolerances as tol
-from twin.calibrate import calibrate_rendered, canonical, compare, write_outputs
+from twin.studies.calibration import calibrate_rendered
+from vision.calibrate import canonical, compare, write_outputs
 from vision.calibration import MAT_FIELDS, load_stereo
 
 
@@ -70,9 +71,11 @@ def test_calibrate_command_on_user_images(tmp_path, calibrated):
     """`twin calibrate --images`: the user's own pairs (here: rendered ones written to disk), no truth."""
     import cv2
 
-    from twin.calibrate import board_poses, render_pairs
-    from twin.cameras import C270Rig
-    from twin.scene import C270Optics, Scene, SceneConfig
+    from twin.studies.calibration import board_poses, render_pairs
+    from twin.world.cameras import C270Rig
+    from twin.station.optics import C270Optics
+    from twin.world.scene import Scene
+    from twin.station.config import SceneConfig
 
     cfg = SceneConfig(optics=C270Optics().at_width(640), calibration_board=True)
     scene = Scene.build(cfg)

@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 from tests import tolerances as tol
-from twin.cameras import C270Rig, CaptureSettings, LensModel, sphere_image_centroid, sphere_silhouette
+from twin.world.cameras import C270Rig
+from twin.station.lens import CaptureSettings, LensModel
+from twin.station.truth import sphere_image_centroid, sphere_silhouette
 from twin.errors import RenderError
-from twin.scene import C270Optics, Distractor, Scene, SceneConfig
+from twin.station.optics import C270Optics
+from twin.station.config import Distractor, SceneConfig
+from twin.world.scene import Scene
 
 # target positions (left-camera frame, m) spread over the image and the working depth
 SPREAD = [(0.0, 0.0, 1.5), (0.3, 0.25, 1.3), (-0.35, -0.3, 1.9), (0.4, -0.28, 1.6), (-0.3, 0.22, 1.1), (0.05, -0.1, 2.0)]

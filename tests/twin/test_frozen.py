@@ -17,8 +17,8 @@ CASES = ("thesis-demo", "figure-eight-kalman-absolute")
 
 
 def _metrics(case: str, out: Path) -> dict:
-    from twin.loop import run
-    from twin.scenario import load_toml
+    from twin.experiment.loop import run
+    from twin.experiment.scenario import load_toml
 
     m = run(load_toml(FROZEN / f"{case}.toml"), out, record=False, make_plots=False)
     m.pop("timing", None)

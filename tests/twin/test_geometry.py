@@ -5,21 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twin.cameras import C270Rig, sphere_image_centroid
-from twin.geometry import (
-    TARGET_RADIUS_M,
-    Geometry,
-    evaluate,
-    jacobian,
-    monte_carlo_calibration,
-    monte_carlo_pixels,
-    probe_points,
-    sigma_from_calibration,
-    sigma_from_pixels,
-    sphere_points,
-    visible,
-)
-from twin.scene import CAMERA_NAMES, Distractor, Scene, SceneConfig
+from twin.world.cameras import C270Rig
+from twin.station.truth import sphere_image_centroid
+from twin.studies.geometry import TARGET_RADIUS_M, Geometry, evaluate, jacobian, monte_carlo_calibration, monte_carlo_pixels, probe_points, sigma_from_calibration, sigma_from_pixels, sphere_points, visible
+from twin.station.config import CAMERA_NAMES, Distractor, SceneConfig
+from twin.world.scene import Scene
 from vision.detect import DetectionSettings, Detector
 from vision.triangulate import triangulate
 
@@ -111,7 +101,7 @@ def test_coverage_is_confirmed_by_rendering(rng):
     scene = Scene.build(SceneConfig(**{**probe.__dict__, "distractors": tuple(
         Distractor(tuple(pts[:, i]), 2000 * r_m, marker=True) for i in chosen)}))
     scene.set_target(np.array([0.0, 0.0, -3.0]))
-    from twin.render import MujocoBackend
+    from twin.world.render import MujocoBackend
 
     b = MujocoBackend(scene)
     seen = []

@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twin.cameras import CaptureSettings
+from twin.station.lens import CaptureSettings
 from twin.errors import ConfigError
-from twin.loop import run, simulate
-from twin.metrics import compute
-from twin.operator import OperatorSettings
-from twin.scenario import REGISTRY, CameraSettings, VisionSettings, load_toml, scenario
-from twin.scene import C270Optics
+from twin.experiment.loop import run, simulate
+from twin.experiment.metrics import compute
+from twin.station.operator import OperatorSettings
+from twin.experiment.scenario import REGISTRY, CameraSettings, VisionSettings, load_toml, scenario
+from twin.station.optics import C270Optics
 from vision.filters import ThesisFilter
 
 DATA = Path(__file__).parent / "data"

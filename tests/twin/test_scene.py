@@ -11,17 +11,11 @@ import pytest
 
 from controller.programs.thesis_data import thesis_wobj_camera
 from tests import tolerances as tol
-from twin.cameras import MujocoCameras
+from twin.world.cameras import MujocoCameras
 from twin.errors import ConfigError
-from twin.scene import (
-    CAMERA_NAMES,
-    WOBJ_SITE,
-    C270Optics,
-    Distractor,
-    Scene,
-    SceneConfig,
-    mujoco_warnings,
-)
+from twin.station.config import CAMERA_NAMES, WOBJ_SITE, Distractor, SceneConfig
+from twin.station.optics import C270Optics
+from twin.world.scene import Scene, mujoco_warnings
 
 
 def _blobs(gray: np.ndarray) -> list[int]:

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from twin.tune import config_id, rank, sweep, write_best
+from twin.studies.tune import config_id, rank, sweep, write_best
 
 SPACE = {"preset": ["thesis", "kalman-absolute"]}
 SCENARIOS = ["figure-eight", "steps"]
@@ -71,7 +71,7 @@ def test_dask_gives_the_local_pool_results(local, tmp_path):
 
 def test_bad_space_is_refused_before_running(tmp_path):
     from twin.errors import ConfigError
-    from twin.tune import load_space
+    from twin.studies.tune import load_space
 
     f = tmp_path / "s.toml"
     f.write_text('"filters.max_stp_mm" = [40.0]\n')

@@ -9,7 +9,8 @@ import pytest
 from tests.vision.synthetic import disc_image
 from vision.camera import BouguetCamera, StereoRig
 from vision.errors import SettingsError, VisionError
-from vision.pipeline import PRESETS, State, VisualServoing, preset
+from vision.pipeline import State, VisualServoing
+from vision.presets import PRESETS, preset
 from vision.sources import FolderSource
 
 W, H = 640, 480

@@ -34,9 +34,11 @@ import numpy as np
 import pinocchio as pin
 
 from controller.kinematics import Kinematics
-from twin.cameras import LensModel, lens_camera, stereo_truth
+from twin.station.lens import LensModel
+from twin.station.truth import lens_camera, stereo_truth
 from twin.errors import ConfigError
-from twin.scene import C270Optics, SceneConfig
+from twin.station.optics import C270Optics
+from twin.station.config import SceneConfig
 from vision.camera import StereoRig
 from vision.triangulate import stereo_triangulation
 

@@ -17,204 +17,31 @@ between the two is `mujoco_camera_quat`.
 """
 
 from __future__ import annotations
-
-import logging
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-
 import mujoco
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
-
 from controller.kinematics import default_mjcf_path
-from controller.programs.thesis_data import THESIS_WOBJ_CAMERA
-from controller.rapid import Pose, WobjData
-from twin.errors import ConfigError, unknown_name
+from twin.errors import ConfigError
+from twin.station.config import BOARD_BODY, BOARD_MARGIN_M, BOARD_SQUARES, BOARD_SQUARE_M, BOARD_TILE_LIFT_M, CAMERA_NAMES, CV_TO_MUJOCO_CAMERA, SceneConfig, TARGET_BODY, TARGET_GEOM, WOBJ_SITE
+from twin.station.optics import C270Optics
 
-log = logging.getLogger(__name__)
-
-FOV_READINGS = ("diagonal", "horizontal")
-#: OpenCV camera axes expressed in MuJoCo camera axes (and back): flip y and z.
-CV_TO_MUJOCO_CAMERA = np.diag([1.0, -1.0, -1.0])
-
-CAMERA_NAMES = ("cam_left", "cam_right")
-TARGET_BODY = "target"
-TARGET_GEOM = "target_ball"
-WOBJ_SITE = "wobj_camera"
 
 # Colours (linear RGB). The floor and the arc stay well below the thesis's 60 % threshold; the target and
 # the distractors are white. The robot's white comes from its MJCF.
 FLOOR_RGBA = (0.33, 0.33, 0.34, 1.0)
+
+
 ARC_RGBA = (0.25, 0.27, 0.30, 1.0)
+
+
 WHITE_RGBA = (1.0, 1.0, 1.0, 1.0)
+
+
 #: Self-illumination of the white objects, so that their limb stays above threshold under the lamp.
 WHITE_EMISSION = 0.4
-
-
-def _finite(values, n: int, what: str) -> tuple[float, ...]:
-    try:
-        out = tuple(float(v) for v in values)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{what} must be {n} numbers, got {values!r}") from exc
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise ConfigError(f"{what} must be {n} finite numbers, got {values!r}")
-    return out
-
-
-@dataclass(frozen=True)
-class C270Optics:
-    """Pinhole optics of a Logitech C270 (thesis section 2.7.1; reference section 5).
-
-    Defaults: 1280 x 960 px, 4 mm focal length, 60 deg field of view read as the diagonal one (Logitech's
-    reading); ``fov_reading="horizontal"`` gives the thesis's reading of the same 60 deg. The principal
-    point is the image centre in OpenCV's pixel convention (pixel centres on integers).
-    """
-
-    width_px: int = 1280
-    height_px: int = 960
-    focal_mm: float = 4.0
-    fov_deg: float = 60.0
-    fov_reading: str = "diagonal"
-
-    def __post_init__(self):
-        if self.fov_reading not in FOV_READINGS:
-            raise unknown_name("field-of-view reading", str(self.fov_reading), FOV_READINGS)
-        for name in ("width_px", "height_px"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or not 16 <= v <= 8192:
-                raise ConfigError(f"{name} must be a whole number of pixels in 16..8192, got {v!r}")
-        if not 0.0 < self.focal_mm < 100.0:
-            raise ConfigError(f"focal_mm must be in (0, 100) mm, got {self.focal_mm!r}")
-        if not 1.0 <= self.fov_deg <= 170.0:
-            raise ConfigError(f"fov_deg must be in [1, 170] degrees, got {self.fov_deg!r}")
-
-    @property
-    def f_px(self) -> float:
-        """Focal length in pixels from the field of view and its reading."""
-        half = self.width_px / 2.0 if self.fov_reading == "horizontal" else math.hypot(self.width_px, self.height_px) / 2.0
-        return half / math.tan(math.radians(self.fov_deg) / 2.0)
-
-    @property
-    def cc_px(self) -> tuple[float, float]:
-        """Principal point (OpenCV pixel convention)."""
-        return ((self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0)
-
-    @property
-    def pixel_pitch_mm(self) -> float:
-        return self.focal_mm / self.f_px
-
-    @property
-    def K(self) -> np.ndarray:
-        f = self.f_px
-        cx, cy = self.cc_px
-        return np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
-
-    def at_width(self, width_px: int) -> "C270Optics":
-        """The same optics (same field of view) sampled at another resolution, aspect kept."""
-        height = round(width_px * self.height_px / self.width_px)
-        return C270Optics(width_px, height, self.focal_mm, self.fov_deg, self.fov_reading)
-
-
-@dataclass(frozen=True)
-class Distractor:
-    """A white object at ``pos_camL_mm`` (left-camera frame), sphere (size = diameter) or cube (size = edge)."""
-
-    pos_camL_mm: tuple[float, float, float]
-    size_mm: float = 120.0
-    shape: str = "sphere"
-    marker: bool = False  # self-luminous (uniform full white, no shading): a calibration marker
-
-    def __post_init__(self):
-        object.__setattr__(self, "pos_camL_mm", _finite(self.pos_camL_mm, 3, "distractor position"))
-        if self.shape not in ("sphere", "box"):
-            raise unknown_name("distractor shape", str(self.shape), ("sphere", "box"))
-        if not 1.0 <= float(self.size_mm) <= 2000.0:
-            raise ConfigError(f"distractor size_mm must be in [1, 2000] mm, got {self.size_mm!r}")
-
-
-@dataclass(frozen=True)
-class SceneConfig:
-    """Everything that fixes the world. Defaults are the thesis's station (section 2.7.2)."""
-
-    arc_height_mm: float = 2000.0  # thesis 2.7.2.1: arc height 2000 mm
-    baseline_mm: float = 70.0  # thesis 2.7.2.1: baseline 70 mm
-    toe_in_deg: float = 0.0  # thesis: standard (parallel) configuration
-    station_offset_mm: tuple[float, float, float] = (-2500.0, 0.0, 0.0)  # twin: beside the cell
-    optics: C270Optics = field(default_factory=C270Optics)
-    target_diameter_mm: float = 120.0  # twin: > 4000 px of image area from 1.1 to 2.0 m depth
-    target_start_mm: tuple[float, float, float] = (-220.0, 175.0, 1500.0)  # thesis initial point (camL)
-    distractors: tuple[Distractor, ...] = ()
-    lamp_above_arc_mm: float = 500.0
-    calibration_board: bool = False  # the thesis's 1 x 1 m, 10 x 10 squares board, as a mocap body
-    wobj_literal: str = THESIS_WOBJ_CAMERA  # RAPID Wobj_camera of appendix B
-    mjcf: str | None = None  # robot description; None = the shipped IRB 120
-
-    def __post_init__(self):
-        if not 300.0 <= float(self.arc_height_mm) <= 6000.0:
-            raise ConfigError(f"arc_height_mm must be in [300, 6000] mm, got {self.arc_height_mm!r}")
-        if not 1.0 <= float(self.baseline_mm) <= 2000.0:
-            raise ConfigError(f"baseline_mm must be in [1, 2000] mm, got {self.baseline_mm!r}")
-        if not 0.0 <= float(self.toe_in_deg) <= 45.0:
-            raise ConfigError(f"toe_in_deg must be in [0, 45] degrees, got {self.toe_in_deg!r}")
-        if not 10.0 <= float(self.target_diameter_mm) <= 1000.0:
-            raise ConfigError(f"target_diameter_mm must be in [10, 1000] mm, got {self.target_diameter_mm!r}")
-        if not 0.0 < float(self.lamp_above_arc_mm) <= 5000.0:
-            raise ConfigError(f"lamp_above_arc_mm must be in (0, 5000] mm, got {self.lamp_above_arc_mm!r}")
-        object.__setattr__(self, "station_offset_mm", _finite(self.station_offset_mm, 3, "station_offset_mm"))
-        object.__setattr__(self, "target_start_mm", _finite(self.target_start_mm, 3, "target_start_mm"))
-        if not isinstance(self.optics, C270Optics):
-            raise ConfigError(f"optics must be a C270Optics, got {type(self.optics).__name__}")
-        object.__setattr__(self, "distractors", tuple(self.distractors))
-        for d in self.distractors:
-            if not isinstance(d, Distractor):
-                raise ConfigError(f"distractors must be Distractor values, got {d!r}")
-        WobjData.parse(self.wobj_literal)  # raises on a malformed literal
-
-    # ------------------------------------------------------------------ frames
-    def wobj_camera(self) -> WobjData:
-        """``Wobj_camera`` for this station: the RAPID literal with its object frame following the left camera.
-
-        With the default arc (2000 mm, no toe-in) this is exactly the thesis's wobjdata. A different arc
-        height moves the object frame to that height, and toe-in turns it with the left camera, so that
-        the work object stays equivalent to the left camera frame as the thesis intends.
-        """
-        w = WobjData.parse(self.wobj_literal)
-        rot = w.oframe.rot
-        if self.toe_in_deg:
-            half = math.radians(self.toe_in_deg) / 2.0
-            rot = (Pose(rot=rot) * Pose(rot=(math.cos(half), 0.0, math.sin(half), 0.0))).rot
-        oframe = Pose((w.oframe.trans[0], w.oframe.trans[1], float(self.arc_height_mm)), rot)
-        return WobjData(w.robhold, w.ufprog, w.ufmec, w.uframe, oframe)
-
-    @property
-    def T_world_station(self) -> pin.SE3:
-        return pin.SE3(np.eye(3), np.array(self.station_offset_mm) / 1000.0)
-
-    @property
-    def T_world_camL(self) -> pin.SE3:
-        """Left camera (OpenCV axes) in the world."""
-        return self.T_world_station * self.wobj_camera().T_base_obj
-
-    @property
-    def T_camL_camR(self) -> pin.SE3:
-        """Right camera in the left one: the baseline along left x, toe-in turning both toward each other."""
-        toe = math.radians(self.toe_in_deg)
-        T_camL_arc = pin.SE3(pin.utils.rotate("y", -toe), np.zeros(3))  # undo the left camera's toe-in
-        T_arc_camR = pin.SE3(pin.utils.rotate("y", -toe), np.array([self.baseline_mm / 1000.0, 0.0, 0.0]))
-        return T_camL_arc * T_arc_camR
-
-    @property
-    def T_world_camR(self) -> pin.SE3:
-        return self.T_world_camL * self.T_camL_camR
-
-    def camL_to_world(self, p_camL_m: np.ndarray) -> np.ndarray:
-        """Points (3,) or (N, 3) in the left-camera frame, metres, to world metres."""
-        T = self.T_world_camL
-        p = np.atleast_2d(np.asarray(p_camL_m, dtype=float))
-        out = p @ np.array(T.rotation).T + np.array(T.translation)
-        return out[0] if np.ndim(p_camL_m) == 1 else out
 
 
 def mujoco_camera_quat(R_world_cv: np.ndarray) -> np.ndarray:
@@ -351,14 +178,6 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     return spec
 
 
-BOARD_BODY = "calib_board"
-#: The thesis's board (section 2.4.3): 1 x 1 m, 10 x 10 squares of 100 mm, so 9 x 9 inner corners.
-BOARD_SQUARES = 10
-BOARD_SQUARE_M = 0.100
-BOARD_MARGIN_M = 0.08
-BOARD_TILE_LIFT_M = 0.0005
-
-
 def _add_board(spec: mujoco.MjSpec) -> None:
     """A white plate with 50 black tiles on its +z face: the body origin is the board's centre, on the face."""
     body = spec.worldbody.add_body()
@@ -384,15 +203,6 @@ def _add_board(spec: mujoco.MjSpec) -> None:
             tile.pos = [-half + (i + 0.5) * BOARD_SQUARE_M, -half + (j + 0.5) * BOARD_SQUARE_M, BOARD_TILE_LIFT_M / 2.0]
             tile.rgba = [0.04, 0.04, 0.04, 1.0]
             tile.contype = tile.conaffinity = 0
-
-
-def board_corners_board_frame() -> np.ndarray:
-    """The 9 x 9 inner corners (81 x 3, m) in the board body's frame, row-major, on the tiles' top face."""
-    n = BOARD_SQUARES - 1
-    half = BOARD_SQUARES * BOARD_SQUARE_M / 2.0
-    ij = np.array([(i, j) for j in range(n) for i in range(n)], dtype=float)
-    return np.column_stack([-half + (ij[:, 0] + 1) * BOARD_SQUARE_M, -half + (ij[:, 1] + 1) * BOARD_SQUARE_M,
-                            np.full(len(ij), BOARD_TILE_LIFT_M)])
 
 
 @dataclass

@@ -30,12 +30,15 @@ from controller.irc5 import IRC5, run_simpy
 from controller.programs import thesis_main
 from controller.kinematics import Kinematics
 from controller.transport.files import LinkNames, Producer, format_frame, read_feedback
-from twin.cameras import C270Rig, LensModel
+from twin.world.cameras import C270Rig
+from twin.station.lens import LensModel
 from twin.errors import TwinError
-from twin.operator import Operator
-from twin.scenario import Scenario
-from twin.scene import CAMERA_NAMES, Scene, mujoco_warnings
-from vision.pipeline import PRESETS, VisualServoing
+from twin.station.operator import Operator
+from twin.experiment.scenario import Scenario
+from twin.station.config import CAMERA_NAMES
+from twin.world.scene import Scene, mujoco_warnings
+from vision.pipeline import VisualServoing
+from vision.presets import resolve
 
 log = logging.getLogger(__name__)
 
@@ -103,13 +106,7 @@ def _vision_settings(scenario: Scenario):
     the areas scale with (W / 1280)^2 and the band with W / 1280, so that a reduced-resolution run makes
     the same decisions as the full one.
     """
-    p = scenario.vision.preset
-    if p in PRESETS:
-        settings = PRESETS[p]
-    else:
-        from twin.presets import load_preset  # a tuned preset written by `twin tune`
-
-        settings = load_preset(p)
+    settings = resolve(scenario.vision.preset)  # a name, a preset file or a value (`twin tune`)
     k = scenario.scene.optics.width_px / 1280.0
     if k != 1.0:
         d = settings.detection
@@ -267,8 +264,8 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
 
     from tqdm import tqdm
 
-    from twin.metrics import compute
-    from twin.record import Recorder, plots
+    from twin.experiment.metrics import compute
+    from twin.experiment.record import Recorder, plots
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

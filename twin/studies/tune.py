@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from twin.errors import ConfigError, read_toml, unknown_name
-from vision.pipeline import PRESETS, PipelineSettings
+from vision.pipeline import PipelineSettings
+from vision.presets import PRESETS
 
 log = logging.getLogger(__name__)
 
@@ -115,16 +116,13 @@ class Task:
 
 def evaluate(task: Task) -> dict:
     """One closed-loop run of a configuration; returns the CSV row (configuration, scores)."""
-    from twin.loop import run
-    from twin.scenario import VisionSettings, scenario
-    from twin.presets import save_preset
+    from twin.experiment.loop import run
+    from twin.experiment.scenario import VisionSettings, scenario
 
     settings = build_settings(task.config)
     with tempfile.TemporaryDirectory(prefix="twin-tune-") as d:
-        preset = Path(d) / "preset.toml"
-        save_preset(preset, settings)
         sc = scenario(task.scenario)
-        sc = sc.with_(seed=task.seed, duration_s=task.seconds, vision=VisionSettings(str(preset), sc.vision.calibration),
+        sc = sc.with_(seed=task.seed, duration_s=task.seconds, vision=VisionSettings(settings, sc.vision.calibration),
                       scene=replace(sc.scene, optics=sc.scene.optics.at_width(task.width)))
         m = run(sc, Path(d) / "run", record=False, make_plots=False)
     tr = m.get("tracking_mm") or {}
@@ -249,7 +247,7 @@ def pareto_plot(path: Path, ranked: list[dict]) -> None:
 
 
 def write_best(out: Path, ranked: list[dict], rows: list[dict]) -> Path:
-    from twin.presets import save_preset
+    from vision.presets import save_preset
 
     best = ranked[0]
     path = out / "best_preset.toml"

@@ -1,45 +1,38 @@
-"""Twin room: stereo calibration as the thesis did it with Bouguet's toolbox, done with OpenCV.
+"""Vision room: stereo calibration from chessboard image pairs, as the thesis did it with Bouguet's toolbox,
+done with OpenCV (no MuJoCo: runs on a user's own photographs).
 
-Rendered mode: the thesis's board (1 x 1 m, 10 x 10 squares of 100 mm) in seeded poses that fill the view
-of both cameras, captured by the C270 models, corners by ``cv2.findChessboardCornersSB``, each camera by
-``cv2.calibrateCamera`` and the pair by ``cv2.stereoCalibrate``; every parameter is compared with the
-ground truth. Images mode: the same from a user's own pairs (``DIR/left``, ``DIR/right``), without truth.
-
-Distortion models (``model``): ``k1k2`` (radial 2), ``k1k2p`` (radial 2 + tangential: Bouguet's default,
-k3 fixed at 0), ``full`` (k1, k2, p1, p2, k3). OpenCV does not estimate skew: ``alpha_c`` is 0 in the
-result, as with Bouguet's default ``est_alpha = 0``.
+Corners by ``cv2.findChessboardCornersSB``, each camera by ``cv2.calibrateCamera`` and the pair by
+``cv2.stereoCalibrate``. Distortion models (``model``): ``k1k2`` (radial 2), ``k1k2p`` (radial 2 +
+tangential: Bouguet's default, k3 fixed at 0), ``full`` (k1, k2, p1, p2, k3). OpenCV does not estimate
+skew: ``alpha_c`` is 0 in the result, as with Bouguet's default ``est_alpha = 0``.
 """
 
 from __future__ import annotations
-
 import json
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
-
 import cv2
 import numpy as np
-import pinocchio as pin
 from tqdm import tqdm
-
-from twin.cameras import C270Rig, CaptureSettings
-from twin.errors import ConfigError, TwinError
-from twin.scene import BOARD_SQUARE_M, BOARD_SQUARES, CAMERA_NAMES, Scene, SceneConfig, board_corners_board_frame
+from vision.errors import CalibrationError, SettingsError
 from vision.calibration import save_mat, save_yaml
 from vision.camera import BouguetCamera, StereoRig
 
 log = logging.getLogger(__name__)
+
 
 MODELS = {
     "k1k2": cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST,
     "k1k2p": cv2.CALIB_FIX_K3,
     "full": 0,
 }
+
+
 SB_FLAGS = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
 
 
-class CalibrationFailed(TwinError):
+class CalibrationFailed(CalibrationError):
     """Too few usable views, or OpenCV's calibration did not converge."""
 
 
@@ -53,32 +46,6 @@ class CalibrationResult:
     views: int
     residuals: np.ndarray  # N x 2 px, both cameras, for the plot
     points: np.ndarray  # N x 2 px, where the residuals are
-
-
-def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: StereoRig, margin_px: float = 25.0):
-    """Seeded board poses (SE3, board in the left-camera frame) whose 81 corners lie inside both images."""
-    P = board_corners_board_frame()
-    W, H = cfg.optics.width_px, cfg.optics.height_px
-    poses, tries = [], 0
-    while len(poses) < n:
-        tries += 1
-        if tries > 200 * n:
-            raise CalibrationFailed(f"could not place {n} board poses inside both views")
-        depth = rng.uniform(1.3, 1.7)
-        R = pin.utils.rpyToMatrix(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.4, 0.4))
-        R = R @ pin.utils.rotate("x", math.pi)  # the tiles face the camera
-        t = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.18, 0.18), depth])
-        X = P @ R.T + t
-        if np.any(X[:, 2] < 0.5):
-            continue
-        ok = True
-        for cam, Xc in ((truth.left, X), (truth.right, X @ truth.R.T + np.array(truth.T) / 1000.0)):
-            uv = cam.project(Xc.T)
-            if np.any(uv < margin_px) or np.any(uv[0] > W - 1 - margin_px) or np.any(uv[1] > H - 1 - margin_px):
-                ok = False
-        if ok:
-            poses.append(pin.SE3(R, t))
-    return poses
 
 
 def detect(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
@@ -116,7 +83,7 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
                     model: str = "k1k2p", progress: bool = False) -> CalibrationResult:
     """Calibrate each camera and the pair from grayscale image pairs of a chessboard."""
     if model not in MODELS:
-        raise ConfigError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
+        raise SettingsError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
     obj, img_l, img_r = [], [], []
     for left, right in tqdm(pairs, desc="corners", disable=not progress, unit="pair"):
         cl, cr = detect(left, pattern), detect(right, pattern)
@@ -151,14 +118,6 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
         pts.append(cr)
     return CalibrationResult(rig, image_size, float(rms_l), float(rms_r), float(rms), len(obj),
                              np.vstack(res), np.vstack(pts))
-
-
-def render_pairs(scene: Scene, rig: C270Rig, poses) -> list[tuple[np.ndarray, np.ndarray]]:
-    out = []
-    for T in poses:
-        scene.set_board(T)
-        out.append((rig.image(CAMERA_NAMES[0], 0.0), rig.image(CAMERA_NAMES[1], 0.0)))
-    return out
 
 
 def compare(result: StereoRig, truth: StereoRig) -> dict[str, float]:
@@ -201,24 +160,3 @@ def write_outputs(out: Path, result: CalibrationResult, truth: StereoRig | None)
         report["errors_vs_truth"] = compare(result.rig, truth)
     (out / "report.json").write_text(json.dumps(report, indent=2))
     return report
-
-
-def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: int = 0, model: str = "k1k2p",
-                       renderer: str = "mujoco", progress: bool = False) -> tuple[CalibrationResult, StereoRig]:
-    """The thesis's calibration on rendered images; returns the result and the ground truth (T in mm)."""
-    if not 6 <= views <= 200:
-        raise ConfigError(f"views must be in 6..200, got {views}")
-    base = cfg or SceneConfig()
-    cfg = SceneConfig(**{**base.__dict__, "calibration_board": True})
-    scene = Scene.build(cfg)
-    scene.set_target(np.array([0.0, 0.0, -3.0]))  # the ball out of sight, behind the cameras
-    rng = np.random.default_rng(seed)
-    with C270Rig(scene, settings=CaptureSettings(), renderer=renderer, rng=rng) as rig:
-        truth = rig.true_rig("mm")
-        truth_m = rig.true_rig("m")
-        poses = board_poses(views, rng, cfg, truth_m)
-        pairs = render_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose"))
-    size = (cfg.optics.width_px, cfg.optics.height_px)
-    result = calibrate_pairs(pairs, (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model,
-                             progress)
-    return result, truth

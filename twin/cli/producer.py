@@ -12,16 +12,18 @@ from dataclasses import replace
 from pathlib import Path
 
 from controller.transport.files import LinkNames, Producer, WallClock
-from twin.cameras import C270Rig, LensModel
-from twin.scene import CAMERA_NAMES, Scene
+from twin.world.cameras import C270Rig
+from twin.station.lens import LensModel
+from twin.station.config import CAMERA_NAMES
+from twin.world.scene import Scene
 
 log = logging.getLogger(__name__)
 
 
 def run_producer(args) -> int:
-    from twin.loop import _vision_settings
-    from twin.operator import Operator
-    from twin.scenario import scenario
+    from twin.experiment.loop import _vision_settings
+    from twin.station.operator import Operator
+    from twin.experiment.scenario import scenario
     from vision.pipeline import VisualServoing
 
     sc = scenario(args.scenario)

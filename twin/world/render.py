@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 
 from twin.errors import ConfigError, RenderError
-from twin.scene import CAMERA_NAMES, CV_TO_MUJOCO_CAMERA, Scene
+from twin.station.config import CAMERA_NAMES, CV_TO_MUJOCO_CAMERA
+from twin.world.scene import Scene
 
 log = logging.getLogger(__name__)
 

@@ -16,93 +16,18 @@ Capture is sequential, as in the thesis: left at t, right at t + 0.071 s; at mos
 """
 
 from __future__ import annotations
-
-import logging
 import math
 from dataclasses import dataclass
 from typing import Callable
-
 import cv2
 import numpy as np
-
 from twin.errors import ConfigError, RenderError
-from twin.render import MujocoBackend, make_backend
-from twin.scene import CAMERA_NAMES, Scene
-from vision.camera import BouguetCamera, StereoRig, comp_distortion_oulu
-
-log = logging.getLogger(__name__)
-
-#: Default lens distortion, like a cheap webcam: a visible barrel (k1 < 0) and small tangential terms.
-#: Chosen values, not a measured C270 [assumed]; the right camera differs a little, as two webcams do.
-DEFAULT_KC = {
-    "cam_left": (-0.12, 0.08, 6e-4, -4e-4, 0.0),
-    "cam_right": (-0.135, 0.09, -3e-4, 5e-4, 0.0),
-}
-#: Principal points off centre (px). The rows differ by 2.5 px between the cameras: within the thesis's
-#: +-4-row band, which assumes a nearly rectified rig (standard configuration, section 2.7.2.1).
-DEFAULT_CC_OFFSET = {"cam_left": (4.0, -1.5), "cam_right": (-5.0, 1.0)}
-MAP_TOLERANCE = 1e-13  # normalised units, the inverse map's convergence criterion
-MAP_MAX_ITERATIONS = 200
-
-
-@dataclass(frozen=True)
-class LensModel:
-    """One camera's truth beyond the pinhole: distortion ``kc``, skew, principal-point offset from the centre."""
-
-    kc: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
-    alpha_c: float = 0.0
-    cc_offset_px: tuple[float, float] = (0.0, 0.0)
-
-    def __post_init__(self):
-        kc = tuple(float(v) for v in self.kc)
-        if len(kc) != 5 or not all(math.isfinite(v) for v in kc):
-            raise ConfigError(f"kc must be 5 finite coefficients [k1, k2, p1, p2, k3], got {self.kc!r}")
-        if abs(kc[0]) > 0.6:
-            raise ConfigError(f"|k1| must be at most 0.6 for a webcam-like lens, got {kc[0]}")
-        object.__setattr__(self, "kc", kc)
-        if not (math.isfinite(self.alpha_c) and abs(self.alpha_c) < 0.05):
-            raise ConfigError(f"alpha_c (skew) must be finite and below 0.05, got {self.alpha_c!r}")
-
-    @classmethod
-    def webcam(cls, camera: str) -> "LensModel":
-        return cls(DEFAULT_KC[camera], 0.0, DEFAULT_CC_OFFSET[camera])
-
-    @classmethod
-    def ideal(cls) -> "LensModel":
-        return cls()
-
-
-@dataclass(frozen=True)
-class CaptureSettings:
-    """Image formation and timing; defaults are the thesis's (A.2, section 2.7.1)."""
-
-    brightness: float = 53.0  # thesis: set(vid.DeviceProperties, 'Brightness', 53)
-    contrast: float = 57.0  # thesis: 'Contrast', 57
-    noise_sigma: float = 0.0  # grey levels, Gaussian
-    exposure_s: float = 0.0  # motion blur over this exposure (0: off)
-    blur_samples: int = 5
-    skew_s: float = 0.071  # thesis: 0.071 s per acquisition, left then right
-    max_fps: float = 30.0  # C270
-
-    def __post_init__(self):
-        for name in ("brightness", "contrast"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 100.0:
-                raise ConfigError(f"{name} must be in [0, 100] (the driver's scale), got {v!r}")
-        if self.noise_sigma < 0 or self.exposure_s < 0 or self.skew_s < 0:
-            raise ConfigError("noise_sigma, exposure_s and skew_s must be >= 0")
-        if not isinstance(self.blur_samples, int) or self.blur_samples < 1:
-            raise ConfigError(f"blur_samples must be a whole number >= 1, got {self.blur_samples!r}")
-        if not 0 < self.max_fps <= 120:
-            raise ConfigError(f"max_fps must be in (0, 120], got {self.max_fps!r}")
-
-    @property
-    def gain(self) -> float:
-        return self.contrast / 50.0
-
-    @property
-    def offset(self) -> float:
-        return (self.brightness - 50.0) * 2.55
+from twin.world.render import MujocoBackend, make_backend
+from twin.station.config import CAMERA_NAMES
+from twin.world.scene import Scene
+from vision.camera import StereoRig, comp_distortion_oulu
+from twin.station.lens import CaptureSettings, LensModel, MAP_MAX_ITERATIONS, MAP_TOLERANCE
+from twin.station.truth import lens_camera, stereo_truth
 
 
 @dataclass(frozen=True)
@@ -118,22 +43,6 @@ class Frame:
 class StereoFrame:
     left: Frame
     right: Frame
-
-
-def lens_camera(optics, lens: LensModel) -> BouguetCamera:
-    """The true Bouguet model of a C270 with these optics and this lens (principal point off the centre)."""
-    f = optics.f_px
-    cx = (optics.width_px - 1) / 2.0 + lens.cc_offset_px[0]
-    cy = (optics.height_px - 1) / 2.0 + lens.cc_offset_px[1]
-    return BouguetCamera((f, f), (cx, cy), lens.kc, lens.alpha_c, (optics.width_px, optics.height_px))
-
-
-def stereo_truth(cfg, left: BouguetCamera, right: BouguetCamera, units: str = "mm") -> StereoRig:
-    """The station's stereo calibration in Bouguet's form (``X_R = R X_L + T``), T in mm or m."""
-    T_R_L = cfg.T_camL_camR.inverse()
-    om = cv2.Rodrigues(np.array(T_R_L.rotation))[0].ravel()
-    scale = 1000.0 if units == "mm" else 1.0
-    return StereoRig(left, right, tuple(om), tuple(np.array(T_R_L.translation) * scale))
 
 
 class C270Camera:
@@ -186,32 +95,6 @@ class C270Camera:
             return gray
         return cv2.remap(gray, self._maps[0], self._maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                          borderValue=0)
-
-
-def sphere_silhouette(cam: BouguetCamera, center_m: np.ndarray, radius_m: float, n: int = 720) -> np.ndarray:
-    """Pixels 2 x n of a sphere's outline (its circle of tangency with the viewing cone), distorted."""
-    c = np.asarray(center_m, dtype=float)
-    d = float(np.linalg.norm(c))
-    if d <= radius_m:
-        raise ConfigError("the camera is inside the sphere")
-    axis = c / d
-    e1 = np.cross(axis, [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-    rho = radius_m * math.sqrt(d * d - radius_m * radius_m) / d
-    pts = axis[:, None] * (d * d - radius_m * radius_m) / d + rho * (np.outer(e1, np.cos(th)) + np.outer(e2, np.sin(th)))
-    return cam.project(pts)
-
-
-def sphere_image_centroid(cam: BouguetCamera, center_m: np.ndarray, radius_m: float) -> np.ndarray:
-    """The area centroid (px) of a sphere's image through the camera model: the geometric truth for a
-    thresholded blob, which differs from the projected centre by the perspective bias."""
-    x, y = sphere_silhouette(cam, center_m, radius_m)
-    x2, y2 = np.roll(x, -1), np.roll(y, -1)
-    cross = x * y2 - x2 * y
-    area = cross.sum() / 2.0
-    return np.array([((x + x2) * cross).sum() / (6.0 * area), ((y + y2) * cross).sum() / (6.0 * area)])
 
 
 class C270Rig:
@@ -332,6 +215,3 @@ class MujocoCameras:
 
     def __exit__(self, *exc):
         self.close()
-
-
-__all__ = ["C270Camera", "C270Rig", "CaptureSettings", "Frame", "LensModel", "MujocoCameras", "StereoFrame"]

@@ -1,4 +1,4 @@
-"""Vision presets in TOML: round trip, named errors, and `twin run --vision-preset FILE`."""
+"""Vision presets in TOML (`vision.presets`, no MuJoCo): round trip, named errors, `twin run --vision-preset FILE`."""
 
 from __future__ import annotations
 
@@ -6,9 +6,8 @@ from dataclasses import replace
 
 import pytest
 
-from twin.errors import ConfigError
-from twin.presets import load_preset, save_preset
-from vision.pipeline import PRESETS
+from vision.errors import SettingsError
+from vision.presets import PRESETS, load_preset, save_preset
 
 
 def test_round_trip(tmp_path):
@@ -18,16 +17,22 @@ def test_round_trip(tmp_path):
     assert load_preset(tmp_path / "p.toml") == s
 
 
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_every_named_preset_round_trips(tmp_path, name):
+    save_preset(tmp_path / "p.toml", PRESETS[name])
+    assert load_preset(tmp_path / "p.toml") == PRESETS[name]
+
+
 def test_errors_name_the_problem(tmp_path):
     f = tmp_path / "p.toml"
     f.write_text("[filters]\nmax_step = 50\n")
-    with pytest.raises(ConfigError, match="unknown key\\(s\\) max_step"):
+    with pytest.raises(SettingsError, match="unknown key\\(s\\) 'max_step' \\(did you mean 'max_step_mm'\\?\\)"):
         load_preset(f)
     f.write_text('[detection]\nright_mode = "sideways"\n')
-    with pytest.raises(ConfigError, match="valid are strip, blob, epipolar"):
+    with pytest.raises(SettingsError, match="valid are strip, blob, epipolar"):
         load_preset(f)
     f.write_text('base = "thesys"\n')
-    with pytest.raises(ConfigError, match="did you mean 'thesis'"):
+    with pytest.raises(SettingsError, match="did you mean 'thesis'"):
         load_preset(f)
 
 

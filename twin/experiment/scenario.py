@@ -24,20 +24,31 @@ import dataclasses
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from twin.cameras import CaptureSettings
+from typing import TYPE_CHECKING
+
+from twin.station.lens import CaptureSettings
 from twin.errors import ConfigError, read_toml, unknown_name
-from twin.operator import OperatorSettings
-from twin.scene import C270Optics, Distractor, SceneConfig
+from twin.station.operator import OperatorSettings
+from twin.station.optics import C270Optics
+from twin.station.config import Distractor, SceneConfig
+
+if TYPE_CHECKING:
+    from vision.pipeline import PipelineSettings
 
 
 @dataclass(frozen=True)
 class VisionSettings:
-    preset: str = "thesis"
+    preset: "str | PipelineSettings" = "thesis"  # a named preset, a preset file (.toml) or a value
     calibration: str = "truth"  # the rendered cameras' true parameters, or a calibration file
 
     def __post_init__(self):
-        from vision.pipeline import PRESETS
+        from vision.pipeline import PipelineSettings
+        from vision.presets import PRESETS
 
+        if isinstance(self.preset, PipelineSettings):
+            return
+        if not isinstance(self.preset, str):
+            raise ConfigError(f"vision.preset must be a preset name or a .toml file, got {self.preset!r}")
         if self.preset not in PRESETS and not self.preset.lower().endswith(".toml"):
             raise unknown_name("vision preset", self.preset, list(PRESETS))
 

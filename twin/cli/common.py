@@ -1,0 +1,99 @@
+"""Twin room (cli): what the commands share — scene options, scenario overrides, argument types."""
+
+from __future__ import annotations
+import argparse
+
+
+EXIT_ERROR = 2
+
+
+def add_scene_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scene (defaults: the thesis's station)")
+    g.add_argument("--arc-height-mm", type=float, default=2000.0, help="camera height above the floor (default 2000)")
+    g.add_argument("--baseline-mm", type=float, default=70.0, help="distance between the cameras (default 70)")
+    g.add_argument("--toe-in-deg", type=float, default=0.0, help="each camera turned toward the other (default 0)")
+    g.add_argument(
+        "--station-offset-mm",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        default=(-2500.0, 0.0, 0.0),
+        help="where the station stands relative to Wobj_camera; 0 0 0 puts the arc over the robot "
+        "(default -2500 0 0, beside the cell)",
+    )
+    g.add_argument("--width", type=int, default=1280, help="image width in px; the field of view is kept (default 1280)")
+    g.add_argument(
+        "--fov-reading",
+        choices=("diagonal", "horizontal"),
+        default="diagonal",
+        help="how the C270's 60 deg field of view is read (default diagonal, Logitech's reading)",
+    )
+    g.add_argument("--target-mm", type=float, default=120.0, help="target ball diameter (default 120)")
+    g.add_argument(
+        "--distractor",
+        type=float,
+        nargs=4,
+        action="append",
+        default=[],
+        metavar=("X", "Y", "Z", "SIZE"),
+        help="a white sphere at X Y Z mm in the left-camera frame, SIZE mm across (repeatable)",
+    )
+
+
+def scene_config_from_args(args):
+    from twin.station.optics import C270Optics
+    from twin.station.config import Distractor, SceneConfig
+
+    optics = C270Optics(fov_reading=args.fov_reading)
+    if args.width != optics.width_px:
+        optics = optics.at_width(args.width)
+    return SceneConfig(
+        arc_height_mm=args.arc_height_mm,
+        baseline_mm=args.baseline_mm,
+        toe_in_deg=args.toe_in_deg,
+        station_offset_mm=tuple(args.station_offset_mm),
+        optics=optics,
+        target_diameter_mm=args.target_mm,
+        distractors=tuple(Distractor(tuple(d[:3]), d[3]) for d in args.distractor),
+    )
+
+
+def parse_board(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--board must be COLSxROWS inner corners, e.g. 9x9; got {text!r}") from None
+    if cols < 3 or rows < 3:
+        raise argparse.ArgumentTypeError(f"--board needs at least 3x3 inner corners, got {text!r}")
+    return cols, rows
+
+
+def scenario_from_args(args):
+    from dataclasses import replace
+
+    from twin.station.operator import OperatorSettings
+    from twin.experiment.scenario import scenario
+
+    sc = scenario(args.scenario)
+    if args.operator:
+        sc = sc.with_(operator=OperatorSettings(args.operator, sc.operator.speed_scale, sc.operator.tremor_mm))
+    if args.seconds is not None:
+        sc = sc.with_(duration_s=args.seconds)
+    if args.seed is not None:
+        sc = sc.with_(seed=args.seed)
+    if args.renderer:
+        sc = sc.with_(cameras=replace(sc.cameras, renderer=args.renderer))
+    if args.width:
+        sc = sc.with_(scene=replace(sc.scene, optics=sc.scene.optics.at_width(args.width)))
+    if args.vision_preset:
+        from twin.experiment.scenario import VisionSettings
+
+        sc = sc.with_(vision=VisionSettings(args.vision_preset, sc.vision.calibration))
+    return sc
+
+
+def floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None

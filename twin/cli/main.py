@@ -1,0 +1,128 @@
+"""Twin room (cli): the `twin` command — one parser, one module per command group; the packages' root errors
+are caught once and end in one line and a non-zero exit."""
+
+from __future__ import annotations
+import argparse
+import logging
+import sys
+from twin.cli.common import EXIT_ERROR, add_scene_options, floats, parse_board
+from twin.cli.station import cmd_calibrate, cmd_scene
+from twin.cli.run import cmd_consumer, cmd_producer, cmd_run
+from twin.cli.studies import cmd_geometry, cmd_tune
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="twin",
+        description="Digital-twin testbench of the vision-guided ABB IRB 120 (two C270 webcams, file "
+        "semaphores, an emulated IRC5).",
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-v info, -vv debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    p = sub.add_parser("scene", help="build the world, write scene.xml and the two camera images, print a summary")
+    p.add_argument("--out", default="out/scene", help="output folder (default out/scene)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default="mujoco", help="renderer (default mujoco)")
+    p.add_argument("--ideal-lens", action="store_true", help="no distortion (default: the webcam-like barrel)")
+    add_scene_options(p)
+    p.set_defaults(func=cmd_scene)
+    p = sub.add_parser("run", help="the closed loop: operator, cameras, vision, files, emulated IRC5, MuJoCo")
+    p.add_argument("--scenario", default="thesis-demo", help="a registered scenario (thesis-demo, figure-eight, steps, "
+                   "random-walk, distractor, fast-operator, tremor) or a TOML file (default thesis-demo)")
+    p.add_argument("--operator", default=None, help="override the operator: a registered motion or a CSV of t_s,x_mm,y_mm,z_mm")
+    p.add_argument("--seconds", type=float, default=None, help="simulated seconds (default: the scenario's, 30)")
+    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's, 0)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
+    p.add_argument("--width", type=int, default=None, help="image width in px, field of view kept (default 1280)")
+    p.add_argument("--vision-preset", default=None, help="thesis, subpixel, or a preset TOML written by `twin tune`")
+    p.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
+    p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, the thesis's pipeline, "
+                       "frames into a handshake directory")
+    p.add_argument("--dir", required=True, help="the handshake directory")
+    p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
+    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: the scenario's)")
+    p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
+    p.add_argument("--width", type=int, default=None, help="image width in px (default 1280)")
+    p.set_defaults(func=cmd_producer)
+
+    p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
+                       "area and capture skew over a grid of baselines, arc heights and toe-in angles")
+    p.add_argument("--out", default="out/geometry", help="output folder (default out/geometry)")
+    p.add_argument("--baselines", type=floats, default=[30, 50, 70, 100, 150, 200, 300, 400],
+                   help="baselines in mm, comma-separated (default 30,...,400)")
+    p.add_argument("--heights", type=floats, default=[1200, 1500, 2000, 2500, 3000],
+                   help="arc heights in mm (default 1200,1500,2000,2500,3000)")
+    p.add_argument("--toe-ins", type=floats, default=[0, 2.5, 5, 10], help="toe-in angles in deg (default 0,2.5,5,10)")
+    p.add_argument("--fov-reading", choices=("diagonal", "horizontal", "both"), default="both",
+                   help="reading of the C270's 60 deg (default both)")
+    p.add_argument("--sigma-px", type=float, default=0.5, help="centroid noise in px (default 0.5)")
+    p.add_argument("--speed", type=float, default=0.1, help="target speed in m/s for the skew error (default 0.1)")
+    p.add_argument("--samples", type=int, default=3000, help="points per workspace for coverage (default 3000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
+    p.add_argument("--min-coverage", type=float, default=0.95, help="constraint: reach coverage (default 0.95)")
+    p.add_argument("--max-depth-sigma", type=float, default=10.0, help="constraint: depth sigma at the floor, mm (default 10)")
+    p.set_defaults(func=cmd_geometry)
+
+    p = sub.add_parser("tune", help="sweep vision and filter settings over closed-loop runs; write the best as a preset")
+    p.add_argument("--scenarios", nargs="+", default=["figure-eight", "steps"], help="scenarios (default figure-eight steps)")
+    p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (default 1)")
+    p.add_argument("--space", default=None, help="search space TOML (default: the presets thesis, kalman, kalman-absolute)")
+    p.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per evaluation (default 20)")
+    p.add_argument("--width", type=int, default=640, help="image width per evaluation, px (default 640)")
+    p.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786) instead of the local pool")
+    p.add_argument("--out", default="out/tune", help="output folder (default out/tune); an interrupted sweep resumes from it")
+    p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
+                       "images of the 1 x 1 m board, or on your own image pairs")
+    p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
+    p.add_argument("--views", type=int, default=28, help="board poses to render (default 28)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the board poses (default 0)")
+    p.add_argument("--model", choices=("k1k2", "k1k2p", "full"), default="k1k2p",
+                   help="distortion model (default k1k2p: radial k1 k2 and tangential, Bouguet's default)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default="mujoco", help="renderer (default mujoco)")
+    p.add_argument("--images", default=None, help="calibrate your own pairs from DIR/left and DIR/right instead")
+    p.add_argument("--board", type=parse_board, default=(9, 9), help="inner corners COLSxROWS (default 9x9)")
+    p.add_argument("--square", type=float, default=100.0, help="square size in mm (default 100)")
+    add_scene_options(p)
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("consumer", help="run the emulated IRC5 (the thesis's RAPID program) on the wall clock "
+                       "against a handshake directory")
+    p.add_argument("--dir", required=True, help="the handshake directory (semaphores and buffer)")
+    p.add_argument("--buffer", default="Coordinates.txt",
+                   help="buffer file name (default Coordinates.txt, the RAPID program's; the MATLAB writes Coordenadas.txt)")
+    p.add_argument("--strict", action="store_true", help="the strict program: validate frames, skip bad ones")
+    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: run until stopped)")
+    p.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
+    p.set_defaults(func=cmd_consumer)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    from controller.errors import ControllerError
+    from twin.errors import TwinError
+
+    roots: tuple[type[Exception], ...] = (ControllerError, TwinError)
+    try:
+        from vision.errors import VisionError
+
+        roots += (VisionError,)
+    except ImportError:
+        pass
+    try:
+        return args.func(args)
+    except roots as exc:
+        print(f"twin {args.command}: {exc}", file=sys.stderr)
+        return EXIT_ERROR

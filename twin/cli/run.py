@@ -1,0 +1,90 @@
+"""Twin room (cli): `twin run`, `twin producer`, `twin consumer` — the closed loop, and each side alone on the wall clock."""
+
+from __future__ import annotations
+from pathlib import Path
+from twin.cli.common import scenario_from_args
+
+
+def cmd_consumer(args) -> int:
+    from controller.irc5 import IRC5, EventCode, run_wall
+    from controller.programs import thesis_main
+    from controller.transport.files import LinkNames
+
+    directory = Path(args.dir)
+    events = Path(args.events) if args.events else directory / "events.log"
+    c = IRC5(directory, names=LinkNames(buffer=args.buffer), strict=args.strict, event_file=events)
+    c.bootstrap()
+    print(f"emulated IRC5 on {directory} (buffer {args.buffer}, {'strict' if args.strict else 'faithful'} program), "
+          f"events to {events}; Ctrl-C stops", flush=True)
+    try:
+        run_wall(c, thesis_main(c), seconds=args.seconds)
+    except KeyboardInterrupt:
+        c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
+    print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
+          f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
+          f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
+    for e in c.events.events:
+        print(e.line())
+    return 1 if c.fault is not None else 0
+
+
+def print_summary(m: dict) -> None:
+    tr = m.get("tracking_mm") or {}
+    tri = m.get("triangulation_error_mm") or {}
+    fr = m["frames"]
+    f = lambda v, fmt="{:.1f}": "-" if v is None else fmt.format(v)  # noqa: E731
+    rows = [
+        ("scenario", f"{m['scenario']} (seed {m['seed']}, {m['duration_s']:g} s simulated)"),
+        ("movement starts", f(m.get("movement_start_s"), "{:.2f} s")),
+        ("tracking error", f"RMS {f(tr.get('rms'))} mm, p95 {f(tr.get('p95'))} mm, max {f(tr.get('max'))} mm"),
+        ("  per axis RMS", "-" if not tr else " / ".join(f"{v:.1f}" for v in tr["per_axis_rms"]) + " mm (X / Y / Z)"),
+        ("  lag", f"{f(tr.get('lag_s'), '{:.2f}')} s (RMS at that lag {f(tr.get('rms_at_lag'))} mm)"),
+        ("final drift", "-" if m.get("final_drift_mm") is None else
+         " / ".join(f"{v:.1f}" for v in m["final_drift_mm"]) + f" mm (|d| {m['final_drift_norm_mm']:.1f} mm)"),
+        ("triangulation error", "-" if not tri else "RMS " + " / ".join(f"{v:.1f}" for v in tri["rms"])
+         + " mm, mean " + " / ".join(f"{v:.1f}" for v in tri["mean"]) + " mm"),
+        ("vision states", ", ".join(f"{k} {v}" for k, v in m["vision"]["states"].items())),
+        ("step limiter", f"{m['vision']['step_limited']} of {m['vision']['cycles']} cycles"),
+        ("frames", f"sent {fr['sent']}, received {fr['received']}, lost {fr['lost']}, read twice {fr['read_twice']}, "
+                   f"{fr['rate_hz']:.2f} Hz"),
+        ("motion", f"{m['motion']['moves']} moves, {m['motion']['corner_paths']} corner paths, "
+                   f"{m['motion']['stop_points']} stop points"),
+        ("path length", f"robot {m['path_length_mm']['robot']:.0f} mm, target {m['path_length_mm']['target']:.0f} mm"),
+        ("events", ", ".join(f"{k}: {v}" for k, v in m["events"].items())),
+    ]
+    if m.get("controller_fault"):
+        rows.append(("controller stopped", f"{m['controller_fault']['name']} at {m['controller_fault']['program_pointer']}"))
+    if "timing" in m:
+        rows.append(("real-time factor", f"{m['timing']['real_time_factor']:.2f} (simulated s per wall s)"))
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+
+
+def cmd_run(args) -> int:
+    from twin.experiment.loop import run
+
+    sc = scenario_from_args(args)
+    out = Path(args.out)
+    print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
+          f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
+    m = run(sc, out, record=not args.no_record, progress=True)
+    print_summary(m)
+    print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, plots/*.png"
+          + ("" if args.no_record else ", run.rrd"))
+    if args.view and not args.no_record:
+        import shutil
+        import subprocess
+
+        viewer = shutil.which("rerun")
+        if viewer:
+            subprocess.Popen([viewer, str(out / "run.rrd")])
+        else:
+            print("no Rerun viewer here: open run.rrd with `rerun run.rrd` on a machine with a display")
+    return 0
+
+
+def cmd_producer(args) -> int:
+    from twin.cli.producer import run_producer
+
+    return run_producer(args)

@@ -1,0 +1,61 @@
+"""Twin room (cli): `twin geometry` and `twin tune` — the studies."""
+
+from __future__ import annotations
+import json
+from pathlib import Path
+
+
+def cmd_geometry(args) -> int:
+    from twin.studies.geometry import Constraints, Geometry, StudySettings, evaluate, grid, heatmaps, run_study, verdict, write_csv
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    readings = ("diagonal", "horizontal") if args.fov_reading == "both" else (args.fov_reading,)
+    geoms = grid(args.baselines, args.heights, args.toe_ins, readings)
+    s = StudySettings(sigma_px=args.sigma_px, speed_m_s=args.speed, coverage_samples=args.samples, seed=args.seed)
+    rows = run_study(geoms, s, progress=True)
+    write_csv(out / "geometry.csv", rows)
+    files = heatmaps(out, rows, toe_in=args.toe_ins[0], reading=readings[0])
+    thesis = evaluate(Geometry(), s)
+    text = verdict(rows, Constraints(args.min_coverage, args.max_depth_sigma), thesis)
+    (out / "verdict.txt").write_text(text + "\n")
+    print(text)
+    print(f"\nwritten to {out}/: geometry.csv ({len(rows)} geometries), verdict.txt, "
+          + ", ".join(f.name for f in files))
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from twin.studies.tune import load_space, pareto_plot, rank, sweep, write_best
+
+    out = Path(args.out)
+    space = load_space(args.space)
+    rows = sweep(space, args.scenarios, args.seeds, out, seconds=args.seconds, width=args.width,
+                 scheduler=args.scheduler, workers=args.workers, progress=True)
+    ranked = rank(rows)
+    pareto_plot(out / "pareto.png", ranked)
+    best = write_best(out, ranked, rows)
+    print(f"{len(rows)} evaluation(s) of {len(ranked)} configuration(s) on {', '.join(args.scenarios)} "
+          f"x {args.seeds} seed(s), {args.seconds:g} s at {args.width} px")
+    print(f"  {'rank':>4}  {'tracking mm':>11}  {'lag s':>5}  {'jitter':>8}  {'drift mm':>8}  {'rejects':>7}  "
+          f"{'Hz':>4}  {'faults':>6}  configuration")
+    for i, t in enumerate(ranked[:15], start=1):
+        print(f"  {i:4d}  {t['score_mm']:11.1f}  {t['lag_s']:5.2f}  {t['jitter_mm_s2']:8.0f}  {t['final_drift_mm']:8.1f}  "
+              f"{t['false_rejections']:7.1f}  {t['handshake_hz']:4.1f}  {t['faults']:6d}  {json.dumps(t['config'], sort_keys=True)}")
+    from twin.studies.tune import build_settings
+    from vision.presets import PRESETS
+
+    thesis = next((t for t in ranked if build_settings(t["config"]) == PRESETS["thesis"]), None)
+    if thesis is not None and ranked[0] is not thesis:
+        print(f"  score (mean tracking RMS, a run the controller stopped counts 1000 mm): best {ranked[0]['score_mm']:.1f} "
+              f"mm, thesis constants {thesis['score_mm']:.1f} mm, factor {thesis['score_mm'] / ranked[0]['score_mm']:.2f}")
+        for scen in args.scenarios:
+            b = [r for r in rows if r["config_id"] == ranked[0]["config_id"] and r["scenario"] == scen]
+            t = [r for r in rows if r["config_id"] == thesis["config_id"] and r["scenario"] == scen]
+            if b and t:
+                fb, ft = b[0]["fault"] or "no fault", t[0]["fault"] or "no fault"
+                print(f"    {scen}: tracking RMS {float(b[0]['tracking_rms_mm']):.1f} mm ({fb}) vs thesis "
+                      f"{float(t[0]['tracking_rms_mm']):.1f} mm ({ft}): factor "
+                      f"{float(t[0]['tracking_rms_mm']) / float(b[0]['tracking_rms_mm']):.2f}")
+    print(f"written to {out}/: evaluations.csv, pareto.png, {best.name} (use: twin run --vision-preset {best})")
+    return 0

@@ -1,0 +1,1 @@
+"""Twin room, experiments: scenarios, the closed loop in simulated time, metrics, recordings."""

@@ -1,0 +1,1 @@
+"""Twin room, studies: the geometry study, the rendered calibration, filter tuning."""

@@ -1,0 +1,147 @@
+"""Vision room: one reader and one writer between frozen dataclasses and TOML (presets here; scenarios and
+sweeps in `twin` use the same two functions).
+
+- `from_dict(cls, data, where, base=None)`: a nested dict (a TOML document) onto a dataclass value. Every
+  key must be a field (an unknown key is named, with the closest valid one); a table goes into a nested
+  dataclass field (onto the base's value, or the field type's defaults); lists become tuples; the
+  dataclass's own ``__post_init__`` validates the values. A wrong type or value raises ``error`` (the
+  caller's root error class) naming the file and the table.
+- `to_dict(value)` and `dumps_toml(dict)`: the reverse, for files a user reads and edits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from functools import lru_cache
+from pathlib import Path
+
+from vision.errors import SettingsError, VisionError
+
+
+def read_toml(path: Path | str, what: str, error: type[Exception] = SettingsError) -> dict:
+    """A TOML file as a dict, or ``error`` saying which file and what is wrong with it."""
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{what} {p} not found")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{p} is not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{p} is not a UTF-8 text file") from exc
+
+
+def unknown_keys_message(extra, allowed, where: str) -> str:
+    """``where: unknown key(s) 'x' (did you mean 'y'?); valid are ...``."""
+    allowed = sorted(allowed)
+    hints = []
+    for k in sorted(extra):
+        close = difflib.get_close_matches(str(k), allowed, 1)
+        hints.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return f"{where}: unknown key(s) {', '.join(hints)}; valid are {', '.join(allowed)}"
+
+
+@lru_cache(maxsize=None)
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls)
+
+
+def _dataclass_of(tp):
+    """The dataclass a field holds (``X`` or ``X | None``), or None."""
+    if dataclasses.is_dataclass(tp):
+        return tp
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        for a in typing.get_args(tp):
+            if dataclasses.is_dataclass(a):
+                return a
+    return None
+
+
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
+
+
+def from_dict(cls, data: dict, where: str, base=None, error: type[Exception] = SettingsError):
+    """``data`` onto ``base`` (default: ``cls()``) as a new frozen value of ``cls``; see the module docstring."""
+    if not isinstance(data, dict):
+        raise error(f"{where} must be a table, got {type(data).__name__}")
+    names = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    extra = set(data) - set(names)
+    if extra:
+        raise error(unknown_keys_message(extra, names, where))
+    hints = _hints(cls)
+    values = {}
+    for key, v in data.items():
+        sub = _dataclass_of(hints.get(key))
+        if sub is not None and isinstance(v, dict):
+            current = getattr(base, key, None) if base is not None else None
+            values[key] = from_dict(sub, v, f"{where} [{key}]", current if isinstance(current, sub) else None, error)
+        else:
+            values[key] = _tuples(v)
+    try:
+        return dataclasses.replace(base, **values) if base is not None else cls(**values)
+    except VisionError as exc:
+        raise error(f"{where}: {exc}") from exc
+    except (TypeError, ValueError) as exc:
+        raise error(f"{where}: {exc}") from exc
+
+
+def to_dict(value) -> dict:
+    """A dataclass value as nested dicts and lists (None fields left out: TOML has no null)."""
+    out = {}
+    for f in dataclasses.fields(value):
+        v = getattr(value, f.name)
+        if v is None:
+            continue
+        if dataclasses.is_dataclass(v):
+            out[f.name] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[f.name] = [to_dict(x) if dataclasses.is_dataclass(x) else _lists(x) for x in v]
+        else:
+            out[f.name] = v
+    return out
+
+
+def _lists(v):
+    return [_lists(x) for x in v] if isinstance(v, (tuple, list)) else v
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise SettingsError(f"cannot write {type(v).__name__} {v!r} as TOML")
+
+
+def dumps_toml(d: dict, comment: str = "") -> str:
+    """A nested dict as TOML text: plain keys first, then one ``[table]`` per nested dict (recursively)."""
+    lines = [f"# {line}" if line else "#" for line in comment.splitlines()] if comment else []
+
+    def emit(table: dict, prefix: str):
+        plain = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        nested = {k: v for k, v in table.items() if isinstance(v, dict)}
+        if prefix and (plain or not nested):
+            lines.append("")
+            lines.append(f"[{prefix}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in plain.items())
+        for k, v in nested.items():
+            emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(d, "")
+    return "\n".join(lines).lstrip("\n") + "\n"

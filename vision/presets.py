@@ -1,0 +1,95 @@
+"""Vision room: named vision presets and preset files (TOML) — what `twin run --vision-preset` and a user's own
+vision program on real webcams load, with no MuJoCo.
+
+A preset file (every key optional; defaults are its ``base``, which defaults to the thesis's)::
+
+    base = "thesis"            # a named preset the file starts from: thesis, subpixel, kalman, one-euro,
+                               # kalman-absolute
+    triangulation = "midpoint" # midpoint, dlt, optimal
+    iterations = 20
+    absolute = false
+    skew_compensation_s = 0.0
+    [detection]                # threshold, min_blob_px, min_target_px, band_rows, round_centroid,
+                               # pixel_origin, right_mode, roi_margin_px, centroid
+    [filters]                  # start_radius_mm, max_step_mm, window, outlier_abs_x_mm, ...
+    [smoother]                 # kind (a registered smoother), q_mm_s2, r_mm, ...
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+
+from vision.config import dumps_toml, from_dict, read_toml, to_dict
+from vision.detect import DetectionSettings
+from vision.errors import SettingsError
+from vision.filters import SmootherSettings
+from vision.pipeline import PipelineSettings
+
+#: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
+#: 0-based grey-level centroids, the right blob matched along the calibrated rig's true epipolar line
+#: (within 4 px) instead of the rows band, and the optimal triangulation.
+PRESETS: dict[str, PipelineSettings] = {
+    "thesis": PipelineSettings(),
+    "subpixel": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal",
+        iterations=50,
+    ),
+    "kalman": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071,
+    ),
+    "one-euro": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("one-euro"), skew_compensation_s=0.071,
+    ),
+    "kalman-absolute": PipelineSettings(
+        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
+        skew_compensation_s=0.071,
+    ),
+}
+
+
+def preset(name: str) -> PipelineSettings:
+    """A named preset, or a `SettingsError` listing the names and suggesting the closest."""
+    if name not in PRESETS:
+        close = difflib.get_close_matches(name, PRESETS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise SettingsError(f"unknown vision preset {name!r}: valid are {', '.join(sorted(PRESETS))}{hint}")
+    return PRESETS[name]
+
+
+def load_preset(path: Path | str) -> PipelineSettings:
+    """A preset file (see the module docstring); every problem is a `SettingsError` naming the file."""
+    p = Path(path)
+    data = dict(read_toml(p, "vision preset"))
+    base_name = data.pop("base", "thesis")
+    try:
+        base = preset(str(base_name))
+    except SettingsError as exc:
+        raise SettingsError(f"{p}: base: {exc}") from exc
+    if isinstance(data.get("smoother"), dict) and base.smoother is None:
+        base = _with_default_smoother(base)
+    return from_dict(PipelineSettings, data, str(p), base=base)
+
+
+def _with_default_smoother(base: PipelineSettings) -> PipelineSettings:
+    from dataclasses import replace
+
+    return replace(base, smoother=SmootherSettings())
+
+
+def resolve(value: "str | PipelineSettings") -> PipelineSettings:
+    """Settings from a value, a preset name or a preset file (``*.toml``)."""
+    if isinstance(value, PipelineSettings):
+        return value
+    if isinstance(value, str) and value.lower().endswith(".toml"):
+        return load_preset(value)
+    return preset(str(value))
+
+
+def save_preset(path: Path | str, settings: PipelineSettings, comment: str = "") -> None:
+    """Write ``settings`` as a preset file that `load_preset` reads back to the same value."""
+    Path(path).write_text(dumps_toml(to_dict(settings), comment))
