@@ -29,6 +29,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
@@ -39,6 +41,9 @@ from controller.errors import (
     OutsideReachError,
 )
 
+if TYPE_CHECKING:
+    from controller.robot import RobotDescription
+
 log = logging.getLogger(__name__)
 
 #: Joint-space agreement required between a candidate and the pose it must reproduce (m and rad).
@@ -48,29 +53,29 @@ WRIST_SINGULAR = 1e-9
 #: Shoulder singularity: wrist centre closer than this to axis 1 (m); q1 is then kept at its current value.
 SHOULDER_SINGULAR = 1e-9
 
-JOINT_NAMES = ("joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6")
-TOOL_FRAME = "tool0"
 MAX_SPEED_NUMERIC = "irb120/max_joint_speed"
 
 
 def default_mjcf_path() -> Path:
     """The IRB 120 description shipped with the project (``assets/irb120/irb120.xml``)."""
-    return Path(__file__).resolve().parent.parent / "assets" / "irb120" / "irb120.xml"
+    from controller.robot import default_robot
+
+    return default_robot().mjcf
 
 
-def read_max_joint_speeds(mjcf: Path) -> np.ndarray:
+def read_max_joint_speeds(mjcf: Path, numeric: str = MAX_SPEED_NUMERIC) -> np.ndarray:
     """Maximum joint speeds (rad/s) from the MJCF's ``<custom><numeric name="irb120/max_joint_speed">``."""
     try:
         root = ET.parse(mjcf).getroot()
     except (OSError, ET.ParseError) as exc:
         raise ModelError(f"cannot read robot description {mjcf}: {exc}") from exc
     for node in root.iter("numeric"):
-        if node.get("name") == MAX_SPEED_NUMERIC:
+        if node.get("name") == numeric:
             values = np.array([float(v) for v in node.get("data", "").split()])
             if values.shape != (6,) or not np.all(values > 0):
-                raise ModelError(f"{MAX_SPEED_NUMERIC} in {mjcf} must hold 6 positive speeds, got {values}")
+                raise ModelError(f"{numeric} in {mjcf} must hold 6 positive speeds, got {values}")
             return values
-    raise ModelError(f"{mjcf} has no <numeric name=\"{MAX_SPEED_NUMERIC}\"> with the joint speed limits")
+    raise ModelError(f"{mjcf} has no <numeric name=\"{numeric}\"> with the joint speed limits")
 
 
 def quarter_revolutions(angle: float) -> int:
@@ -90,8 +95,14 @@ class IKSolution:
 class Kinematics:
     """Forward, differential and inverse kinematics of tool0 in the robot base."""
 
-    def __init__(self, mjcf: Path | str | None = None):
-        self.mjcf = Path(mjcf) if mjcf is not None else default_mjcf_path()
+    def __init__(self, robot: "RobotDescription | Path | str | None" = None):
+        """``robot``: a description, an MJCF with a ``robot.toml`` beside it, or None (the shipped IRB 120)."""
+        from controller.robot import RobotDescription
+
+        if not isinstance(robot, RobotDescription):
+            robot = RobotDescription.for_mjcf(robot)
+        self.robot = robot
+        self.mjcf = Path(robot.mjcf)
         if not self.mjcf.is_file():
             raise ModelError(f"robot description not found: {self.mjcf}")
         try:
@@ -100,14 +111,15 @@ class Kinematics:
             raise ModelError(f"pinocchio cannot build a model from {self.mjcf}: {exc}") from exc
         self.data = self.model.createData()
         names = tuple(self.model.names[1:])
-        if names != JOINT_NAMES:
-            raise ModelError(f"{self.mjcf}: expected joints {JOINT_NAMES}, found {names}")
-        if not self.model.existFrame(TOOL_FRAME):
-            raise ModelError(f"{self.mjcf}: no site named {TOOL_FRAME!r}")
-        self.tool_frame = self.model.getFrameId(TOOL_FRAME)
+        if names != tuple(robot.joint_names) or len(names) != 6:
+            raise ModelError(f"{self.mjcf}: expected the six joints {tuple(robot.joint_names)} of its robot.toml, "
+                             f"found {names}")
+        if not self.model.existFrame(robot.tool_site):
+            raise ModelError(f"{self.mjcf}: no site named {robot.tool_site!r}")
+        self.tool_frame = self.model.getFrameId(robot.tool_site)
         self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
         self.upper = np.array(self.model.upperPositionLimit, dtype=float)
-        self.max_speed = read_max_joint_speeds(self.mjcf)
+        self.max_speed = read_max_joint_speeds(self.mjcf, robot.max_speed_numeric)
         self.model.velocityLimit = self.max_speed.copy()
         self._read_geometry()
 
@@ -138,7 +150,7 @@ class Kinematics:
         self.phi = float(math.atan2(self.forearm[2], self.forearm[0]))
         self.T_flange_tool0 = self.model.frames[self.tool_frame].placement
         if self.model.frames[self.tool_frame].parentJoint != 6:
-            raise ModelError(f"{TOOL_FRAME} must be attached to link_6")
+            raise ModelError(f"{self.robot.tool_site} must be attached to the last link")
 
     # ------------------------------------------------------------------ forward
     def forward(self, q: np.ndarray) -> pin.SE3:

@@ -135,13 +135,13 @@ class MotionPlanner:
     # ------------------------------------------------------------------ sampling
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint position, velocity and acceleration references at time t."""
-        seg = self._segment_at(t)
+        seg = self.segment_at(t)
         if seg is None:
             z = np.zeros(6)
             return self._rest_q.copy(), z, z.copy()
         return self._eval(seg, min(t, seg.t_end) if seg is not self.segments[-1] else t)
 
-    def _segment_at(self, t: float) -> Segment | None:
+    def segment_at(self, t: float) -> Segment | None:
         for seg in reversed(self.segments):
             if t >= seg.t0:
                 return seg

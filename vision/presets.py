@@ -90,6 +90,24 @@ def resolve(value: "str | PipelineSettings") -> PipelineSettings:
     return preset(str(value))
 
 
+def at_width(settings: PipelineSettings, width_px: int) -> PipelineSettings:
+    """The preset with its pixel constants scaled for images ``width_px`` wide instead of the thesis's 1280.
+
+    The thesis's areas (2000 and 4000 px) and band (4 rows) are defined at 1280 x 960: at another width W
+    the areas scale with (W / 1280)^2 and the band with W / 1280, so that a reduced-resolution run makes
+    the same decisions as the full one.
+    """
+    from dataclasses import replace
+
+    k = width_px / 1280.0
+    if k == 1.0:
+        return settings
+    d = settings.detection
+    return replace(settings, detection=replace(
+        d, min_blob_px=int(round(d.min_blob_px * k * k)), min_target_px=int(round(d.min_target_px * k * k)),
+        band_rows=max(1, int(round(d.band_rows * k))), roi_margin_px=max(8, int(round(d.roi_margin_px * k)))))
+
+
 def save_preset(path: Path | str, settings: PipelineSettings, comment: str = "") -> None:
     """Write ``settings`` as a preset file that `load_preset` reads back to the same value."""
     Path(path).write_text(dumps_toml(to_dict(settings), comment))

@@ -27,7 +27,9 @@ class FramePair:
     name: str = ""
 
 
-class FrameSource(Protocol):
+class StereoSource(Protocol):
+    """Pairs of images taken together (a folder, two webcams)."""
+
     def read(self) -> FramePair | None:
         """The next pair, or None at the end."""
 
@@ -54,6 +56,14 @@ class FolderSource:
 
     def __len__(self) -> int:
         return len(self.names)
+
+    def image_size(self) -> tuple[int, int]:
+        """(width, height) of the first left image."""
+        path = self.folder / "left" / self.names[0]
+        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise ImageError(f"cannot decode {path} as an image")
+        return img.shape[1], img.shape[0]
 
     def read(self) -> FramePair | None:
         if self._i >= len(self.names):
@@ -114,3 +124,34 @@ class WebcamSource:
         for cap in self.caps:
             cap.release()
         self.caps = []
+
+
+class StereoCapture(Protocol):
+    """What the producer actor captures from: the left image at time t, then the right one at t' (s, on the
+    producer's clock); None when there are no more images. Rendered cameras (`twin.world.cameras`) take
+    each at its own time; `PairCapture` serves the pairs of a `StereoSource`."""
+
+    def left(self, t: float) -> np.ndarray | None: ...
+
+    def right(self, t: float) -> np.ndarray | None: ...
+
+
+class PairCapture:
+    """A `StereoCapture` over a `StereoSource`: ``left`` reads the next pair, ``right`` returns its right image.
+
+    ``names`` records each pair's name (a folder's file names) in order."""
+
+    def __init__(self, source: StereoSource):
+        self.source = source
+        self._pair: FramePair | None = None
+        self.names: list[str] = []
+
+    def left(self, t: float) -> np.ndarray | None:
+        self._pair = self.source.read()
+        if self._pair is None:
+            return None
+        self.names.append(self._pair.name)
+        return self._pair.left
+
+    def right(self, t: float) -> np.ndarray | None:
+        return None if self._pair is None else self._pair.right

@@ -1,4 +1,8 @@
-"""Controller room: the drivers of a RAPID program — simulated time (SimPy) and the wall clock, one code path."""
+"""Controller room: the drivers of a RAPID program — simulated time (SimPy) and the wall clock, one code path.
+
+A program is a generator (``thesis(c, link)``); each driver resumes it at the time its last `Wait` asked
+for, on its own clock. ``name`` (for the event log) defaults to the generator's function name.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,6 @@ from controller.irc5.controller import IRC5, RapidError
 from controller.irc5.events import EventCode
 
 
-# ---------------------------------------------------------------------- drivers
 def step_program(c: IRC5, program, t: float):
     """Resume the program at time t until its next wait; returns the Wait, or None when it ended/faulted."""
     c.now = t
@@ -20,13 +23,18 @@ def step_program(c: IRC5, program, t: float):
         return None
 
 
-def run_simpy(env, c: IRC5, program):
-    """A SimPy process running the program in simulated time: ``env.process(run_simpy(env, c, thesis_main(c)))``."""
+def _start(c: IRC5, program, t: float, name: str | None) -> None:
     c.running = True
-    c.now = env.now
+    c.now = t
+    c.program_name = name or getattr(program, "__name__", "main")
     if not c.motors_on:
         c.set_motors(True)
-    c.events.add(env.now, EventCode.PROGRAM_START, "Program started", f"strict={c.strict}, directory {c.dir}")
+    c.events.add(t, EventCode.PROGRAM_START, "Program started", f"program {c.program_name}")
+
+
+def run_simpy(env, c: IRC5, program, name: str | None = None):
+    """A SimPy process running the program in simulated time: ``env.process(run_simpy(env, c, thesis(c, link)))``."""
+    _start(c, program, env.now, name)
     while True:
         w = step_program(c, program, env.now)
         if w is None:
@@ -34,17 +42,13 @@ def run_simpy(env, c: IRC5, program):
         yield env.timeout(max(0.0, w.until - env.now))
 
 
-def run_wall(c: IRC5, program, seconds: float | None = None, clock=None) -> None:
+def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: str | None = None) -> None:
     """Run the program on the wall clock for ``seconds`` (None: until it ends or faults)."""
     from controller.transport.files import WallClock
 
     clock = clock or WallClock()
     t0 = clock.now()
-    c.running = True
-    c.now = 0.0
-    if not c.motors_on:
-        c.set_motors(True)
-    c.events.add(0.0, EventCode.PROGRAM_START, "Program started", f"strict={c.strict}, directory {c.dir}")
+    _start(c, program, 0.0, name)
     while True:
         w = step_program(c, program, clock.now() - t0)
         if w is None:

@@ -1,11 +1,38 @@
-"""Controller room: RAPID's file instructions on the controller's disk (IsFile, RemoveFile, CopyFile, Open, ReadStr)."""
+"""Controller room: RAPID's file instructions on the controller's disk, and the thesis's file transport as a
+RAPID program performs it.
+
+`RapidFiles` is the disk (reference section 3): ``IsFile``, ``RemoveFile``, ``CopyFile`` (refusing an existing
+destination: ERR_FILEEXIST), ``Open ... \\Read`` (never through a symlink, at most `MAX_FRAME_BYTES` read)
+and ``ReadStr`` (up to a delimiter or a line feed, at most 80 characters, ``EOF`` at the end); every name
+must be a plain name inside the directory (ERR_FILEACC otherwise).
+
+`RapidFileSource` is the program's side of the thesis's protocol, a `controller.transport.base.FrameSource`:
+``take`` polls ``IsFile semaphoreA`` with ``WaitTime`` (0.01 s in the thesis), removes it and opens the
+buffer; ``release`` is ``CopyFile Copy.txt, semaphoreB.txt``; ``report`` writes the feedback file of the
+absolute-target mode (off by default: the thesis's protocol is unchanged). Every step moves the program
+pointer to the instruction it performs, so an error names it.
+"""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
+from controller.irc5.controller import IRC5, RapidError
+from controller.transport.files import (
+    CONSUMER_POLL_S,
+    MAX_FRAME_BYTES,
+    Consumer,
+    LinkNames,
+    UnsafeFile,
+    copy_exclusive,
+    is_plain_name,
+    read_bounded,
+    write_feedback,
+)
+
 #: RAPID's ReadStr returns at most this many characters per call.
 READSTR_MAX = 80
-
-
 EOF = "EOF"
 
 
@@ -16,3 +43,112 @@ class IODev:
         self.text = text
         self.size = size  # the file's size in bytes (the text holds at most MAX_FRAME_BYTES of them)
         self.pos = 0
+
+
+def read_str(dev: IODev, delim: str = ":", remove_cr: bool = False) -> str:
+    """``ReadStr(dev \\Delim:=":" [\\RemoveCR])``."""
+    if dev.pos >= len(dev.text):
+        return EOF
+    out = []
+    while dev.pos < len(dev.text) and len(out) < READSTR_MAX:
+        ch = dev.text[dev.pos]
+        dev.pos += 1
+        if ch == "\n" or ch in delim:
+            break
+        out.append(ch)
+    s = "".join(out)
+    if remove_cr and s.endswith("\r"):
+        s = s[:-1]
+    return s
+
+
+class RapidFiles:
+    """The controller's disk as RAPID's file instructions see it: one directory."""
+
+    def __init__(self, directory: Path | str):
+        self.dir = Path(directory)
+        if not self.dir.is_dir():
+            raise RapidError("ERR_FILEACC", f"controller directory {self.dir} does not exist")
+
+    def path(self, name: str) -> Path:
+        if not is_plain_name(name):
+            raise RapidError("ERR_FILEACC", f"{name!r} is not a plain file name inside {self.dir}")
+        return self.dir / name
+
+    def is_file(self, name: str) -> bool:
+        return os.path.lexists(self.path(name))
+
+    def remove_file(self, name: str) -> None:
+        try:
+            os.remove(self.path(name))
+        except OSError as exc:
+            raise RapidError("ERR_FILEACC", f"RemoveFile {name}: {exc.strerror}") from exc
+
+    def copy_file(self, src: str, dst: str) -> None:
+        try:
+            copy_exclusive(self.path(src), self.path(dst))
+        except FileExistsError as exc:
+            raise RapidError("ERR_FILEEXIST", f"CopyFile: {dst} already exists") from exc
+        except OSError as exc:
+            raise RapidError("ERR_FILEACC", f"CopyFile: cannot read {src}: {exc.strerror}") from exc
+
+    def open(self, name: str) -> IODev:
+        """``Open ... \\Read``: never through a symlink, and at most `MAX_FRAME_BYTES` are read.
+
+        Three ReadStr calls consume at most 3 x 81 bytes, so the bound changes nothing the program sees.
+        """
+        try:
+            raw, size = read_bounded(self.path(name), MAX_FRAME_BYTES)
+        except UnsafeFile as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc} (symbolic links are refused)") from exc
+        except OSError as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
+        return IODev(raw[:MAX_FRAME_BYTES].decode("latin-1"), size)
+
+
+class RapidFileSource:
+    """The thesis's file protocol on the program's side (see the module docstring)."""
+
+    def __init__(self, directory: Path | str, names: LinkNames | None = None, poll_s: float = CONSUMER_POLL_S,
+                 feedback: str | None = None):
+        self.files = RapidFiles(directory)
+        self.names = names or LinkNames()
+        if not poll_s > 0:
+            raise RapidError("ERR_ARGVALUE", f"WaitTime of the polling loop must be > 0 s, got {poll_s!r}")
+        self.poll_s = poll_s
+        if feedback is not None:
+            self.files.path(feedback)  # a plain name, or ERR_FILEACC now rather than at the first frame
+        self.feedback = feedback
+        self.received: list[str] = []  # the buffer's text of every frame opened, in order
+
+    @property
+    def dir(self) -> Path:
+        return self.files.dir
+
+    def bootstrap(self) -> None:
+        """Prepare the directory as `controller.transport.files.Consumer.start` documents (Copy.txt, first semaphoreB)."""
+        Consumer(self.dir, self.names).start()
+
+    def take(self, c: IRC5):
+        """Wait for semaphoreA (IsFile, WaitTime), remove it, open the buffer: the open device."""
+        n = self.names
+        while True:
+            c.at(f"IsFile {n.semaphore_a}")
+            if self.files.is_file(n.semaphore_a):
+                break
+            c.at(f"WaitTime {self.poll_s:g}")
+            yield from c.wait_time(self.poll_s)
+        c.at(f"RemoveFile {n.semaphore_a}")
+        self.files.remove_file(n.semaphore_a)
+        c.at(f"Open {n.buffer}")
+        return self.files.open(n.buffer)
+
+    def release(self, c: IRC5) -> None:
+        n = self.names
+        c.at(f"CopyFile {n.copy}, {n.semaphore_b}")
+        self.files.copy_file(n.copy, n.semaphore_b)
+
+    def report(self, c: IRC5, p, frames: int) -> None:
+        """The absolute-target mode's feedback ``X:Y:Z:N`` beside the buffer (nothing without it)."""
+        if self.feedback:
+            write_feedback(self.dir, self.feedback, p.trans, frames)

@@ -214,12 +214,40 @@ class _End:
             yield self.poll_s
 
 
-class Producer(_End):
-    """The vision side: one `send` per frame."""
+def write_feedback(directory: Path, name: str, p_mm, frames: int) -> None:
+    """``X:Y:Z:N`` (mm in the work object, N = frames read so far) in ``directory/name``, replaced atomically."""
+    if not is_plain_name(name):
+        raise LinkError(f"feedback file name {name!r} is not a plain name inside {directory}")
+    tmp = Path(directory) / f".{name}.tmp"
+    tmp.write_text(f"{p_mm[0]!r}:{p_mm[1]!r}:{p_mm[2]!r}:{frames}\n")
+    os.replace(tmp, Path(directory) / name)
 
-    def __init__(self, directory, names=None, clock=None, poll_s: float = PRODUCER_POLL_S, timeout_s=None):
+
+class Producer(_End):
+    """The vision side, a `controller.transport.base.FrameSink`: one `send` per frame.
+
+    ``feedback``: the name of the file beside the buffer where the controller reports the robot's position
+    (the absolute-target mode; None, the thesis's protocol, has none).
+    """
+
+    def __init__(self, directory, names=None, clock=None, poll_s: float = PRODUCER_POLL_S, timeout_s=None,
+                 feedback: str | None = None):
         super().__init__(directory, names, clock, poll_s, timeout_s)
+        if feedback is not None and (not is_plain_name(feedback) or feedback in (
+                self.names.semaphore_a, self.names.semaphore_b, self.names.buffer, self.names.copy)):
+            raise LinkError(f"feedback file name {feedback!r} must be a plain name, not one of the protocol's files")
+        self.feedback_name = feedback
         self.sent = 0
+
+    def in_flight(self) -> bool:
+        """A frame is written and the consumer has not taken it yet (semaphoreA is there)."""
+        return os.path.lexists(self.path(self.names.semaphore_a))
+
+    def feedback(self) -> tuple[tuple[float, float, float], int] | None:
+        """The robot's last reported position (mm) and frame count, or None (no feedback file, or none yet)."""
+        if self.feedback_name is None:
+            return None
+        return read_feedback(self.path(self.feedback_name))
 
     def send(self, v) -> None:
         """Send one frame, sleeping on the producer's clock while semaphoreB is missing."""

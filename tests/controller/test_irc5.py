@@ -10,7 +10,8 @@ import simpy
 
 from controller import irc5 as ir
 from controller.irc5 import IRC5, run_simpy
-from controller.programs.thesis import thesis_main
+from controller.irc5 import RapidFileSource
+from controller.programs import thesis, thesis_strict
 from controller.transport.files import LinkNames
 from controller.rapid import RobTarget
 from controller.programs.thesis_data import thesis_phome
@@ -19,13 +20,21 @@ Q_HOME = np.array([-1.0511856959, 0.0372526128, 0.1363677781, 0.0001622365, 1.39
 N = LinkNames()
 
 
-def _handover(c: IRC5, env, setup):
+def _controller(tmp_path, q0, strict: bool = False):
+    """The emulated IRC5 and the thesis's program (faithful or strict) on the files of ``tmp_path``."""
+    c = IRC5(q0=q0)
+    link = RapidFileSource(tmp_path)
+    link.bootstrap()
+    return c, (thesis_strict if strict else thesis)(c, link)
+
+
+def _handover(d, env, setup):
     """Wait for semaphoreB as the producer does, remove it, let ``setup`` lay the buffer, create semaphoreA."""
-    while not os.path.exists(c.dir / N.semaphore_b):
+    while not os.path.exists(d / N.semaphore_b):
         yield env.timeout(0.1)
-    os.remove(c.dir / N.semaphore_b)
-    setup(c.dir / N.buffer)
-    (c.dir / N.semaphore_a).write_bytes(b"")
+    os.remove(d / N.semaphore_b)
+    setup(d / N.buffer)
+    (d / N.semaphore_a).write_bytes(b"")
 
 
 def _raw(data: bytes):
@@ -37,18 +46,17 @@ def _raw(data: bytes):
 
 
 def run_case(tmp_path, setup, strict: bool, first=b"4:5:6\n", until=4.0):
-    c = IRC5(tmp_path, q0=Q_HOME, strict=strict)
-    c.bootstrap()
+    c, program = _controller(tmp_path, Q_HOME, strict)
     env = simpy.Environment()
-    env.process(run_simpy(env, c, thesis_main(c)))
+    env.process(run_simpy(env, c, program))
     seen = {}
 
     def producer(env):
         yield env.timeout(0.3)
-        yield from _handover(c, env, _raw(first))
+        yield from _handover(tmp_path, env, _raw(first))
         yield env.timeout(1.5)
         seen["before"] = c.crobt()
-        yield from _handover(c, env, setup)
+        yield from _handover(tmp_path, env, setup)
 
     env.process(producer(env))
     env.run(until=until)
@@ -154,10 +162,9 @@ def test_copyfile_onto_an_existing_semaphore_b_stops_the_program(tmp_path):
 
 def test_movel_phome_ends_on_phome(tmp_path):
     q0 = np.array([-0.8, 0.2, 0.3, 0.0, 1.0, 0.5])
-    c = IRC5(tmp_path, q0=q0)
-    c.bootstrap()
+    c, program = _controller(tmp_path, q0)
     env = simpy.Environment()
-    env.process(run_simpy(env, c, thesis_main(c)))
+    env.process(run_simpy(env, c, program))
     env.run(until=6.0)
     T = c.wobj.to_base(thesis_phome())
     err = np.linalg.norm(np.array(c.kin.forward(c.q_ref(6.0)).translation) - np.array(T.translation)) * 1000
@@ -166,15 +173,14 @@ def test_movel_phome_ends_on_phome(tmp_path):
 
 
 def test_unreachable_offs_target_gives_50050_and_no_jump(tmp_path):
-    c = IRC5(tmp_path, q0=Q_HOME)
-    c.bootstrap()
+    c, program = _controller(tmp_path, Q_HOME)
     env = simpy.Environment()
-    env.process(run_simpy(env, c, thesis_main(c)))
+    env.process(run_simpy(env, c, program))
     q_log = []
 
     def producer(env):
         yield env.timeout(0.3)
-        yield from _handover(c, env, _raw(b"0:800:0\n"))  # 0.8 m along the base x: out of reach
+        yield from _handover(tmp_path, env, _raw(b"0:800:0\n"))  # 0.8 m along the base x: out of reach
 
     def sampler(env):
         while True:
@@ -192,15 +198,14 @@ def test_unreachable_offs_target_gives_50050_and_no_jump(tmp_path):
 
 def test_a_frame_that_arrives_in_time_is_blended(tmp_path):
     """Frames every 50 ms (faster than each 10 mm move): corner paths, no stop points."""
-    c = IRC5(tmp_path, q0=Q_HOME)
-    c.bootstrap()
+    c, program = _controller(tmp_path, Q_HOME)
     env = simpy.Environment()
-    env.process(run_simpy(env, c, thesis_main(c)))
+    env.process(run_simpy(env, c, program))
 
     def producer(env):
         yield env.timeout(0.3)
         for _ in range(10):
-            yield from _handover(c, env, _raw(b"10:0:0\n"))
+            yield from _handover(tmp_path, env, _raw(b"10:0:0\n"))
             yield env.timeout(0.01)
 
     env.process(producer(env))
@@ -211,5 +216,5 @@ def test_a_frame_that_arrives_in_time_is_blended(tmp_path):
 
 
 def test_thesis_program_generator_is_the_documented_api():
-    assert thesis_main.__doc__ and "CRobT" in thesis_main.__doc__
+    assert thesis.__doc__ and "CRobT" in thesis.__doc__
     assert RobTarget is not None

@@ -152,6 +152,8 @@ def test_producer_and_consumer_in_two_processes_on_the_wall_clock(tmp_path):
                                "--width", "320"], capture_output=True, text=True, timeout=120)
     out, err = consumer.communicate(timeout=60)
     assert producer.returncode == 0, producer.stderr
-    sent = int(producer.stdout.strip().splitlines()[-1].split()[0])
+    import re
+
+    sent = int(re.search(r"(\d+) frame\(s\) sent", producer.stdout).group(1))
     assert sent >= 5
     assert f"{sent} frame(s)" in out or f"{sent - 1} frame(s)" in out, out

@@ -7,7 +7,8 @@ import logging
 import sys
 from twin.cli.common import EXIT_ERROR, add_scene_options, floats, parse_board
 from twin.cli.station import cmd_calibrate, cmd_scene
-from twin.cli.run import cmd_consumer, cmd_producer, cmd_run
+from twin.cli import producer
+from twin.cli.run import cmd_consumer, cmd_run
 from twin.cli.studies import cmd_geometry, cmd_tune
 
 
@@ -40,14 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, the thesis's pipeline, "
-                       "frames into a handshake directory")
-    p.add_argument("--dir", required=True, help="the handshake directory")
-    p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
-    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: the scenario's)")
-    p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
-    p.add_argument("--width", type=int, default=None, help="image width in px (default 1280)")
-    p.set_defaults(func=cmd_producer)
+    producer.add_parser(sub)
 
     p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
                        "area and capture skew over a grid of baselines, arc heights and toe-in angles")
@@ -98,6 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--buffer", default="Coordinates.txt",
                    help="buffer file name (default Coordinates.txt, the RAPID program's; the MATLAB writes Coordenadas.txt)")
     p.add_argument("--strict", action="store_true", help="the strict program: validate frames, skip bad ones")
+    p.add_argument("--program", default=None, help="a built-in RAPID program: thesis, thesis-strict (default thesis; "
+                   "thesis-strict with --strict)")
+    p.add_argument("--feedback", default=None, help="report the robot's position in this file beside the buffer, "
+                   "for a producer in the absolute-target mode (default: none, the thesis's protocol)")
+    p.add_argument("--poll-s", type=float, default=0.01, help="the program's WaitTime while polling semaphoreA (default 0.01)")
     p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: run until stopped)")
     p.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
     p.set_defaults(func=cmd_consumer)

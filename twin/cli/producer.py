@@ -1,58 +1,141 @@
-"""Twin room: the producer on the wall clock (`twin producer --dir D`) — the counterpart of `twin consumer`.
+"""Twin room (cli): `twin producer` — the one producer actor (`vision.producer`) on the wall clock, against a
+handshake directory, the counterpart of `twin consumer`.
 
-The thesis's MATLAB loop with rendered cameras: the operator moves the target in real time, the left
-image is taken at t and the right one 71 ms later, the vision pipeline decides, and the frame goes
-through the real files of directory D to whatever consumer is there (the emulated IRC5 or a real one).
+Images come from the rendered C270 rig (the scenario's operator moving the target in real time), from a
+folder of recorded pairs (``--images DIR``: ``DIR/left/*``, ``DIR/right/*``, in name order) or from two
+webcams (``--webcams L R``). The pipeline gets the same settings as in `twin run`: the preset at the image
+width, the calibration (``--calibration`` or the scenario's), the capture timing (left, 71 ms, right, 71 ms,
+processing) and, in the absolute-target mode, the robot's feedback file beside the buffer.
 """
 
 from __future__ import annotations
 
+import csv
 import logging
-from dataclasses import replace
 from pathlib import Path
 
-from controller.transport.files import LinkNames, Producer, WallClock
-from twin.world.cameras import C270Rig
-from twin.station.lens import LensModel
-from twin.station.config import CAMERA_NAMES
-from twin.world.scene import Scene
+import numpy as np
 
 log = logging.getLogger(__name__)
 
 
-def run_producer(args) -> int:
-    from twin.experiment.loop import _vision_settings
-    from twin.station.operator import Operator
-    from twin.experiment.scenario import scenario
-    from vision.pipeline import VisualServoing
+def vision_rig(calibration: str, scene_cfg, lens: str):
+    """The stereo rig the vision program uses: a calibration file, or the station's truth (no rendering)."""
+    if calibration != "truth":
+        from vision.calibration import load_stereo
 
-    sc = scenario(args.scenario)
-    if args.width:
-        sc = sc.with_(scene=replace(sc.scene, optics=sc.scene.optics.at_width(args.width)))
-    seconds = args.seconds if args.seconds is not None else sc.duration_s
-    scene = Scene.build(sc.scene)
-    lenses = {n: LensModel.webcam(n) if sc.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
+        return load_stereo(calibration)
+    from twin.station.config import CAMERA_NAMES
+    from twin.station.lens import LensModel
+    from twin.station.truth import lens_camera, stereo_truth
+
+    lenses = [LensModel.webcam(n) if lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES]
+    return stereo_truth(scene_cfg, *(lens_camera(scene_cfg.optics, m) for m in lenses), "mm")
+
+
+def home_mm(scene_cfg) -> np.ndarray:
+    """Where the thesis's program starts the robot, in Wobj_camera (mm): the home keyframe through the
+    kinematics, as the simulated loop computes it."""
+    from controller.kinematics import Kinematics
+
+    robot = scene_cfg.robot()
+    kin = Kinematics(robot)
+    return np.array(scene_cfg.wobj_camera().from_base(kin.forward(robot.home_joints())).trans)
+
+
+def run_producer(args) -> int:
+    from controller.transport.files import LinkNames, Producer, WallClock, format_frame
+    from twin.cli.common import scenario_from_args
+    from twin.errors import ConfigError
+    from vision.pipeline import VisualServoing
+    from vision.presets import at_width, resolve
+    from vision.producer import ProducerActor, ProducerTiming, run_on_clock
+    from vision.sources import FolderSource, PairCapture, WebcamSource
+
+    sc = scenario_from_args(args)
+    if args.images and args.webcams:
+        raise ConfigError("--images and --webcams are two sources: give one")
+    seconds = args.seconds if args.seconds is not None else (None if (args.images or args.webcams) else sc.duration_s)
+    calibration = args.calibration or sc.vision.calibration
+    timing = ProducerTiming(skew_s=sc.cameras.capture.skew_s,
+                            processing_s=sc.timing.processing_s if args.processing_s is None else args.processing_s)
+    cams = None
+    if args.images:
+        source = FolderSource(args.images)
+        capture = PairCapture(source)
+        width = source.image_size()[0]
+    elif args.webcams:
+        capture = PairCapture(WebcamSource(*args.webcams))
+        width = 1280
+    else:
+        from twin.station.config import CAMERA_NAMES
+        from twin.station.lens import LensModel
+        from twin.station.operator import Operator
+        from twin.world.cameras import C270Rig, RigCapture
+        from twin.world.physics import World
+        from twin.world.scene import Scene
+
+        scene = Scene.build(sc.scene)
+        q_home = scene.q_home
+        world = World(scene, Operator(sc.operator, sc.seed), reference=lambda t: q_home)  # the robot holds home
+        lenses = {n: LensModel.webcam(n) if sc.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
+        cams = C270Rig(scene, lenses=lenses, settings=sc.cameras.capture, renderer=sc.cameras.renderer,
+                       rng=np.random.default_rng(sc.seed))
+        capture = RigCapture(cams, world)
+        width = sc.scene.optics.width_px
+    settings = at_width(resolve(sc.vision.preset), width)
+    rig = cams.true_rig("mm") if cams is not None and calibration == "truth" else vision_rig(
+        calibration, sc.scene, sc.cameras.lens)
+    feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
     clock = WallClock()
-    operator = Operator(sc.operator, sc.seed)
-    sent = 0
-    with C270Rig(scene, lenses=lenses, settings=sc.cameras.capture, renderer=sc.cameras.renderer) as cams:
-        vs = VisualServoing(cams.true_rig("mm"), _vision_settings(sc))
-        producer = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
-                            poll_s=sc.timing.producer_poll_s, timeout_s=None)
-        t0 = clock.now()
-        print(f"producer on {args.dir}: scenario {sc.name}, {seconds:g} s; waiting for {producer.names.semaphore_b} "
-              "from the consumer", flush=True)
-        while (t := clock.now() - t0) < seconds:
-            scene.set_target(operator.p_m(t))
-            left = cams.image(CAMERA_NAMES[0], t)
-            clock.sleep(max(0.0, t + sc.cameras.capture.skew_s - (clock.now() - t0)))
-            t1 = clock.now() - t0
-            scene.set_target(operator.p_m(t1))
-            right = cams.image(CAMERA_NAMES[1], t1)
-            decision = vs.step(left, right)
-            if decision.send is not None:
-                producer.send(decision.send)
-                sent += 1
-            log.info("t=%.2f %s %s", t, decision.state.value, decision.send)
-    print(f"{sent} frame(s) sent")
+    sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
+                    poll_s=sc.timing.producer_poll_s, timeout_s=None, feedback=feedback)
+    rows = []
+
+    def on_cycle(c):
+        name = capture.names[c.k] if isinstance(capture, PairCapture) else f"{c.t_left:.3f}"
+        rows.append((c.k, name, c.decision.state.value, "" if c.text is None else c.text.strip()))
+
+    actor = ProducerActor(capture, VisualServoing(rig, settings), sink, timing, home_mm=home_mm(sc.scene),
+                          on_cycle=on_cycle, format_frame=format_frame)
+    print(f"producer on {args.dir}: {'images ' + args.images if args.images else 'webcams' if args.webcams else 'scenario ' + sc.name}, "
+          f"preset {sc.vision.preset if isinstance(sc.vision.preset, str) else 'custom'}, calibration {calibration}"
+          f"{', feedback ' + feedback if feedback else ''}; waiting for {sink.names.semaphore_b} from the consumer",
+          flush=True)
+    try:
+        run_on_clock(actor, clock, seconds)
+    except KeyboardInterrupt:
+        print("stopped by the user (Ctrl-C)")
+    finally:
+        if cams is not None:
+            cams.close()
+    if args.frames:
+        with open(args.frames, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["cycle", "frame", "state", "sent"])
+            w.writerows(rows)
+    print(f"{actor.cycles} cycle(s), {sink.sent} frame(s) sent" + (f"; frames written to {args.frames}" if args.frames else ""))
     return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, recorded frames or "
+                       "webcams, the vision pipeline, frames into a handshake directory")
+    p.add_argument("--dir", required=True, help="the handshake directory")
+    p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="stop after S seconds (default: the scenario's; with --images or --webcams, the end of the frames)")
+    p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
+    p.add_argument("--width", type=int, default=None, help="rendered image width in px (default 1280)")
+    p.add_argument("--images", default=None, help="recorded stereo pairs DIR/left/*, DIR/right/* instead of rendering")
+    p.add_argument("--webcams", nargs=2, default=None, metavar=("LEFT", "RIGHT"),
+                   help="two webcams (OpenCV device numbers or paths) instead of rendering")
+    p.add_argument("--vision-preset", default=None, help="a preset name or a preset TOML (default: the scenario's, thesis)")
+    p.add_argument("--calibration", default=None,
+                   help="the rig as OpenCV YAML or Bouguet .mat (default: the scenario's, the station's truth)")
+    p.add_argument("--feedback", default=None,
+                   help="the robot's position file beside the buffer (default Feedback.txt in the absolute-target mode, else none)")
+    p.add_argument("--processing-s", type=float, default=None,
+                   help="the pipeline's pause per pair, s (default: the scenario's, 0.05)")
+    p.add_argument("--frames", default=None, help="write cycle, frame, state and the sent frame per cycle to this CSV")
+    p.set_defaults(func=run_producer, operator=None, seed=None, renderer=None)

@@ -6,18 +6,21 @@ from twin.cli.common import scenario_from_args
 
 
 def cmd_consumer(args) -> int:
-    from controller.irc5 import IRC5, EventCode, run_wall
-    from controller.programs import thesis_main
+    from controller.irc5 import IRC5, EventCode, RapidFileSource, run_wall
+    from controller.programs import program
     from controller.transport.files import LinkNames
 
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
-    c = IRC5(directory, names=LinkNames(buffer=args.buffer), strict=args.strict, event_file=events)
-    c.bootstrap()
-    print(f"emulated IRC5 on {directory} (buffer {args.buffer}, {'strict' if args.strict else 'faithful'} program), "
-          f"events to {events}; Ctrl-C stops", flush=True)
+    name = args.program or ("thesis-strict" if args.strict else "thesis")
+    make = program(name)
+    link = RapidFileSource(directory, LinkNames(buffer=args.buffer), poll_s=args.poll_s, feedback=args.feedback)
+    c = IRC5(event_file=events)
+    link.bootstrap()
+    print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
+          f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
     try:
-        run_wall(c, thesis_main(c), seconds=args.seconds)
+        run_wall(c, make(c, link), seconds=args.seconds, name=name)
     except KeyboardInterrupt:
         c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
     print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
@@ -82,9 +85,3 @@ def cmd_run(args) -> int:
         else:
             print("no Rerun viewer here: open run.rrd with `rerun run.rrd` on a machine with a display")
     return 0
-
-
-def cmd_producer(args) -> int:
-    from twin.cli.producer import run_producer
-
-    return run_producer(args)

@@ -96,7 +96,7 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     out["vision"] = {"cycles": len(cycles), "states": dict(sorted(states.items())),
                      "step_limited": int(sum(1 for c in cycles if c.get("step_limited"))),
                      "loop_rate_hz": len(cycles) / scenario.duration_s}
-    acct = frame_accounting(log.sent_texts, irc5.received, pending_frame)
+    acct = frame_accounting(log.sent_texts, log.received_texts, pending_frame)
     out["frames"] = {**acct, "rate_hz": acct["sent"] / scenario.duration_s,
                      "consumer_counters": dict(irc5.counters)}
     if len(qd):

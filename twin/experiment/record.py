@@ -102,7 +102,7 @@ class Recorder:
         rr, rec = self.rr, self.rec
         rec.set_time("sim", duration=t)
         d, m = world.data, world.model
-        pts = [d.xpos[m.body(n).id] for n in ("base_link", "link_1", "link_2", "link_3", "link_4", "link_5", "link_6")]
+        pts = [d.xpos[m.body(n).id] for n in world.robot.link_names]
         pts.append(d.site_xpos[world.tool0])
         rec.log("world/robot", rr.LineStrips3D([np.array(pts)], radii=0.02, colors=[[235, 235, 230]]))
         tcp = d.site_xpos[world.tool0].copy()

@@ -60,6 +60,13 @@ class ControllerSettings:
     dt_lookahead_s: float = 0.1
     override: float = 1.0
     feedback: str | None = None  # absolute-target mode: the robot's position file beside the buffer (off)
+    program: str | None = None  # a built-in RAPID program; None: the thesis's ("thesis-strict" with strict)
+
+    def __post_init__(self):
+        from controller.programs import PROGRAMS
+
+        if self.program is not None and self.program not in PROGRAMS:
+            raise unknown_name("controller program", str(self.program), PROGRAMS)
 
 
 @dataclass(frozen=True)

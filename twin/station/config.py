@@ -15,6 +15,8 @@ robot, for studying the white robot as a distractor.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 import math
 from dataclasses import dataclass, field
 import numpy as np
@@ -23,6 +25,9 @@ from controller.programs.thesis_data import THESIS_WOBJ_CAMERA
 from controller.rapid import Pose, WobjData
 from twin.errors import ConfigError, unknown_name
 from twin.station.optics import C270Optics
+
+if TYPE_CHECKING:
+    from controller.robot import RobotDescription
 
 
 #: OpenCV camera axes expressed in MuJoCo camera axes (and back): flip y and z.
@@ -83,7 +88,7 @@ class SceneConfig:
     lamp_above_arc_mm: float = 500.0
     calibration_board: bool = False  # the thesis's 1 x 1 m, 10 x 10 squares board, as a mocap body
     wobj_literal: str = THESIS_WOBJ_CAMERA  # RAPID Wobj_camera of appendix B
-    mjcf: str | None = None  # robot description; None = the shipped IRB 120
+    mjcf: str | None = None  # robot description (an MJCF with robot.toml beside it); None = the shipped IRB 120
 
     def __post_init__(self):
         if not 300.0 <= float(self.arc_height_mm) <= 6000.0:
@@ -105,6 +110,16 @@ class SceneConfig:
             if not isinstance(d, Distractor):
                 raise ConfigError(f"distractors must be Distractor values, got {d!r}")
         WobjData.parse(self.wobj_literal)  # raises on a malformed literal
+
+    def robot(self) -> "RobotDescription":
+        """The robot's description (`controller.robot`): wired to the scene, the kinematics and the controller."""
+        from controller.errors import ModelError
+        from controller.robot import RobotDescription
+
+        try:
+            return RobotDescription.for_mjcf(self.mjcf)
+        except ModelError as exc:
+            raise ConfigError(f"scene mjcf: {exc}") from exc
 
     # ------------------------------------------------------------------ frames
     def wobj_camera(self) -> WobjData:

@@ -17,6 +17,7 @@ Capture is sequential, as in the thesis: left at t, right at t + 0.071 s; at mos
 
 from __future__ import annotations
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 import cv2
@@ -184,6 +185,35 @@ class C270Rig:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class RigCapture:
+    """The rig as the producer actor's `vision.sources.StereoCapture`: each image at its own time, with the
+    world advanced to it and the target posed there (and over the exposure, when motion blur is on); at most
+    ``max_fps`` left images per second, as the C270 gives."""
+
+    def __init__(self, rig: C270Rig, world):
+        self.rig, self.world = rig, world
+        self._last_left: float | None = None
+        self.render_s = 0.0  # wall-clock seconds spent rendering (the world's stepping is the world's)
+
+    def _image(self, camera: str, t: float) -> np.ndarray:
+        self.world.advance_to(t)
+        w = time.perf_counter()
+        img = self.rig.image(camera, t, self.world.pose_target)
+        self.render_s += time.perf_counter() - w
+        return img
+
+    def left(self, t: float) -> np.ndarray:
+        s = self.rig.settings
+        if self._last_left is not None and t - self._last_left < 1.0 / s.max_fps - 1e-12:
+            raise RenderError(f"capture at {t:.4f} s is {t - self._last_left:.4f} s after the last one; "
+                              f"the C270 gives at most {s.max_fps:g} frames per second")
+        self._last_left = t
+        return self._image(CAMERA_NAMES[0], t)
+
+    def right(self, t: float) -> np.ndarray:
+        return self._image(CAMERA_NAMES[1], t)
 
 
 class MujocoCameras:

@@ -18,12 +18,11 @@ between the two is `mujoco_camera_quat`.
 
 from __future__ import annotations
 from dataclasses import dataclass
-from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
-from controller.kinematics import default_mjcf_path
+from controller.robot import RobotDescription
 from twin.errors import ConfigError
 from twin.station.config import BOARD_BODY, BOARD_MARGIN_M, BOARD_SQUARES, BOARD_SQUARE_M, BOARD_TILE_LIFT_M, CAMERA_NAMES, CV_TO_MUJOCO_CAMERA, SceneConfig, TARGET_BODY, TARGET_GEOM, WOBJ_SITE
 from twin.station.optics import C270Optics
@@ -64,9 +63,7 @@ def _add_camera(spec: mujoco.MjSpec, name: str, T_world_cam: pin.SE3, optics: C2
 
 def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     """The world as an MjSpec (not compiled)."""
-    mjcf = Path(cfg.mjcf) if cfg.mjcf else default_mjcf_path()
-    if not mjcf.is_file():
-        raise ConfigError(f"robot description not found: {mjcf}")
+    mjcf = cfg.robot().mjcf
     spec = mujoco.MjSpec.from_file(str(mjcf))
     spec.modelname = "irb120_twin"
 
@@ -207,12 +204,13 @@ def _add_board(spec: mujoco.MjSpec) -> None:
 
 @dataclass
 class Scene:
-    """A compiled world: the config, the spec, the model and a data instance at pHome."""
+    """A compiled world: the config, the spec, the model and a data instance at the robot's home keyframe."""
 
     cfg: SceneConfig
     spec: mujoco.MjSpec
     model: mujoco.MjModel
     data: mujoco.MjData
+    robot: RobotDescription
 
     @classmethod
     def build(cls, cfg: SceneConfig | None = None) -> "Scene":
@@ -223,11 +221,24 @@ class Scene:
         except ValueError as exc:
             raise ConfigError(f"the scene does not compile: {exc}") from exc
         data = mujoco.MjData(model)
-        key = model.key("pHome").id
+        robot = cfg.robot()
+        try:
+            key = model.key(robot.home_keyframe).id
+        except KeyError:
+            raise ConfigError(f"{robot.mjcf.name} has no keyframe {robot.home_keyframe!r} (robot.toml's home_keyframe)") from None
         mujoco.mj_resetDataKeyframe(model, data, key)
         data.mocap_pos[model.body(TARGET_BODY).mocapid[0]] = cfg.camL_to_world(np.array(cfg.target_start_mm) / 1000.0)
         mujoco.mj_forward(model, data)
-        return cls(cfg, spec, model, data)
+        return cls(cfg, spec, model, data, robot)
+
+    @property
+    def q_home(self) -> np.ndarray:
+        """The robot's joints in its home keyframe (pHome for the IRB 120)."""
+        return self.model.key(self.robot.home_keyframe).qpos[self.qpos_adr].copy()
+
+    @property
+    def qpos_adr(self) -> np.ndarray:
+        return np.array([self.model.joint(n).qposadr[0] for n in self.robot.joint_names])
 
     def set_target(self, p_camL_m: np.ndarray) -> None:
         """Put the target ball's centre at a point of the left-camera frame (metres)."""
@@ -248,8 +259,8 @@ class Scene:
         return self.spec.to_xml()
 
     def robot_geom_ids(self) -> np.ndarray:
-        """Geoms of the robot's bodies (base_link and link_1..link_6)."""
-        names = {"base_link"} | {f"link_{i}" for i in range(1, 7)}
+        """Geoms of the robot's bodies (its description's link_names: base_link and link_1..link_6)."""
+        names = set(self.robot.link_names)
         bodies = {self.model.body(n).id for n in names}
         return np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in bodies])
 
