@@ -22,13 +22,15 @@ side, through RAPID's file instructions). A transport in a few lines lives in th
 
 from __future__ import annotations
 
-from typing import Iterator, Protocol
+from typing import Iterator, Protocol, runtime_checkable
 
 
+@runtime_checkable
 class Feedback(Protocol):
     def read(self) -> tuple[tuple[float, float, float], int] | None: ...
 
 
+@runtime_checkable
 class FrameSink(Protocol):
     sent: int
 
@@ -39,6 +41,7 @@ class FrameSink(Protocol):
     def feedback(self) -> tuple[tuple[float, float, float], int] | None: ...
 
 
+@runtime_checkable
 class FrameSource(Protocol):
     received: list[str]
 

@@ -80,11 +80,21 @@ def program_name(scenario: Scenario) -> str:
     return scenario.controller.program or ("thesis-strict" if scenario.controller.strict else "thesis")
 
 
-def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None) -> tuple[RunLog, IRC5, World]:
+def file_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
+    """The thesis's files in ``directory``: the producer's end and the program's end (RAPID file instructions)."""
+    sink = Producer(directory, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None, feedback=feedback)
+    source = RapidFileSource(directory, names, poll_s=scenario.timing.consumer_poll_s, feedback=feedback)
+    return sink, source
+
+
+def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
+             transport=file_transport) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``.
 
     ``recorder_factory(scene, T_base_wobj, cameras)`` makes a recorder (`twin.experiment.record.Recorder`)
     once the world exists; it is closed before this returns. ``progress(t)`` is called with the simulated time.
+    ``transport(directory, names, feedback, scenario)`` gives the producer's `FrameSink` and the program's
+    `FrameSource` (`controller.transport.base`); the default is the thesis's files in ``run_dir/handshake``.
     """
     run_dir = Path(run_dir)
     handshake = run_dir / "handshake"
@@ -101,7 +111,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     feedback = scenario.controller.feedback or ("Feedback.txt" if vision_settings.absolute else None)
     (run_dir / "events.log").write_text("")
     irc5 = IRC5(kin=kin, q0=q_home, profile=profile, event_file=run_dir / "events.log")
-    link = RapidFileSource(handshake, names, poll_s=scenario.timing.consumer_poll_s, feedback=feedback)
+    sink, link = transport(handshake, names, feedback, scenario)
     operator = Operator(scenario.operator, scenario.seed)
     world = World(scene, operator, reference=irc5.q_ref)
     irc5.connect_servo(world.measure)
@@ -112,7 +122,6 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     capture = RigCapture(cams, world)
     vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
-    sink = Producer(handshake, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None, feedback=feedback)
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
     log_ = RunLog()

@@ -1,0 +1,120 @@
+"""One producer (issue 11): the same actor in simulated time and on the wall clock sends the same frames.
+
+Recorded stereo pairs (rendered once, written as PNG with the station's true calibration as OpenCV YAML)
+are replayed by `vision.producer.ProducerActor` twice: driven by SimPy against the emulated IRC5 in the
+same process, and as `twin producer --images` against `twin consumer` in two OS processes around a
+directory. The sequences of (frame, state, sent text) must be equal. With ``kalman-absolute`` the wall-clock
+producer reads the robot's feedback file; the cycle is long enough (1.2 s of processing) that the robot
+stands still at every CRobT on both clocks (an 80 mm step at v100 takes about 1 s), so the feedback is the same numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+import simpy
+
+from controller.irc5 import IRC5, RapidFileSource, run_simpy
+from controller.programs import thesis
+from controller.transport.files import Producer, format_frame
+from twin.cli.producer import home_mm
+from twin.station.config import CAMERA_NAMES, SceneConfig
+from twin.station.operator import Operator, OperatorSettings
+from twin.world.cameras import C270Rig
+from twin.world.scene import Scene
+from vision.calibration import load_stereo, save_yaml
+from vision.pipeline import VisualServoing
+from vision.presets import at_width, resolve
+from vision.producer import ProducerActor, ProducerTiming
+from vision.sources import FolderSource, PairCapture
+
+WIDTH = 640
+PAIRS = 18
+PERIOD_S = 0.35  # between recorded pairs
+CASES = {"thesis": 0.05, "kalman-absolute": 1.2}  # preset: processing_s
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """Figure-eight pairs, left at t and right at t + 71 ms, and the rig's truth as stereo.yaml."""
+    d = tmp_path_factory.mktemp("recording")
+    cfg = SceneConfig(optics=SceneConfig().optics.at_width(WIDTH))
+    scene = Scene.build(cfg)
+    op = Operator(OperatorSettings("figure-eight"), seed=0)
+    (d / "left").mkdir()
+    (d / "right").mkdir()
+    with C270Rig(scene) as rig:
+        for k in range(PAIRS):
+            t = 1.0 + k * PERIOD_S
+            for side, name, dt in (("left", CAMERA_NAMES[0], 0.0), ("right", CAMERA_NAMES[1], 0.071)):
+                scene.set_target(op.p_m(t + dt))
+                cv2.imwrite(str(d / side / f"{k:03d}.png"), rig.image(name, t + dt))
+        save_yaml(d / "stereo.yaml", rig.true_rig("mm"), (cfg.optics.width_px, cfg.optics.height_px))
+    return d
+
+
+def simulated(recording, work, preset: str, processing_s: float) -> list[tuple]:
+    feedback = "Feedback.txt" if resolve(preset).absolute else None
+    c = IRC5()
+    link = RapidFileSource(work, feedback=feedback)
+    link.bootstrap()
+    sink = Producer(work, feedback=feedback)
+    capture = PairCapture(FolderSource(recording))
+    vs = VisualServoing(load_stereo(recording / "stereo.yaml"), at_width(resolve(preset), WIDTH))
+    rows = []
+    actor = ProducerActor(capture, vs, sink, ProducerTiming(processing_s=processing_s), home_mm=home_mm(SceneConfig()),
+                          format_frame=format_frame,
+                          on_cycle=lambda cy: rows.append((capture.names[cy.k], cy.decision.state.value,
+                                                           "" if cy.text is None else cy.text.strip())))
+    env = simpy.Environment()
+
+    def producer(env):
+        for pause in actor.steps(lambda: env.now):
+            yield env.timeout(pause)
+
+    env.process(run_simpy(env, c, thesis(c, link)))
+    done = env.process(producer(env))
+    env.run(until=done)
+    assert c.fault is None, c.fault
+    return rows
+
+
+def wall_clock(recording, work, preset: str, processing_s: float) -> list[tuple]:
+    feedback = ["--feedback", "Feedback.txt"] if resolve(preset).absolute else []
+    consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(work), "--seconds", "120",
+                                 *feedback], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        consumer.stdout.readline()  # the banner: the directory is bootstrapped
+        frames = work.parent / f"{preset}-frames.csv"
+        p = subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--dir", str(work), "--images", str(recording),
+                            "--vision-preset", preset, "--calibration", str(recording / "stereo.yaml"),
+                            "--processing-s", str(processing_s), "--frames", str(frames)],
+                           capture_output=True, text=True, timeout=180)
+        assert p.returncode == 0, p.stderr
+    finally:
+        consumer.kill()
+        consumer.communicate()
+    with open(frames, newline="") as fh:
+        return [(r["frame"], r["state"], r["sent"]) for r in csv.DictReader(fh)]
+
+
+@pytest.mark.parametrize("preset", sorted(CASES))
+def test_simulated_and_wall_clock_producers_send_the_same_frames(recording, tmp_path, preset):
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "wall").mkdir()
+    sim = simulated(recording, tmp_path / "sim", preset, CASES[preset])
+    sent = [r for r in sim if r[2]]
+    assert len(sim) == PAIRS and len(sent) >= PAIRS // 2, sim
+    assert any(r[1] == "triangulating" and any(float(v) != 0.0 for v in r[2].split(":")) for r in sim), \
+        "the replay moves the robot"
+    wall = wall_clock(recording, tmp_path / "wall", preset, CASES[preset])
+    assert wall == sim
+    if resolve(preset).absolute:
+        fb = (tmp_path / "wall" / "Feedback.txt").read_text().strip().split(":")
+        assert int(fb[3]) == len(sent), "the wall-clock consumer reported every frame"
+        assert np.all(np.isfinite([float(v) for v in fb[:3]]))
