@@ -48,7 +48,20 @@ def unknown_keys_message(extra, allowed, where: str) -> str:
 
 @lru_cache(maxsize=None)
 def _hints(cls) -> dict:
-    return typing.get_type_hints(cls)
+    """The fields' types; a type named only for type checkers (not importable at run time) is left out."""
+    try:
+        return typing.get_type_hints(cls)
+    except NameError:
+        import sys
+
+        ns = vars(sys.modules[cls.__module__])
+        out = {}
+        for f in dataclasses.fields(cls):
+            try:
+                out[f.name] = eval(f.type, ns) if isinstance(f.type, str) else f.type  # noqa: S307 (annotations)
+            except NameError:
+                continue
+        return out
 
 
 def _dataclass_of(tp):

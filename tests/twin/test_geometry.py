@@ -114,3 +114,25 @@ def test_coverage_is_confirmed_by_rendering(rng):
         in_both = gid in seen[0] and gid in seen[1]
         assert in_both == bool(inside[i]), (k, pts[:, i], inside[i])
     assert len(chosen) >= 20
+
+
+def test_reach_sample_honours_the_seed():
+    """The reach cache is keyed by the seed too: another seed samples other joints (issue 11)."""
+    from twin.studies.geometry import Geometry, reach_points
+
+    g = Geometry()
+    a, b, a2 = reach_points(g, 200, 0), reach_points(g, 200, 1), reach_points(g, 200, 0)
+    assert not np.allclose(a, b)
+    assert np.array_equal(a, a2)
+
+
+def test_verdict_states_the_study_settings():
+    """The verdict names the depth range and the speed it was computed for, not fixed figures."""
+    from twin.studies.geometry import Constraints, Geometry, StudySettings, evaluate, verdict
+
+    s = StudySettings(speed_m_s=0.25, coverage_samples=300)
+    row = evaluate(Geometry(arc_height_mm=2500.0), s)
+    text = verdict([row], Constraints(), row)
+    assert "capture skew at 0.25 m/s" in text
+    z0, z1 = Geometry(arc_height_mm=2500.0).depth_range_m
+    assert f"at {z0:.1f} m to" in text and f"at {z1:.1f} m" in text and "arc 2500 mm" in text

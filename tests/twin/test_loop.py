@@ -157,3 +157,25 @@ def test_producer_and_consumer_in_two_processes_on_the_wall_clock(tmp_path):
     sent = int(re.search(r"(\d+) frame\(s\) sent", producer.stdout).group(1))
     assert sent >= 5
     assert f"{sent} frame(s)" in out or f"{sent - 1} frame(s)" in out, out
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_registered_scenario_round_trips_through_toml(tmp_path, name):
+    """One reader and one writer (`vision.config`) between the frozen values and the file a user edits."""
+    from twin.experiment.scenario import save_toml
+
+    save_toml(REGISTRY[name], tmp_path / "s.toml", comment=f"scenario {name}")
+    assert load_toml(tmp_path / "s.toml") == REGISTRY[name]
+
+
+def test_scenario_file_errors_name_the_key_and_the_closest(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[cameras]\nbrightnes = 50\n")
+    with pytest.raises(ConfigError, match="'brightnes' \\(did you mean 'brightness'\\?\\)"):
+        load_toml(f)
+    f.write_text("[controller]\nprogram = \"thesis-strikt\"\n")
+    with pytest.raises(ConfigError, match="did you mean 'thesis-strict'"):
+        load_toml(f)
+    f.write_text("[timing]\nprocessing_s = \"fast\"\n")
+    with pytest.raises(ConfigError, match="timing"):
+        load_toml(f)

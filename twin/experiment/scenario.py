@@ -151,51 +151,72 @@ def scenario(name_or_file: str) -> Scenario:
     raise unknown_name("scenario", name_or_file, list(REGISTRY) + ["<file>.toml"])
 
 
-def _check_keys(table: dict, allowed, where: str) -> None:
-    extra = sorted(set(table) - set(allowed))
-    if extra:
-        import difflib
-
-        hints = [f"{k!r}" + (f" (did you mean {difflib.get_close_matches(k, allowed, 1)[0]!r}?)"
-                             if difflib.get_close_matches(k, allowed, 1) else "") for k in extra]
-        raise ConfigError(f"{where}: unknown key(s) {', '.join(hints)}; valid are {', '.join(sorted(allowed))}")
+SECTIONS = ("name", "seed", "duration_s", "scene", "operator", "cameras", "vision", "controller", "timing")
 
 
-def from_dict(d: dict, where: str = "scenario") -> Scenario:
-    _check_keys(d, ("name", "seed", "duration_s", "scene", "operator", "cameras", "vision", "controller", "timing"), where)
-    base = Scenario()
-    sc = dict(d.get("scene", {}))
-    _check_keys(sc, [f.name for f in dataclasses.fields(SceneConfig)] + ["width_px", "fov_reading"], f"{where} [scene]")
+def _scene_table(sc: dict, where: str) -> dict:
+    """The file's [scene] (``width_px`` and ``fov_reading`` stand for the optics; distractors are lists)."""
+    sc = dict(sc)
     optics = C270Optics(fov_reading=sc.pop("fov_reading", "diagonal"))
     if "width_px" in sc:
         optics = optics.at_width(int(sc.pop("width_px")))
     if "distractors" in sc:
         try:
-            sc["distractors"] = tuple(Distractor(tuple(x[:3]), float(x[3]) if len(x) > 3 else 120.0) for x in sc["distractors"])
-        except (TypeError, IndexError) as exc:
+            sc["distractors"] = tuple(Distractor(tuple(x[:3]), float(x[3]) if len(x) > 3 else 120.0,
+                                                 *(x[4:6] if len(x) > 4 else ())) for x in sc["distractors"])
+        except (TypeError, IndexError, ValueError) as exc:
             raise ConfigError(f"{where} [scene] distractors must be [[x_mm, y_mm, z_mm, size_mm], ...]") from exc
-    for key in ("station_offset_mm", "target_start_mm"):
-        if key in sc:
-            sc[key] = tuple(sc[key])
-    scene = SceneConfig(optics=optics, **sc)
-    op = d.get("operator", {})
-    _check_keys(op, [f.name for f in dataclasses.fields(OperatorSettings)], f"{where} [operator]")
-    if "tremor_hz" in op:
-        op = {**op, "tremor_hz": tuple(op["tremor_hz"])}
-    cams = dict(d.get("cameras", {}))
-    cap_keys = [f.name for f in dataclasses.fields(CaptureSettings)]
-    _check_keys(cams, ["lens", "renderer"] + cap_keys, f"{where} [cameras]")
-    capture = CaptureSettings(**{k: cams.pop(k) for k in list(cams) if k in cap_keys})
-    sections = {}
-    for key, cls in (("vision", VisionSettings), ("controller", ControllerSettings), ("timing", TimingSettings)):
-        t = d.get(key, {})
-        _check_keys(t, [f.name for f in dataclasses.fields(cls)], f"{where} [{key}]")
-        sections[key] = cls(**t)
-    return Scenario(
-        name=str(d.get("name", "custom")), scene=scene, operator=OperatorSettings(**op),
-        cameras=CameraSettings(capture=capture, **cams), seed=int(d.get("seed", base.seed)),
-        duration_s=float(d.get("duration_s", base.duration_s)), **sections,
-    )
+    return {**sc, "optics": optics}
+
+
+def from_dict(d: dict, where: str = "scenario") -> Scenario:
+    """A scenario from a TOML document (see the module docstring), through `vision.config.from_dict`."""
+    from vision.config import from_dict as onto, unknown_keys_message
+
+    if not isinstance(d, dict):
+        raise ConfigError(f"{where} must be a table")
+    extra = set(d) - set(SECTIONS)
+    if extra:
+        raise ConfigError(unknown_keys_message(extra, SECTIONS, where))
+    d = dict(d)
+    if "scene" in d:
+        scene = _scene_table(d.pop("scene"), where)
+        optics = scene.pop("optics")
+        d["scene"] = onto(SceneConfig, scene, f"{where} [scene]", SceneConfig(optics=optics), ConfigError)
+    if "cameras" in d:
+        cams = dict(d.pop("cameras"))
+        cap_keys = {f.name for f in dataclasses.fields(CaptureSettings)}
+        extra = set(cams) - cap_keys - {"lens", "renderer"}
+        if extra:
+            raise ConfigError(unknown_keys_message(extra, cap_keys | {"lens", "renderer"}, f"{where} [cameras]"))
+        capture = {k: cams.pop(k) for k in list(cams) if k in cap_keys}
+        d["cameras"] = onto(CameraSettings, {**cams, "capture": capture}, f"{where} [cameras]", None, ConfigError)
+    d.setdefault("name", "custom")
+    return onto(Scenario, d, where, None, ConfigError)
+
+
+def to_dict(s: Scenario) -> dict:
+    """The scenario as the TOML document `from_dict` reads (every setting written out)."""
+    from vision.config import to_dict as plain
+
+    out = plain(s)
+    scene = out["scene"]
+    optics = scene.pop("optics")
+    scene["width_px"], scene["fov_reading"] = optics["width_px"], optics["fov_reading"]
+    scene["distractors"] = [[*d.pos_camL_mm, d.size_mm, d.shape, d.marker] for d in s.scene.distractors]
+    if not scene["distractors"]:
+        del scene["distractors"]
+    cams = out["cameras"]
+    cams.update(cams.pop("capture"))
+    if not isinstance(s.vision.preset, str):
+        raise ConfigError("a scenario whose preset is a value, not a name or file, is not written as TOML")
+    return out
+
+
+def save_toml(s: Scenario, path: Path | str, comment: str = "") -> None:
+    from vision.config import dumps_toml
+
+    Path(path).write_text(dumps_toml(to_dict(s), comment))
 
 
 def load_toml(path: Path | str) -> Scenario:

@@ -27,6 +27,7 @@ import csv
 import logging
 import math
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -123,15 +124,22 @@ def _toe(g: Geometry, X_station_mm: np.ndarray) -> np.ndarray:
     return pin.utils.rotate("y", -math.radians(g.toe_in_deg)) @ X_station_mm
 
 
+#: The sampled reach in the base (m), by (robot, points, seed): the grid's geometries share one sample.
 _REACH_CACHE: dict = {}
 
 
-def reach_points(g: Geometry, n: int, rng: np.random.Generator) -> np.ndarray:
-    """The IRB 120's reachable TCP positions (seeded joint samples) in ``Wobj_camera`` for this arc (mm)."""
-    key = n
+@lru_cache(maxsize=1)
+def _kinematics() -> Kinematics:
+    return Kinematics()
+
+
+def reach_points(g: Geometry, n: int, seed: int) -> np.ndarray:
+    """The IRB 120's reachable TCP positions (``n`` joint samples seeded by ``seed``) in ``Wobj_camera`` for
+    this arc (mm)."""
+    kin = _kinematics()
+    key = (str(kin.mjcf), int(n), int(seed))
     if key not in _REACH_CACHE:
-        kin = Kinematics()
-        q = rng.uniform(kin.lower, kin.upper, (n, 6))
+        q = np.random.default_rng(seed).uniform(kin.lower, kin.upper, (n, 6))
         _REACH_CACHE[key] = np.array([kin.forward(qq).translation for qq in q]).T  # base, m
     P = _REACH_CACHE[key]
     T = g.scene_config().wobj_camera().T_base_obj
@@ -149,7 +157,7 @@ def coverage(g: Geometry, n: int = 4000, seed: int = 0) -> dict[str, float]:
     rig = g.rig()
     rng = np.random.default_rng(seed)
     out = {}
-    for name, X in (("sphere", sphere_points(g, n, rng)), ("reach", reach_points(g, n, np.random.default_rng(seed))),
+    for name, X in (("sphere", sphere_points(g, n, rng)), ("reach", reach_points(g, n, seed)),
                     ("box", box_points(n, rng))):
         out[name] = float(np.mean(visible(rig, X, target_radius_px(rig, X))))
     return out
@@ -290,6 +298,7 @@ def evaluate(g: Geometry, s: StudySettings = StudySettings()) -> StudyRow:
         "sigma_z_far_mm": float(sig_px[2, 2]),
         "cal_sigma_x_mm": float(sig_cal[1, 0]), "cal_sigma_z_mm": float(sig_cal[1, 2]),
         "target_area_far_px": area_far, "area_ok": bool(area_far > MIN_TARGET_AREA_PX),
+        "depth_near_m": z0, "depth_far_m": z1, "skew_speed_m_s": s.speed_m_s,
         "skew_error_mm": skew_error_mm(g, s.speed_m_s),
     }
     return StudyRow(g, v)
@@ -328,17 +337,20 @@ class Constraints:
 
 
 def verdict(rows: list[StudyRow], c: Constraints, thesis: StudyRow) -> str:
-    v = thesis.values
+    v, tg = thesis.values, thesis.geometry
     lines = [
-        "Thesis geometry (baseline 70 mm, arc 2000 mm, no toe-in, 60 deg read as diagonal):",
+        f"Thesis geometry (baseline {tg.baseline_mm:g} mm, arc {tg.arc_height_mm:g} mm, "
+        + ("no toe-in" if not tg.toe_in_deg else f"toe-in {tg.toe_in_deg:g} deg")
+        + f", 60 deg read as {tg.fov_reading}):",
         f"  coverage: thesis sphere {v['coverage_sphere']:.0%}, IRB 120 reach {v['coverage_reach']:.0%}, "
         f"MATLAB box {v['coverage_box']:.0%}",
-        f"  depth resolution {v['depth_res_near_mm_px']:.1f} mm/px at 1.1 m to {v['depth_res_far_mm_px']:.1f} mm/px at 2.0 m",
+        f"  depth resolution {v['depth_res_near_mm_px']:.1f} mm/px at {v['depth_near_m']:.1f} m to "
+        f"{v['depth_res_far_mm_px']:.1f} mm/px at {v['depth_far_m']:.1f} m",
         f"  predicted sigma at mid depth (centroid noise): X {v['sigma_x_mm']:.1f}, Y {v['sigma_y_mm']:.1f}, "
         f"Z {v['sigma_z_mm']:.1f} mm; Z at the far end {v['sigma_z_far_mm']:.1f} mm",
         f"  from calibration (baseline +-1 mm, rotation +-0.1 deg): X {v['cal_sigma_x_mm']:.1f}, Z {v['cal_sigma_z_mm']:.1f} mm",
         f"  target area at the far end {v['target_area_far_px']:.0f} px (needs > {MIN_TARGET_AREA_PX})",
-        f"  capture skew at 0.1 m/s: {v['skew_error_mm']:.1f} mm",
+        f"  capture skew at {v['skew_speed_m_s']:g} m/s: {v['skew_error_mm']:.1f} mm",
         "",
         f"Constraints: reach coverage >= {c.min_reach_coverage:.0%}, far-end depth sigma <= {c.max_sigma_z_mm:g} mm"
         + (", target area > 4000 px" if c.need_area else ""),
@@ -379,10 +391,11 @@ def heatmaps(out: Path, rows: list[StudyRow], toe_in: float = 0.0, reading: str 
     bs = sorted({r.geometry.baseline_mm for r in sel})
     hs = sorted({r.geometry.arc_height_mm for r in sel})
     files = []
+    speed = sel[0].values["skew_speed_m_s"]
     for key, title, fmt in (("coverage_reach", "IRB 120 reach covered", "{:.0%}"),
                             ("coverage_box", "MATLAB workspace box covered", "{:.0%}"),
                             ("sigma_z_far_mm", "depth sigma at the floor (mm)", "{:.0f}"),
-                            ("skew_error_mm", "capture-skew error at 0.1 m/s (mm)", "{:.0f}")):
+                            ("skew_error_mm", f"capture-skew error at {speed:g} m/s (mm)", "{:.0f}")):
         M = np.full((len(hs), len(bs)), np.nan)
         for r in sel:
             M[hs.index(r.geometry.arc_height_mm), bs.index(r.geometry.baseline_mm)] = r.values[key]

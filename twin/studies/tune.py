@@ -84,25 +84,27 @@ def config_id(config: dict) -> str:
 
 
 def build_settings(config: dict) -> PipelineSettings:
-    """PipelineSettings from a configuration (its base preset, then each dotted override)."""
+    """PipelineSettings from a configuration: its base preset, then the dotted overrides as tables
+    (through `vision.config.from_dict`, like presets and scenarios). A smoother setting on a preset
+    without a smoother does not apply."""
+    from vision.config import from_dict
+
     name = config.get("preset", "thesis")
     if name not in PRESETS:
         raise unknown_name("preset", name, PRESETS)
-    s = PRESETS[name]
+    base = PRESETS[name]
+    tables: dict = {}
     for key, value in config.items():
         if key == "preset":
             continue
-        if isinstance(value, list):
-            value = tuple(value)
         if "." in key:
             table, field_name = key.split(".", 1)
-            sub = getattr(s, table)
-            if sub is None:  # e.g. a smoother setting on a preset without a smoother: not applicable
+            if getattr(base, table, None) is None:
                 continue
-            s = replace(s, **{table: replace(sub, **{field_name: value})})
+            tables.setdefault(table, {})[field_name] = value
         else:
-            s = replace(s, **{key: value})
-    return s
+            tables[key] = value
+    return from_dict(PipelineSettings, tables, f"configuration {json.dumps(config, sort_keys=True)}", base, ConfigError)
 
 
 @dataclass(frozen=True)
