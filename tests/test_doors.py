@@ -64,3 +64,15 @@ print('baseline', round(r.rig.baseline, 2))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "baseline 70.0" in out.stdout
+
+
+@pytest.mark.parametrize("package", ["controller", "vision", "twin"])
+def test_the_public_api_of_each_package_resolves(package):
+    """Every name a package exports is importable from it (the exports are loaded on first use)."""
+    import importlib
+
+    mod = importlib.import_module(package)
+    for name in mod.__all__:
+        assert getattr(mod, name) is not None, f"{package}.{name}"
+    root = {"controller": "ControllerError", "vision": "VisionError", "twin": "TwinError"}[package]
+    assert issubclass(getattr(mod, root), Exception)

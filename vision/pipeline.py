@@ -6,7 +6,6 @@ nothing, when the decision's ``send`` is None, as the thesis does while waiting 
 
 from __future__ import annotations
 
-import enum
 import logging
 from dataclasses import dataclass, field, replace
 
@@ -23,6 +22,7 @@ from vision.detect import (
 from vision.errors import SettingsError
 from vision.filters import (
     FilterSettings,
+    State,
     SmoothedFilter,
     SmootherSettings,
     ThesisFilter,
@@ -30,15 +30,6 @@ from vision.filters import (
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
-
-
-class State(enum.Enum):
-    WAITING_FOR_START = "waiting for start"
-    INITIALISING = "initialising"
-    TRIANGULATING = "triangulating"
-    NOT_DETECTED = "not detected"
-    SEVERAL_OBJECTS = "several objects"
-    OUT_OF_WORKSPACE = "out of workspace"
 
 
 @dataclass(frozen=True)
@@ -122,8 +113,7 @@ class VisualServoing:
         if not np.all(np.isfinite(raw)):
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
         res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
-        state = State(res.state.value)
-        return Decision(state, res.send, det, raw, res.v_filtered, res.step_scaled)
+        return Decision(res.state, res.send, det, raw, res.v_filtered, res.step_scaled)
 
     def _epipolar_match(self, det: Detection) -> Detection:
         rig = self.rig

@@ -13,6 +13,9 @@ from twin.cli.studies import cmd_geometry, cmd_tune
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from twin.experiment.scenario import REGISTRY
+    from vision.presets import PRESETS
+
     parser = argparse.ArgumentParser(
         prog="twin",
         description="Digital-twin testbench of the vision-guided ABB IRB 120 (two C270 webcams, file "
@@ -28,14 +31,17 @@ def build_parser() -> argparse.ArgumentParser:
     add_scene_options(p)
     p.set_defaults(func=cmd_scene)
     p = sub.add_parser("run", help="the closed loop: operator, cameras, vision, files, emulated IRC5, MuJoCo")
-    p.add_argument("--scenario", default="thesis-demo", help="a registered scenario (thesis-demo, figure-eight, steps, "
-                   "random-walk, distractor, fast-operator, tremor) or a TOML file (default thesis-demo)")
+    p.add_argument("--scenario", default="thesis-demo", help=f"a registered scenario ({', '.join(REGISTRY)}) or a "
+                   "TOML file (default thesis-demo)")
     p.add_argument("--operator", default=None, help="override the operator: a registered motion or a CSV of t_s,x_mm,y_mm,z_mm")
     p.add_argument("--seconds", type=float, default=None, help="simulated seconds (default: the scenario's, 30)")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's, 0)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
     p.add_argument("--width", type=int, default=None, help="image width in px, field of view kept (default 1280)")
-    p.add_argument("--vision-preset", default=None, help="thesis, subpixel, or a preset TOML written by `twin tune`")
+    p.add_argument("--vision-preset", default=None, help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML "
+                   "written by `twin tune` (default: the scenario's, thesis)")
+    p.add_argument("--program", default=None, help="the controller's built-in RAPID program: thesis, thesis-strict "
+                   "(default: the scenario's, thesis)")
     p.add_argument("--out", default="out/run", help="output folder (default out/run)")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
     p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")

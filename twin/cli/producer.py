@@ -130,7 +130,10 @@ def add_parser(sub) -> None:
     p.add_argument("--images", default=None, help="recorded stereo pairs DIR/left/*, DIR/right/* instead of rendering")
     p.add_argument("--webcams", nargs=2, default=None, metavar=("LEFT", "RIGHT"),
                    help="two webcams (OpenCV device numbers or paths) instead of rendering")
-    p.add_argument("--vision-preset", default=None, help="a preset name or a preset TOML (default: the scenario's, thesis)")
+    from vision.presets import PRESETS
+
+    p.add_argument("--vision-preset", default=None,
+                   help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML (default: the scenario's, thesis)")
     p.add_argument("--calibration", default=None,
                    help="the rig as OpenCV YAML or Bouguet .mat (default: the scenario's, the station's truth)")
     p.add_argument("--feedback", default=None,

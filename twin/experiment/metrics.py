@@ -2,7 +2,7 @@
 
 Frames: both the TCP (in ``Wobj_camera``) and the target (in the left-camera frame) are in mm in the same
 axes, which is the thesis's equivalence. The relative-vector design cannot remove the offset between
-the robot and the target when the movement starts (pHome is not the initial point: 57 mm apart), so the
+the robot and the target when the movement starts (pHome is not the initial point: 59.9 mm apart, 57.49 mm of it in X), so the
 tracking error is measured on displacements: ``e(t) = (tcp(t) - tcp(t0)) - (target(t) - target(t0))``
 from the start of the movement t0, and the absolute distance is reported beside it.
 """

@@ -19,10 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from vision.filters import State
+
 log = logging.getLogger(__name__)
 
-STATE_CODES = {"waiting for start": 0, "initialising": 1, "triangulating": 2, "not detected": -1,
-               "several objects": -2, "out of workspace": -3}
+STATE_CODES = {State.WAITING_FOR_START: 0, State.INITIALISING: 1, State.TRIANGULATING: 2, State.NOT_DETECTED: -1,
+               State.SEVERAL_OBJECTS: -2, State.OUT_OF_WORKSPACE: -3}
 
 
 class Recorder:
@@ -88,7 +90,7 @@ class Recorder:
                                                                       colors=[[255, 60, 60]]))
             else:
                 rec.log(f"station/{name}/image/centroid", rr.Clear(recursive=False))
-        rec.log("plots/state", rr.Scalars([STATE_CODES.get(cycle["state"], -9)]))
+        rec.log("plots/state", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
         rec.log("log/vision", rr.TextLog(f"{cycle['state']}; sent {cycle['sent']}"))
         if cycle["raw_mm"] is not None:
             p = np.asarray(cycle["raw_mm"]) / 1000.0

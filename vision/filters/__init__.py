@@ -6,6 +6,7 @@ from vision.filters.base import (
     FilterSettings,
     FilterState,
     Smoother,
+    State,
     band_correction,
     in_workspace,
     outlier_gate,
@@ -19,6 +20,6 @@ from vision.filters.thesis import ThesisFilter
 
 __all__ = [
     "SMOOTHERS", "Filter", "FilterResult", "FilterSettings", "FilterState", "SmoothedFilter", "Smoother",
-    "SmootherSettings", "ThesisFilter", "band_correction", "in_workspace", "outlier_gate", "register_smoother",
+    "SmootherSettings", "State", "ThesisFilter", "band_correction", "in_workspace", "outlier_gate", "register_smoother",
     "start_gate", "step_limit", "thesis_front",
 ]

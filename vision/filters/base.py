@@ -19,11 +19,20 @@ from vision.errors import SettingsError
 log = logging.getLogger(__name__)
 
 
-class FilterState(enum.Enum):
+class State(enum.Enum):
+    """The vision program's state per frame, one enum for the filters and the pipeline (the filters give
+    the first four; detection gives the last two). The values are what metrics and logs write."""
+
     WAITING_FOR_START = "waiting for start"
     INITIALISING = "initialising"
     TRIANGULATING = "triangulating"
     OUT_OF_WORKSPACE = "out of workspace"
+    NOT_DETECTED = "not detected"
+    SEVERAL_OBJECTS = "several objects"
+
+
+#: The filters' states are the vision program's (one enum, kept under the filters' old name).
+FilterState = State
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ class SmootherSettings:
     ``kind``: ``kalman`` (constant-velocity Kalman filter per axis: white-acceleration process noise
     ``q_mm_s2`` [mm/s^2 spectral density], measurement noise per axis ``r_mm``), or ``one-euro`` (Casiez et al.
     2012: cutoff ``min_cutoff_hz`` at rest, rising with speed by ``beta``, derivative cutoff
-    ``d_cutoff_hz``). ``dt_s`` is the nominal frame period (the thesis's loop runs at about 5 Hz).
+    ``d_cutoff_hz``). ``dt_s`` is the nominal frame period (the twin's loop runs at about 5 Hz; the thesis gives no figure).
     """
 
     kind: str = "kalman"
