@@ -218,3 +218,38 @@ def test_a_frame_that_arrives_in_time_is_blended(tmp_path):
 def test_thesis_program_generator_is_the_documented_api():
     assert thesis.__doc__ and "CRobT" in thesis.__doc__
     assert RobTarget is not None
+
+
+def test_the_polling_wait_is_the_transports_setting(tmp_path):
+    """timing.consumer_poll_s reaches the program: the WaitTime of the polling loop is the configured one."""
+    c = IRC5(q0=Q_HOME)
+    link = RapidFileSource(tmp_path, poll_s=0.05)
+    link.bootstrap()
+    env = simpy.Environment()
+    env.process(run_simpy(env, c, thesis(c, link)))
+    env.run(until=3.0)
+    assert c.program_pointer == "WaitTime 0.05"
+
+
+def test_crobt_and_moves_honour_the_tool(tmp_path):
+    """A tool 100 mm along the flange's z: CRobT reports its TCP, and a move puts that TCP on the target."""
+    from controller.rapid import Pose, ToolData, speed, zone
+
+    tool = ToolData(tframe=Pose((0.0, 0.0, 100.0)))
+    c = IRC5(q0=Q_HOME)
+    flange = c.crobt()
+    tcp = c.crobt(tool=tool)
+    T = c.kin.forward(Q_HOME)
+    expected = c.wobj.from_base(T * tool.tframe.to_se3()).trans
+    assert np.allclose(tcp.trans, expected, atol=1e-9)
+    assert abs(np.linalg.norm(np.array(tcp.trans) - np.array(flange.trans)) - 100.0) < 1e-9
+    c.set_motors(True)
+    target = RobTarget(tuple(np.array(tcp.trans) + [10.0, 0.0, 0.0]), tcp.rot, tcp.robconf)
+    env = simpy.Environment()
+
+    def program():
+        yield from c.move_j(target, speed("v100"), zone("fine"), tool=tool)
+
+    env.process(run_simpy(env, c, program()))
+    env.run(until=3.0)
+    assert np.allclose(c.crobt(tool=tool).trans, target.trans, atol=1e-6)

@@ -1,10 +1,6 @@
 """Twin room (station, no MuJoCo): what fixes the world — `SceneConfig` (arc, baseline, toe-in, station
 offset, optics, target, distractors, robot description), its frames, and the names the world uses.
 
-The robot comes from ``assets/irb120/irb120.xml`` (the same file pinocchio reads); this module adds the
-floor, the operator station (an arc holding a left and a right C270-like camera, looking down, and a lamp
-above it), the white target ball (a mocap body) and optional white distractors.
-
 Frames. The world is the robot base. The thesis defines ``Wobj_camera`` so that it coincides with the left
 camera frame (OpenCV/Bouguet axes: x right, y down, z along the optical axis); that work object is placed
 over the robot, 2000 mm up. The twin keeps that work object for the controller and moves the *physical*

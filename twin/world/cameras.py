@@ -168,14 +168,19 @@ class C270Rig:
     def capture(self, t: float, state_at: Callable[[float], None], target_at: Callable[[float], np.ndarray]) -> StereoFrame:
         """Left at t, right at t + skew, as the thesis's `Acquisition` does; refuses more than max_fps."""
         s = self.settings
-        if self._last_capture is not None and t - self._last_capture < 1.0 / s.max_fps - 1e-12:
-            raise RenderError(f"capture at {t:.4f} s is {t - self._last_capture:.4f} s after the last one; "
-                              f"the C270 gives at most {s.max_fps:g} frames per second")
-        self._last_capture = t
+        self.check_rate(t)
         left = Frame(self.image(CAMERA_NAMES[0], t, state_at), t, np.array(target_at(t)))
         t2 = t + s.skew_s
         right = Frame(self.image(CAMERA_NAMES[1], t2, state_at), t2, np.array(target_at(t2)))
         return StereoFrame(left, right)
+
+    def check_rate(self, t: float) -> None:
+        """A stereo capture at t: refused when closer than 1 / max_fps to the previous one (the C270's limit)."""
+        s = self.settings
+        if self._last_capture is not None and t - self._last_capture < 1.0 / s.max_fps - 1e-12:
+            raise RenderError(f"capture at {t:.4f} s is {t - self._last_capture:.4f} s after the last one; "
+                              f"the C270 gives at most {s.max_fps:g} frames per second")
+        self._last_capture = t
 
     def close(self) -> None:
         self.backend.close()
@@ -194,7 +199,6 @@ class RigCapture:
 
     def __init__(self, rig: C270Rig, world):
         self.rig, self.world = rig, world
-        self._last_left: float | None = None
         self.render_s = 0.0  # wall-clock seconds spent rendering (the world's stepping is the world's)
 
     def _image(self, camera: str, t: float) -> np.ndarray:
@@ -205,11 +209,7 @@ class RigCapture:
         return img
 
     def left(self, t: float) -> np.ndarray:
-        s = self.rig.settings
-        if self._last_left is not None and t - self._last_left < 1.0 / s.max_fps - 1e-12:
-            raise RenderError(f"capture at {t:.4f} s is {t - self._last_left:.4f} s after the last one; "
-                              f"the C270 gives at most {s.max_fps:g} frames per second")
-        self._last_left = t
+        self.rig.check_rate(t)
         return self._image(CAMERA_NAMES[0], t)
 
     def right(self, t: float) -> np.ndarray:

@@ -1,16 +1,11 @@
-"""Twin room: the world under the arc, built with MuJoCo's MjSpec from a validated `SceneConfig`.
+"""Twin room (world): the world under the arc, built with MuJoCo's MjSpec from a validated `SceneConfig`.
 
-The robot comes from ``assets/irb120/irb120.xml`` (the same file pinocchio reads); this module adds the
+The robot comes from its description (``assets/irb120/robot.toml`` and the MJCF pinocchio reads); this module adds the
 floor, the operator station (an arc holding a left and a right C270-like camera, looking down, and a lamp
 above it), the white target ball (a mocap body) and optional white distractors.
 
-Frames. The world is the robot base. The thesis defines ``Wobj_camera`` so that it coincides with the left
-camera frame (OpenCV/Bouguet axes: x right, y down, z along the optical axis); that work object is placed
-over the robot, 2000 mm up. The twin keeps that work object for the controller and moves the *physical*
-station by ``station_offset_mm`` (default: beside the cell, so the cameras do not see the robot). Targets
-are therefore expressed in the left-camera frame, and the same numbers are robot targets in
-``Wobj_camera``: exactly the thesis's equivalence. ``station_offset_mm = (0, 0, 0)`` puts the arc over the
-robot, for studying the white robot as a distractor.
+The frames (the world is the robot base, targets in the left-camera frame are robot targets in
+``Wobj_camera``) are `twin.station.config`'s.
 
 MuJoCo cameras look along -z with y up; OpenCV cameras look along +z with y down. The one conversion
 between the two is `mujoco_camera_quat`.
