@@ -19,7 +19,7 @@ from pathlib import Path
 
 CHILD = """
 import sys
-from controller.link import Consumer, JournaledConsumer, Producer
+from controller.transport.files import Consumer, JournaledConsumer, Producer
 role, d, n, poll, kind = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
 if role == "produce":
     p = Producer(d, poll_s=poll, timeout_s=600)
@@ -40,6 +40,8 @@ def run(directory: Path, n: int, poll_p: float, poll_c: float, kind: str) -> flo
     prod = subprocess.Popen([sys.executable, "-c", CHILD, "produce", str(directory), str(n), str(poll_p), kind])
     prod.wait()
     cons.wait()
+    if prod.returncode or cons.returncode:  # a failed child would otherwise read as a fast handshake
+        raise SystemExit(f"a benchmark process failed (producer {prod.returncode}, consumer {cons.returncode})")
     return n / (time.perf_counter() - t0)
 
 

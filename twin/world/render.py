@@ -2,7 +2,7 @@
 
 A backend renders an ideal pinhole RGB image of one of the scene's cameras, at the scene's current state,
 for a given image size and focal length (principal point at the image centre). The C270 model in
-`twin.cameras` asks for an oversized image and distorts it.
+`twin.world.cameras` asks for an oversized image and distorts it.
 """
 
 from __future__ import annotations
