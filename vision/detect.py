@@ -37,6 +37,7 @@ log = logging.getLogger(__name__)
 
 RIGHT_MODES = ("strip", "blob", "epipolar")
 CENTROIDS = ("binary", "weighted")
+EMPTY_BAND = ("nan", "reject")
 #: An image with more than this share of pixels at full scale is refused as saturated.
 SATURATED_SHARE = 0.5
 
@@ -61,6 +62,10 @@ class DetectionSettings:
     right_mode: str = "strip"
     roi_margin_px: int = 48  # region of interest kept around the last detection (0 = always full image)
     centroid: str = "binary"  # thesis: moments of the binary blob; "weighted": grey-level moments (sub-pixel)
+    open_right: bool = True  # A.3: bwareaopen(I2b, 2000) on the right image too, before the band (strip mode)
+    # A.4 with an empty band: "nan" gives round(0/0) = NaN, which flows on as MATLAB lets it (thesis);
+    # "reject" calls the pair not detected
+    empty_band: str = "nan"
 
     def __post_init__(self):
         if not 0.0 < float(self.threshold) < 1.0:
@@ -75,6 +80,8 @@ class DetectionSettings:
             raise SettingsError(f"unknown centroid {self.centroid!r}: valid are {', '.join(CENTROIDS)}")
         if self.right_mode not in RIGHT_MODES:
             raise SettingsError(f"unknown right_mode {self.right_mode!r}: valid are {', '.join(RIGHT_MODES)}")
+        if self.empty_band not in EMPTY_BAND:
+            raise SettingsError(f"unknown empty_band {self.empty_band!r}: valid are {', '.join(EMPTY_BAND)}")
 
     @property
     def level(self) -> float:
@@ -101,6 +108,7 @@ class Detection:
     xR: tuple[float, float] | None = None
     right_area: int = 0
     used_roi: bool = False
+    band_clipped: bool = False  # the band ran past the image: MATLAB stops there with an index error
 
 
 def check_image(img, name: str) -> np.ndarray:
@@ -206,16 +214,54 @@ class Detector:
         self._roi = (max(0, x - m), max(0, y - m), min(W, x + w + m), min(H, y + h + m))
 
     # ------------------------------------------------------------------ right image
-    def right_strip(self, img: np.ndarray, row: int) -> tuple[tuple[float, float] | None, int]:
-        """Thesis mode: centroid (0-based) and count of the white pixels in rows ``row +- band`` (0-based)."""
+    def opened(self, img: np.ndarray) -> np.ndarray:
+        """``bwareaopen(im2bw(img, threshold), min_blob_px)``: the binary image without its small blobs (8-connected)."""
         s = self.settings
-        r0, r1 = max(0, row - s.band_rows), min(img.shape[0], row + s.band_rows + 1)
-        strip = img[r0:r1] > s.level
+        _, mask = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY)
+        if s.min_blob_px <= 1:
+            return mask
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        keep = np.zeros(n, np.uint8)
+        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= s.min_blob_px
+        return keep[labels]
+
+    def right_strip(self, img: np.ndarray, row: int) -> tuple[tuple[float, float] | None, int, bool]:
+        """Thesis mode: centroid (0-based) and count of the white pixels in rows ``row +- band`` (0-based) of the
+        right image (opened first when ``open_right``), and whether the band ran past the image (MATLAB would
+        stop with an index error; the twin clips the band and logs it)."""
+        s = self.settings
+        lo, hi = row - s.band_rows, row + s.band_rows + 1
+        r0, r1 = max(0, lo), min(img.shape[0], hi)
+        clipped = lo < 0 or hi > img.shape[0]
+        if clipped:
+            log.warning("the right band rows %d..%d (1-based) leave the %d-row image: MATLAB's CofG stops here with an "
+                        "index error; the twin clips the band", lo + 1, hi, img.shape[0])
+        strip = self._opened_band(img, r0, r1) if s.open_right else img[r0:r1] > s.level
         n = int(np.count_nonzero(strip))
         if n == 0:
-            return None, 0
+            return None, 0, clipped
         rows, cols = np.nonzero(strip)
-        return (float(cols.mean()), float(rows.mean() + r0)), n
+        return (float(cols.mean()), float(rows.mean() + r0)), n, clipped
+
+    def _opened_band(self, img: np.ndarray, r0: int, r1: int, slab: int = 64) -> np.ndarray:
+        """Rows r0..r1 of the opened right image. Only a slab of rows around the band is labelled; when a blob
+        crossing the band reaches the slab's edge (it may be larger than the slab shows), the whole image is."""
+        s = self.settings
+        band = img[r0:r1] > s.level
+        if not band.any() or s.min_blob_px <= 1:
+            return band
+        H = img.shape[0]
+        y0, y1 = max(0, r0 - slab), min(H, r1 + slab)
+        _, mask = cv2.threshold(img[y0:y1], s.level, 1, cv2.THRESH_BINARY)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        in_band = np.unique(labels[r0 - y0:r1 - y0])
+        in_band = in_band[in_band > 0]
+        top, height = stats[in_band, cv2.CC_STAT_TOP], stats[in_band, cv2.CC_STAT_HEIGHT]
+        if np.any((top == 0) & (y0 > 0)) or np.any((top + height >= y1 - y0) & (y1 < H)):
+            return self.opened(img)[r0:r1].astype(bool)
+        keep = np.zeros(n, bool)
+        keep[in_band] = stats[in_band, cv2.CC_STAT_AREA] >= s.min_blob_px
+        return keep[labels[r0 - y0:r1 - y0]]
 
     def right_blobs(self, img: np.ndarray, left: Blob) -> list[Blob]:
         """Blobs of at least ``min_blob_px`` in the right image that can match ``left`` (rows near its rows)."""
@@ -247,10 +293,15 @@ class Detector:
         cL = self.in_convention(target.centroid)
         row0 = int(np.floor(target.centroid[1] + 0.5))  # band centre: the left row rounded (CofG's Xmatching)
         if s.right_mode == "strip":
-            c, n = self.right_strip(right, row0)
+            c, n, clipped = self.right_strip(right, row0)
             if c is None:
-                return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, xL=cL, used_roi=used_roi)
-            return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, self.in_convention(c), n, used_roi)
+                if s.empty_band == "reject":
+                    return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, xL=cL, used_roi=used_roi,
+                                     band_clipped=clipped)
+                # round(0/0): NaN, and MATLAB goes on with it (A.1 triangulates and filters a NaN point)
+                return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, (float("nan"), float("nan")), 0,
+                                 used_roi, clipped)
+            return Detection(Outcome.DETECTED, tuple(blobs), area, (), cL, self.in_convention(c), n, used_roi, clipped)
         rblobs = self.right_blobs(right, target)
         if s.right_mode == "epipolar":  # the pipeline chooses among the candidates with the rig
             return Detection(Outcome.DETECTED, tuple(blobs), area, tuple(rblobs), cL, None, 0, used_roi)

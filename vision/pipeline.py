@@ -43,8 +43,13 @@ class PipelineSettings:
     # skew compensation: the right image is taken this long after the left one (thesis: 0.071 s); the left
     # centroid is extrapolated to the right image's instant from its motion between frames (0: off)
     skew_compensation_s: float = 0.0
+    # the frame's text: significant digits of each number, as MATLAB's dlmwrite writes it by default (5, the
+    # thesis's); 0 writes the shortest text that reads back to the same double (exact)
+    frame_digits: int = 5
 
     def __post_init__(self):
+        if not isinstance(self.frame_digits, int) or not 0 <= self.frame_digits <= 17:
+            raise SettingsError(f"frame_digits must be a whole number in 0..17 (0: exact), got {self.frame_digits!r}")
         if self.absolute and self.smoother is None:
             raise SettingsError("the absolute-target mode needs a smoother (kalman or one-euro) in the filter slot")
         if self.triangulation not in METHODS:
@@ -53,6 +58,17 @@ class PipelineSettings:
             raise SettingsError(f"skew_compensation_s must be in [0, 1] s, got {self.skew_compensation_s!r}")
         if not isinstance(self.iterations, int) or self.iterations < 1:
             raise SettingsError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
+
+
+#: How the thesis's MATLAB prints each state (A.1's disp); "several objects" is its "Target not detected".
+THESIS_STATE_TEXT = {
+    State.NOT_DETECTED: "Target not detected",
+    State.SEVERAL_OBJECTS: "Target not detected",
+    State.WAITING_FOR_START: "Take target to the initial point",
+    State.INITIALISING: "Initialization",
+    State.TRIANGULATING: "Triangulating",
+    State.OUT_OF_WORKSPACE: "Target out of workspace",
+}
 
 
 @dataclass(frozen=True)
@@ -83,6 +99,12 @@ class VisualServoing:
         self._F = None
         self._last_left: tuple[float, np.ndarray] | None = None
 
+    @property
+    def nan_flows(self) -> bool:
+        """A NaN point goes on into the filters, as MATLAB lets it (the thesis's empty right band)."""
+        d = self.settings.detection
+        return d.right_mode == "strip" and d.empty_band == "nan"
+
     def reset(self) -> None:
         self._last_left = None
         self.detector.reset()
@@ -110,7 +132,7 @@ class VisualServoing:
             else:
                 self._last_left = (t, xL.copy())
         raw = triangulate(self.rig, xL, xR, self.settings.triangulation, self.settings.iterations)[:, 0]
-        if not np.all(np.isfinite(raw)):
+        if not np.all(np.isfinite(raw)) and not self.nan_flows:
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
         res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
         return Decision(res.state, res.send, det, raw, res.v_filtered, res.step_scaled)

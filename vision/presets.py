@@ -26,7 +26,8 @@ from vision.errors import SettingsError
 from vision.filters import SmootherSettings
 from vision.pipeline import PipelineSettings
 
-#: Named presets. ``thesis``: the MATLAB program as written. ``subpixel``: the same filters with sub-pixel,
+#: Named presets. ``thesis``: the MATLAB program as written (appendix A: both images opened, an empty right band
+#: a NaN that flows on, frames of 5 significant digits); the others write exact frames. ``subpixel``: the same filters with sub-pixel,
 #: 0-based grey-level centroids, the right blob matched along the calibrated rig's true epipolar line
 #: (within 4 px) instead of the rows band, and the optimal triangulation.
 PRESETS: dict[str, PipelineSettings] = {
@@ -35,19 +36,22 @@ PRESETS: dict[str, PipelineSettings] = {
         detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal",
         iterations=50,
+        frame_digits=0,
     ),
     "kalman": PipelineSettings(
         detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071,
+        frame_digits=0,
     ),
     "one-euro": PipelineSettings(
         detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal", iterations=50, smoother=SmootherSettings("one-euro"), skew_compensation_s=0.071,
+        frame_digits=0,
     ),
     "kalman-absolute": PipelineSettings(
         detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
         triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
-        skew_compensation_s=0.071,
+        skew_compensation_s=0.071, frame_digits=0,
     ),
 }
 

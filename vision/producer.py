@@ -10,7 +10,8 @@ cycle:
 3. the pipeline's decision (`vision.pipeline.VisualServoing.step`, with the left capture time for skew
    compensation and, in the absolute-target mode, the robot's expected position from the sink's feedback),
    then ``processing_s`` (the computation's cost in simulated time [assumed 0.05 s: the thesis gives none]);
-4. when the decision sends, the frame sink's handshake (`controller.transport.base.FrameSink.send_steps`).
+4. when the decision sends, the frame sink's handshake (`controller.transport.base.FrameSink.send_steps`,
+   which returns the text it sent).
 
 On the wall clock each pause is shortened by the time the work before it took, so a cycle keeps the same
 timing on both clocks (in simulated time the work takes no time and the pauses are exact). The actor stops
@@ -66,19 +67,18 @@ class ProducerActor:
 
     ``home_mm``: where the robot starts in the work object (the absolute-target mode's reference until the
     first feedback). ``on_decision(cycle)`` is called after the decision, before the frame is sent;
-    ``on_cycle(cycle)`` at the end of each cycle. ``format_frame`` gives the frame's text (for the log).
+    ``on_cycle(cycle)`` at the end of each cycle, with the text the sink sent (its ``send_steps`` returns it).
     """
 
     def __init__(self, capture: StereoCapture, pipeline: VisualServoing, sink, timing: ProducerTiming | None = None,
                  home_mm=None, on_decision: Callable[[Cycle], None] | None = None,
-                 on_cycle: Callable[[Cycle], None] | None = None, format_frame: Callable | None = None):
+                 on_cycle: Callable[[Cycle], None] | None = None):
         self.capture, self.pipeline, self.sink = capture, pipeline, sink
         self.timing = timing or ProducerTiming()
         self.home_mm = None if home_mm is None else np.asarray(home_mm, dtype=float).reshape(3)
         if pipeline.settings.absolute and self.home_mm is None:
             raise SettingsError("the absolute-target mode needs home_mm, the robot's start in the work object")
         self.on_decision, self.on_cycle = on_decision, on_cycle
-        self.format_frame = format_frame
         self.sent: list[np.ndarray] = []
         self.cycles = 0
         self.wall = {"capture": 0.0, "vision": 0.0, "protocol": 0.0}  # wall-clock seconds per stage
@@ -125,13 +125,18 @@ class ProducerActor:
                 self.on_decision(cycle)
             if decision.send is not None:
                 w = time.perf_counter()
-                for pause in self.sink.send_steps(decision.send):
+                steps = self.sink.send_steps(decision.send)
+                while True:
+                    try:
+                        pause = next(steps)
+                    except StopIteration as done:  # the sink returns the text it sent
+                        cycle.text = done.value
+                        break
                     self.wall["protocol"] += time.perf_counter() - w
                     yield pause
                     w = time.perf_counter()
                 self.wall["protocol"] += time.perf_counter() - w
                 self.sent.append(np.array(decision.send, dtype=float))
-                cycle.text = self.format_frame(decision.send) if self.format_frame else None
                 cycle.t_sent = now()
             log.debug("cycle %d at %.3f s: %s %s", k, t0, decision.state.value, decision.send)
             if self.on_cycle is not None:

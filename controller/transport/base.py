@@ -4,7 +4,8 @@ them from, in the generator style of the file protocol (a wait is a generator th
 Three protocols; a transport provides a pair of ends (a `FrameSink` for the producer, a `FrameSource` for
 the controller's program) and may carry the robot's position back (`Feedback`):
 
-- `FrameSink.send_steps(v)`: a generator of poll pauses (s) that delivers the relative vector ``v`` (mm);
+- `FrameSink.send_steps(v)`: a generator of poll pauses (s) that delivers the relative vector ``v`` (mm) and
+  returns the text it sent;
   ``sent`` counts the frames delivered, ``in_flight()`` says whether one is written and not yet taken, and
   ``feedback()`` is the robot's last reported position (mm, work object) with the number of frames the
   controller had read then, or None.

@@ -157,8 +157,9 @@ def parse_frame(text: str) -> tuple[float, float, float]:
 def format_frame(v, precision: int | None = None) -> str:
     """Three numbers as a frame ``X:Y:Z`` and a line feed, as ``dlmwrite`` writes one row.
 
-    ``precision=None`` writes the shortest text that reads back to the same float (the twin's default, so
-    that a frame is exact); an integer gives ``%.{precision}g`` like dlmwrite's ``'precision'`` option.
+    ``precision=None`` writes the shortest text that reads back to the same float (exact); an integer gives
+    ``%.{precision}g`` like dlmwrite's ``'precision'`` option (MATLAB's default is 5 significant digits, what
+    the thesis's Communication.m writes).
     """
     vals = [float(x) for x in v]
     if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
@@ -231,8 +232,11 @@ class Producer(_End):
     """
 
     def __init__(self, directory, names=None, clock=None, poll_s: float = PRODUCER_POLL_S, timeout_s=None,
-                 feedback: str | None = None):
+                 feedback: str | None = None, digits: int = 0):
         super().__init__(directory, names, clock, poll_s, timeout_s)
+        if not isinstance(digits, int) or not 0 <= digits <= 17:
+            raise LinkError(f"digits must be 0 (exact text) or 1..17 significant digits, got {digits!r}")
+        self.digits = digits  # the frame's text: 0 exact, else %.{digits}g as MATLAB's dlmwrite (5 by default)
         if feedback is not None and (not is_plain_name(feedback) or feedback in (
                 self.names.semaphore_a, self.names.semaphore_b, self.names.buffer, self.names.copy)):
             raise LinkError(f"feedback file name {feedback!r} must be a plain name, not one of the protocol's files")
@@ -255,8 +259,9 @@ class Producer(_End):
             self.clock.sleep(pause)
 
     def send_steps(self, v):
-        """`send` as a generator of poll pauses, for a simulated-time driver (``yield from``)."""
-        text = format_frame(v)
+        """`send` as a generator of poll pauses, for a simulated-time driver (``text = yield from ...``): it
+        returns the frame's text."""
+        text = format_frame(v, self.digits or None)
         yield from self.wait_steps(self.names.semaphore_b)
         os.remove(self.path(self.names.semaphore_b))
         tmp = self.path(f".{self.names.buffer}.tmp")
@@ -266,6 +271,7 @@ class Producer(_End):
         with open(self.path(self.names.semaphore_a), "w"):
             pass
         self.sent += 1
+        return text
 
 
 class Consumer(_End):

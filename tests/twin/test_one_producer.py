@@ -21,7 +21,7 @@ import simpy
 
 from controller.irc5 import IRC5, RapidFileSource, run_simpy
 from controller.programs import thesis
-from controller.transport.files import Producer, format_frame
+from controller.transport.files import Producer
 from twin.cli.producer import home_mm
 from twin.station.config import CAMERA_NAMES, SceneConfig
 from twin.station.operator import Operator, OperatorSettings
@@ -63,12 +63,12 @@ def simulated(recording, work, preset: str, processing_s: float) -> list[tuple]:
     c = IRC5()
     link = RapidFileSource(work, feedback=feedback)
     link.bootstrap()
-    sink = Producer(work, feedback=feedback)
+    settings = at_width(resolve(preset), WIDTH)
+    sink = Producer(work, feedback=feedback, digits=settings.frame_digits)
     capture = PairCapture(FolderSource(recording))
-    vs = VisualServoing(load_stereo(recording / "stereo.yaml"), at_width(resolve(preset), WIDTH))
+    vs = VisualServoing(load_stereo(recording / "stereo.yaml"), settings)
     rows = []
     actor = ProducerActor(capture, vs, sink, ProducerTiming(processing_s=processing_s), home_mm=home_mm(SceneConfig()),
-                          format_frame=format_frame,
                           on_cycle=lambda cy: rows.append((capture.names[cy.k], cy.decision.state.value,
                                                            "" if cy.text is None else cy.text.strip())))
     env = simpy.Environment()

@@ -18,22 +18,24 @@ from controller.transport.files import format_frame
 from twin.experiment.loop import simulate
 from twin.experiment.metrics import compute
 from twin.experiment.scenario import scenario
+from vision.presets import resolve
 
 
 class MemoryLink:
     """Both ends of an in-memory transport: a FrameSink for the producer, a FrameSource for the program."""
 
-    def __init__(self, producer_poll_s: float, consumer_poll_s: float):
+    def __init__(self, producer_poll_s: float, consumer_poll_s: float, digits: int = 0):
         self.queue, self.free, self.sent, self.received, self.reports = deque(), True, 0, [], []
-        self.producer_poll_s, self.consumer_poll_s = producer_poll_s, consumer_poll_s
+        self.producer_poll_s, self.consumer_poll_s, self.digits = producer_poll_s, consumer_poll_s, digits
 
     def send_steps(self, v):  # the producer's end
-        text = format_frame(v)
+        text = format_frame(v, self.digits or None)
         while not self.free:
             yield self.producer_poll_s
         self.free = False
         self.queue.append(text)
         self.sent += 1
+        return text
 
     def in_flight(self) -> bool:
         return bool(self.queue)
@@ -58,7 +60,7 @@ class MemoryLink:
 
 
 def memory_transport(directory, names, feedback, sc):
-    link = MemoryLink(sc.timing.producer_poll_s, sc.timing.consumer_poll_s)
+    link = MemoryLink(sc.timing.producer_poll_s, sc.timing.consumer_poll_s, resolve(sc.vision.preset).frame_digits)
     return link, link
 
 

@@ -131,3 +131,17 @@ def test_bad_settings_are_named():
         DetectionSettings(right_mode="stereo")
     with pytest.raises(SettingsError, match="threshold"):
         DetectionSettings(threshold=1.5)
+
+
+def test_the_banded_opening_equals_the_whole_image_opening(rng):
+    """The right image's opening is computed on a slab around the band; it equals bwareaopen of the whole image."""
+    import cv2
+
+    d = Detector(DetectionSettings())
+    for trial in range(120):
+        img = np.zeros((480, 640), np.uint8)
+        for _ in range(int(rng.integers(1, 6))):
+            cv2.circle(img, (int(rng.integers(0, 640)), int(rng.integers(0, 480))), int(rng.integers(3, 120)), 255, -1)
+        row = int(rng.integers(4, 470))
+        fast = d._opened_band(img, row - 4, row + 5, slab=int(rng.integers(2, 80)))
+        assert np.array_equal(fast, d.opened(img)[row - 4:row + 5].astype(bool)), trial

@@ -7,7 +7,7 @@ import logging
 import sys
 from twin.cli.common import EXIT_ERROR, add_scene_options, floats, parse_board
 from twin.cli.station import cmd_calibrate, cmd_scene
-from twin.cli import producer
+from twin.cli import producer, vision_replay
 from twin.cli.run import cmd_consumer, cmd_run
 from twin.cli.studies import cmd_geometry, cmd_tune
 
@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_run)
 
     producer.add_parser(sub)
+    vision_replay.add_parser(sub)
 
     p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
                        "area and capture skew over a grid of baselines, arc heights and toe-in angles")

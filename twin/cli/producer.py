@@ -44,7 +44,7 @@ def home_mm(scene_cfg) -> np.ndarray:
 
 
 def run_producer(args) -> int:
-    from controller.transport.files import LinkNames, Producer, WallClock, format_frame
+    from controller.transport.files import LinkNames, Producer, WallClock
     from twin.cli.common import scenario_from_args
     from twin.errors import ConfigError
     from vision.pipeline import VisualServoing
@@ -89,7 +89,7 @@ def run_producer(args) -> int:
     feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
     clock = WallClock()
     sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
-                    poll_s=sc.timing.producer_poll_s, timeout_s=None, feedback=feedback)
+                    poll_s=sc.timing.producer_poll_s, timeout_s=None, feedback=feedback, digits=settings.frame_digits)
     rows = []
 
     def on_cycle(c):
@@ -97,7 +97,7 @@ def run_producer(args) -> int:
         rows.append((c.k, name, c.decision.state.value, "" if c.text is None else c.text.strip()))
 
     actor = ProducerActor(capture, VisualServoing(rig, settings), sink, timing, home_mm=home_mm(sc.scene),
-                          on_cycle=on_cycle, format_frame=format_frame)
+                          on_cycle=on_cycle)
     print(f"producer on {args.dir}: {'images ' + args.images if args.images else 'webcams' if args.webcams else 'scenario ' + sc.name}, "
           f"preset {sc.vision.preset if isinstance(sc.vision.preset, str) else 'custom'}, calibration {calibration}"
           f"{', feedback ' + feedback if feedback else ''}; waiting for {sink.names.semaphore_b} from the consumer",

@@ -29,7 +29,7 @@ from controller.irc5 import IRC5, RapidFileSource, run_simpy
 from controller.kinematics import Kinematics
 from controller.motion import MotionProfile
 from controller.programs import program as builtin_program
-from controller.transport.files import LinkNames, Producer, format_frame
+from controller.transport.files import LinkNames, Producer
 from twin.experiment.scenario import Scenario
 from twin.station.config import CAMERA_NAMES
 from twin.station.lens import LensModel
@@ -82,7 +82,8 @@ def program_name(scenario: Scenario) -> str:
 
 def file_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
     """The thesis's files in ``directory``: the producer's end and the program's end (RAPID file instructions)."""
-    sink = Producer(directory, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None, feedback=feedback)
+    sink = Producer(directory, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None, feedback=feedback,
+                    digits=_vision_settings(scenario).frame_digits)
     source = RapidFileSource(directory, names, poll_s=scenario.timing.consumer_poll_s, feedback=feedback)
     return sink, source
 
@@ -150,8 +151,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
         log_.cycles.append(cycle)
 
     timing = ProducerTiming(skew_s=scenario.cameras.capture.skew_s, processing_s=scenario.timing.processing_s)
-    actor = ProducerActor(capture, vs, sink, timing, home_mm=home_mm, on_decision=on_decision, on_cycle=on_cycle,
-                          format_frame=format_frame)
+    actor = ProducerActor(capture, vs, sink, timing, home_mm=home_mm, on_decision=on_decision, on_cycle=on_cycle)
     env = simpy.Environment()
 
     def producer_process(env):

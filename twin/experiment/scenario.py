@@ -220,8 +220,15 @@ def save_toml(s: Scenario, path: Path | str, comment: str = "") -> None:
 
 
 def load_toml(path: Path | str) -> Scenario:
+    """A scenario file; a preset, calibration or operator file it names is taken relative to the file's folder
+    (unless the path is absolute, or names a file from the current folder)."""
     p = Path(path)
     data = read_toml(p, "scenario file")
+    for table, key, suffixes in (("vision", "preset", (".toml",)), ("vision", "calibration", (".yaml", ".yml", ".mat")),
+                                 ("operator", "name", (".csv",))):
+        v = data.get(table, {}).get(key) if isinstance(data.get(table), dict) else None
+        if isinstance(v, str) and v.lower().endswith(suffixes) and not Path(v).is_absolute() and not Path(v).exists():
+            data[table] = {**data[table], key: str(p.parent / v)}
     try:
         return from_dict(data, str(p))
     except TypeError as exc:

@@ -83,10 +83,17 @@ def outlier_gate(v_new, v_old, s: FilterSettings = FilterSettings()) -> np.ndarr
     return np.array(v_new, dtype=float)
 
 
+def matlab_max(v) -> float:
+    """MATLAB's ``max`` of a vector: NaN entries are ignored (NaN only when every entry is NaN)."""
+    return float(np.fmax.reduce(np.asarray(v, dtype=float)))
+
+
 def step_limit(v_new, v_old, max_step_mm: float = 80.0) -> np.ndarray:
-    """The step scaled by R over its largest component when that exceeds R (direction kept)."""
+    """The step scaled by R over its largest component when that exceeds R (direction kept).
+
+    As A.1 writes it: ``[C,i] = max(abs(Paso))`` ignores NaN, and a NaN ``C`` is not above R."""
     step = np.asarray(v_new, dtype=float) - np.asarray(v_old, dtype=float)
-    c = float(np.max(np.abs(step)))
+    c = matlab_max(np.abs(step))
     return step * (max_step_mm / c) if c > max_step_mm else step
 
 
@@ -132,7 +139,7 @@ def thesis_front(f, v_new) -> tuple[np.ndarray, np.ndarray, bool] | None:
         log.info("movement starts")
     v_new = outlier_gate(v_new, f.v_old, s)
     limited = f.v_old + step_limit(v_new, f.v_old, s.max_step_mm)
-    return v_new, limited, bool(np.max(np.abs(v_new - f.v_old)) > s.max_step_mm)
+    return v_new, limited, bool(matlab_max(np.abs(v_new - f.v_old)) > s.max_step_mm)
 
 
 @dataclass(frozen=True)
