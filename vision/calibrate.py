@@ -1,8 +1,13 @@
 """Vision room: stereo calibration from chessboard image pairs, as the thesis did it with Bouguet's toolbox,
 done with OpenCV (no MuJoCo: runs on a user's own photographs).
 
-Corners by ``cv2.findChessboardCornersSB``, each camera by ``cv2.calibrateCamera`` and the pair by
-``cv2.stereoCalibrate``. Distortion models (``model``): ``k1k2`` (radial 2), ``k1k2p`` (radial 2 +
+Corners by ``cv2.findChessboardCornersSB``, or, where it fails on a view, the classic
+``cv2.findChessboardCorners`` refined by ``cv2.cornerSubPix`` (the report says which found each view); each
+camera by ``cv2.calibrateCameraExtended`` (with the standard deviations of the intrinsics and the per-view
+errors) and the pair by ``cv2.stereoCalibrate``. The standard deviations of R and T come from the spread of
+the per-view relative poses (OpenCV gives none for the pair). What the views cannot determine is said in
+``warnings``: a focal length whose standard deviation is a large share of it, boards all nearly
+fronto-parallel or all at one distance, with the views to add. Distortion models (``model``): ``k1k2`` (radial 2), ``k1k2p`` (radial 2 +
 tangential: Bouguet's default, k3 fixed at 0), ``full`` (k1, k2, p1, p2, k3). OpenCV does not estimate
 skew: ``alpha_c`` is 0 in the result, as with Bouguet's default ``est_alpha = 0``.
 """
@@ -10,7 +15,8 @@ skew: ``alpha_c`` is 0 in the result, as with Bouguet's default ``est_alpha = 0`
 from __future__ import annotations
 import json
 import logging
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 import cv2
 import numpy as np
@@ -36,6 +42,17 @@ class CalibrationFailed(CalibrationError):
     """Too few usable views, or OpenCV's calibration did not converge."""
 
 
+#: A focal length whose standard deviation exceeds this share of it is "not determined by the views".
+FOCAL_STD_SHARE = 0.01
+#: Views whose boards all lie within this tilt of the image plane (deg) are "nearly fronto-parallel".
+FRONTO_PARALLEL_DEG = 8.0
+#: Boards whose distances all lie within this share of their median are "all at one distance".
+ONE_DISTANCE_SHARE = 0.05
+#: The classic detector's corner refinement.
+SUBPIX_WINDOW = (11, 11)
+SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
+
+
 @dataclass
 class CalibrationResult:
     rig: StereoRig
@@ -46,14 +63,46 @@ class CalibrationResult:
     views: int
     residuals: np.ndarray  # N x 2 px, both cameras, for the plot
     points: np.ndarray  # N x 2 px, where the residuals are
+    view_reports: list = field(default_factory=list)  # one dict per pair given: name, used, reason, detectors, errors
+    std: dict = field(default_factory=dict)  # standard deviations: fc/cc/kc per camera (px, -), om (rad), T (mm)
+    warnings: list = field(default_factory=list)  # what the views cannot determine, and what to add
+
+
+def find_corners(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
+    """Inner corners (N x 2, row-major, canonical order) and the detector that found them ("sb" or "classic"),
+    or (None, "") when neither finds the board."""
+    ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=SB_FLAGS)
+    if ok:
+        return canonical(c.reshape(-1, 2), pattern), "sb"
+    ok, c = cv2.findChessboardCorners(gray, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if ok:
+        c = cv2.cornerSubPix(gray, c.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
+        return canonical(c.reshape(-1, 2), pattern), "classic"
+    return None, ""
 
 
 def detect(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
     """Inner corners (N x 2, row-major) in a canonical order, or None when the board is not found."""
-    ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=SB_FLAGS)
-    if not ok:
-        return None
-    return canonical(c.reshape(-1, 2), pattern)
+    return find_corners(gray, pattern)[0]
+
+
+#: Inner-corner sizes ``--board auto`` tries, the common printed boards first.
+COMMON_BOARDS = ((9, 6), (8, 6), (7, 6), (9, 7), (7, 5), (6, 5), (5, 4), (8, 5), (10, 7), (11, 8), (9, 9), (8, 8),
+                 (7, 7), (6, 6), (6, 4), (4, 3))
+
+
+def detect_board_size(grays, candidates=COMMON_BOARDS, tries: int = 3) -> tuple[int, int]:
+    """The first candidate found by the classic detector in one of the first ``tries`` images (either
+    orientation); a `CalibrationFailed` naming the sizes tried when none is."""
+    for gray in list(grays)[:tries]:
+        for cols, rows in candidates:
+            for pat in ((cols, rows), (rows, cols)) if cols != rows else ((cols, rows),):
+                ok, _ = cv2.findChessboardCorners(gray, pat, flags=cv2.CALIB_CB_ADAPTIVE_THRESH
+                                                  | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK)
+                if ok:
+                    return pat
+    raise CalibrationFailed("no board size found: tried " + ", ".join(f"{c}x{r}" for c, r in candidates)
+                            + " inner corners; give --board COLSxROWS")
 
 
 def canonical(c: np.ndarray, pattern: tuple[int, int]) -> np.ndarray:
@@ -80,44 +129,171 @@ def object_points(pattern: tuple[int, int], square_mm: float) -> np.ndarray:
 
 
 def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_size: tuple[int, int],
-                    model: str = "k1k2p", progress: bool = False) -> CalibrationResult:
-    """Calibrate each camera and the pair from grayscale image pairs of a chessboard."""
+                    model: str = "k1k2p", progress: bool = False, names=None, min_pairs: int = 6,
+                    strict: bool = False) -> CalibrationResult:
+    """Calibrate each camera and the pair from grayscale image pairs of a chessboard.
+
+    A pair where either board is not found is skipped (one log line naming it; ``strict`` refuses instead);
+    fewer than ``min_pairs`` usable pairs is a `CalibrationFailed`."""
     if model not in MODELS:
         raise SettingsError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
-    obj, img_l, img_r = [], [], []
-    for left, right in tqdm(pairs, desc="corners", disable=not progress, unit="pair"):
-        cl, cr = detect(left, pattern), detect(right, pattern)
+    pairs = list(pairs)
+    names = list(names) if names is not None else [f"pair {k + 1}" for k in range(len(pairs))]
+    obj, img_l, img_r, used, reports = [], [], [], [], []
+    for name, (left, right) in tqdm(list(zip(names, pairs)), desc="corners", disable=not progress, unit="pair"):
+        cl, dl = find_corners(left, pattern)
+        cr, dr = find_corners(right, pattern)
+        rep = {"name": name, "used": False, "detector_left": dl, "detector_right": dr}
         if cl is None or cr is None:
-            log.info("board not found in a pair: skipped")
+            sides = " and ".join(s for s, c in (("left", cl), ("right", cr)) if c is None)
+            rep["reason"] = f"board of {pattern[0]}x{pattern[1]} inner corners not found in the {sides} image"
+            if strict:
+                raise CalibrationFailed(f"{name}: {rep['reason']} (--strict refuses a pair it cannot use)")
+            log.warning("%s skipped: %s", name, rep["reason"])
+            reports.append(rep)
             continue
+        rep.update(used=True, reason="")
+        reports.append(rep)
+        used.append(rep)
         obj.append(object_points(pattern, square_mm))
         img_l.append(cl.astype(np.float32))
         img_r.append(cr.astype(np.float32))
-    if len(obj) < 6:
-        raise CalibrationFailed(f"only {len(obj)} pair(s) with the board found in both images; at least 6 are needed")
+    if len(obj) < max(3, min_pairs):
+        raise CalibrationFailed(f"only {len(obj)} pair(s) with the board found in both images; at least "
+                                f"{max(3, min_pairs)} are needed")
     flags = MODELS[model]
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
-    rms_l, K1, d1, _, _ = cv2.calibrateCamera(obj, img_l, image_size, None, None, flags=flags, criteria=crit)
-    rms_r, K2, d2, _, _ = cv2.calibrateCamera(obj, img_r, image_size, None, None, flags=flags, criteria=crit)
+    rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l = cv2.calibrateCameraExtended(obj, img_l, image_size, None, None,
+                                                                          flags=flags, criteria=crit)
+    rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r = cv2.calibrateCameraExtended(obj, img_r, image_size, None, None,
+                                                                          flags=flags, criteria=crit)
     rms, K1, d1, K2, d2, R, T, _, _ = cv2.stereoCalibrate(
         obj, img_l, img_r, K1, d1, K2, d2, image_size, flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS, criteria=crit)
     left = BouguetCamera.from_opencv(K1, d1.ravel()[:5], image_size)
     right = BouguetCamera.from_opencv(K2, d2.ravel()[:5], image_size)
     rig = StereoRig(left, right, tuple(cv2.Rodrigues(R)[0].ravel()), tuple(T.ravel()))
     res, pts = [], []
-    for o, cl, cr in zip(obj, img_l, img_r):
+    rel_om, rel_T = [], []
+    for k, (o, cl, cr) in enumerate(zip(obj, img_l, img_r)):
         ok, rv, tv = cv2.solvePnP(o, cl, K1, d1)
         proj = cv2.projectPoints(o, rv, tv, K1, d1)[0].reshape(-1, 2)
         res.append(cl - proj)
         pts.append(cl)
         Rl = cv2.Rodrigues(rv)[0]
-        rv_r = cv2.Rodrigues(R @ Rl)[0]
-        tv_r = R @ tv + T
-        proj_r = cv2.projectPoints(o, rv_r, tv_r, K2, d2)[0].reshape(-1, 2)
+        rv_rr = cv2.Rodrigues(R @ Rl)[0]
+        tv_rr = R @ tv + T
+        proj_r = cv2.projectPoints(o, rv_rr, tv_rr, K2, d2)[0].reshape(-1, 2)
         res.append(cr - proj_r)
         pts.append(cr)
-    return CalibrationResult(rig, image_size, float(rms_l), float(rms_r), float(rms), len(obj),
-                             np.vstack(res), np.vstack(pts))
+        used[k]["rms_left_px"], used[k]["rms_right_px"] = float(pv_l.ravel()[k]), float(pv_r.ravel()[k])
+        # the pair's relative pose as this view alone gives it (for the spread of R and T)
+        ok_r, rvr, tvr = cv2.solvePnP(o, cr, K2, d2)
+        Rr = cv2.Rodrigues(rvr)[0]
+        rel_om.append(cv2.Rodrigues(Rr @ Rl.T)[0].ravel())
+        rel_T.append((tvr - Rr @ Rl.T @ tv).ravel())
+    n = len(obj)
+    std = {}
+    for side, sd in (("left", sd_l.ravel()), ("right", sd_r.ravel())):
+        std[f"fc_{side}"] = [float(sd[0]), float(sd[1])]
+        std[f"cc_{side}"] = [float(sd[2]), float(sd[3])]
+        std[f"kc_{side}"] = [float(sd[4]), float(sd[5]), float(sd[6]), float(sd[7]), float(sd[8])]
+    # R and T: the spread of the per-view relative poses (the noise), and what the intrinsics' own
+    # uncertainty moves them by (each of fx, fy, cx, cy, k1, k2 of each camera by one standard deviation, the
+    # pair re-solved with the intrinsics fixed), in quadrature
+    var_om = (np.std(rel_om, axis=0, ddof=1) / math.sqrt(n)) ** 2
+    var_T = (np.std(rel_T, axis=0, ddof=1) / math.sqrt(n)) ** 2
+    om0 = cv2.Rodrigues(R)[0].ravel()
+    for cam, (K, d, sd) in enumerate(((K1, d1, sd_l.ravel()), (K2, d2, sd_r.ravel()))):
+        for j, (where, idx) in enumerate(((0, (0, 0)), (1, (1, 1)), (2, (0, 2)), (3, (1, 2)), (4, 0), (5, 1))):
+            if not sd[where] > 0:
+                continue
+            Kp, dp = K.copy(), d.copy()
+            if j < 4:
+                Kp[idx] += sd[where]
+            else:
+                dp.ravel()[idx] += sd[where]
+            args = (Kp, dp, K2, d2) if cam == 0 else (K1, d1, Kp, dp)
+            _, _, _, _, _, Rp, Tp, _, _ = cv2.stereoCalibrate(obj, img_l, img_r, *args, image_size,
+                                                             flags=cv2.CALIB_FIX_INTRINSIC, criteria=crit)
+            var_om += (cv2.Rodrigues(Rp)[0].ravel() - om0) ** 2
+            var_T += (Tp.ravel() - T.ravel()) ** 2
+    std["om"] = np.sqrt(var_om).tolist()
+    std["T"] = np.sqrt(var_T).tolist()
+    result = CalibrationResult(rig, image_size, float(rms_l), float(rms_r), float(rms), n,
+                               np.vstack(res), np.vstack(pts), reports, std)
+    result.warnings = _warnings(result, rv_l, tv_l, obj[0].mean(axis=0))
+    for w in result.warnings:
+        log.warning("%s", w)
+    return result
+
+
+def _warnings(r: CalibrationResult, rvecs, tvecs, centre) -> list[str]:
+    """What the views cannot determine (see the module docstring), with the views to add."""
+    out = []
+    for side in ("left", "right"):
+        cam = getattr(r.rig, side)
+        share = max(s / f for s, f in zip(r.std[f"fc_{side}"], cam.fc))
+        if share > FOCAL_STD_SHARE:
+            out.append(f"the {side} focal length is not determined by these views: its standard deviation is "
+                       f"{share:.1%} of it; add views with the board tilted 20-45 deg about both axes, near the "
+                       "image corners")
+        fx, fy = cam.fc
+        sx, sy = r.std[f"fc_{side}"]
+        if abs(fx - fy) > 3.0 * math.hypot(sx, sy):
+            out.append(f"the {side} camera's pixels are not square: fx = {fx:.2f}, fy = {fy:.2f} px "
+                       f"(differ by {abs(fx - fy):.2f} px, more than 3 standard deviations of {math.hypot(sx, sy):.2f})")
+    tilts = [math.degrees(math.acos(min(1.0, abs(float(cv2.Rodrigues(rv)[0][2, 2]))))) for rv in rvecs]
+    if max(tilts) < FRONTO_PARALLEL_DEG:
+        out.append(f"all {len(tilts)} boards are nearly fronto-parallel (tilt at most {max(tilts):.1f} deg): the focal "
+                   "length and the distance cannot be told apart; add views tilted 20-45 deg")
+    dist = np.array([float(np.linalg.norm(cv2.Rodrigues(rv)[0] @ centre + t.ravel())) for rv, t in zip(rvecs, tvecs)])
+    if np.ptp(dist) < ONE_DISTANCE_SHARE * np.median(dist):
+        out.append(f"all {len(dist)} boards are at one distance ({np.median(dist):.0f} mm, within "
+                   f"{np.ptp(dist) / np.median(dist):.1%}): add views nearer and farther")
+    return out
+
+
+def read_pairs(folder: Path | str, strict: bool = False, suffixes=(".png", ".bmp", ".tif", ".tiff", ".jpg", ".jpeg",
+                                                                  ".pgm")) -> tuple[list, list, list[dict]]:
+    """The pairs of ``folder/left/NAME`` and ``folder/right/NAME`` a user photographed, as grayscale, in name order.
+
+    Returns (names, pairs, skipped): an unmatched name, a file that does not decode as an image (or is empty)
+    and a pair whose two images differ in size are skipped, each with one log line naming the file and the
+    reason; ``strict`` refuses the folder at the first one instead."""
+    folder = Path(folder)
+    left_dir, right_dir = folder / "left", folder / "right"
+    if not left_dir.is_dir() or not right_dir.is_dir():
+        raise CalibrationFailed(f"{folder} must hold the subfolders left/ and right/ with image pairs of the same names")
+    listing = {side: {q.name for q in d.iterdir() if q.suffix.lower() in suffixes and not q.name.startswith(".")}
+               for side, d in (("left", left_dir), ("right", right_dir))}
+    skipped: list[dict] = []
+
+    def skip(name: str, reason: str) -> None:
+        if strict:
+            raise CalibrationFailed(f"{name}: {reason} (--strict refuses the folder)")
+        log.warning("%s skipped: %s", name, reason)
+        skipped.append({"name": name, "used": False, "reason": reason})
+
+    for side, other in (("left", "right"), ("right", "left")):
+        for name in sorted(listing[side] - listing[other]):
+            skip(f"{side}/{name}", f"no {other}/{name} to pair it with")
+    names, pairs = [], []
+    for name in sorted(listing["left"] & listing["right"]):
+        imgs = []
+        for side in ("left", "right"):
+            path = folder / side / name
+            img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() and not path.is_symlink() else None
+            if img is None or img.size == 0:
+                skip(f"{side}/{name}", "cannot be read as an image (unreadable, empty, a link or not an image)")
+                break
+            imgs.append(img)
+        else:
+            if imgs[0].shape != imgs[1].shape:
+                skip(name, f"left is {imgs[0].shape[1]}x{imgs[0].shape[0]} px, right {imgs[1].shape[1]}x{imgs[1].shape[0]}")
+                continue
+            names.append(name)
+            pairs.append((imgs[0], imgs[1]))
+    return names, pairs, skipped
 
 
 def compare(result: StereoRig, truth: StereoRig) -> dict[str, float]:
@@ -155,7 +331,8 @@ def write_outputs(out: Path, result: CalibrationResult, truth: StereoRig | None)
     save_mat(out / "Calib_Results_stereo.mat", result.rig, result.image_size)
     residual_plot(out / "residuals.png", result)
     report = {"views": result.views, "rms_left_px": result.rms_left, "rms_right_px": result.rms_right,
-              "rms_stereo_px": result.rms_stereo, "baseline_mm": result.rig.baseline}
+              "rms_stereo_px": result.rms_stereo, "baseline_mm": result.rig.baseline, "std": result.std,
+              "warnings": result.warnings, "pairs": result.view_reports}
     if truth is not None:
         report["errors_vs_truth"] = compare(result.rig, truth)
     (out / "report.json").write_text(json.dumps(report, indent=2))

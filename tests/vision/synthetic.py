@@ -47,9 +47,11 @@ def board_image(K, rvec, tvec, squares=(7, 6), square_mm=30.0, size=(640, 480), 
     return cv2.resize(img, (W, H), interpolation=cv2.INTER_AREA)
 
 
-def write_board_pairs(folder, views: int = 8, baseline_mm: float = 70.0, seed: int = 0):
+def write_board_pairs(folder, views: int = 8, baseline_mm: float = 70.0, seed: int = 0, tilt_deg: float = 30.0,
+                      depth_mm: tuple[float, float] = (450.0, 650.0)):
     """``folder/left/NN.png`` and ``folder/right/NN.png``: a 7 x 6-square board (6 x 5 inner corners, 30 mm)
-    in seeded tilted poses, seen by two 640 x 480 pinholes (f = 800 px) ``baseline_mm`` apart along x."""
+    in seeded poses tilted up to ``tilt_deg`` about x and y, at depths in ``depth_mm``, seen by two 640 x 480
+    pinholes (f = 800 px, principal point at the centre, no distortion) ``baseline_mm`` apart along x."""
     import cv2
     from pathlib import Path
 
@@ -59,10 +61,10 @@ def write_board_pairs(folder, views: int = 8, baseline_mm: float = 70.0, seed: i
     (folder / "left").mkdir(parents=True, exist_ok=True)
     (folder / "right").mkdir(parents=True, exist_ok=True)
     for k in range(views):
-        ang = np.radians(rng.uniform(-30, 30, 3) * np.array([1, 1, 0.3]))
+        ang = np.radians(rng.uniform(-tilt_deg, tilt_deg, 3) * np.array([1, 1, 0.3]))
         R = cv2.Rodrigues(ang)[0]
         centre = np.array([3.5, 3.0, 0.0]) * 30.0
-        t = np.array([rng.uniform(-40, 40), rng.uniform(-30, 30), rng.uniform(450, 650)]) - R @ centre
+        t = np.array([rng.uniform(-40, 40), rng.uniform(-30, 30), rng.uniform(*depth_mm)]) - R @ centre
         rv = cv2.Rodrigues(R)[0]
         cv2.imwrite(str(folder / "left" / f"{k:02d}.png"), board_image(K, rv, t))
         cv2.imwrite(str(folder / "right" / f"{k:02d}.png"), board_image(K, rv, t - np.array([baseline_mm, 0, 0])))

@@ -58,7 +58,9 @@ def scene_config_from_args(args):
     )
 
 
-def parse_board(text: str) -> tuple[int, int]:
+def parse_board(text: str) -> "tuple[int, int] | str":
+    if text.strip().lower() == "auto":
+        return "auto"
     try:
         cols, rows = (int(v) for v in text.lower().split("x"))
     except ValueError:

@@ -88,7 +88,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="distortion model (default k1k2p: radial k1 k2 and tangential, Bouguet's default)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default="mujoco", help="renderer (default mujoco)")
     p.add_argument("--images", default=None, help="calibrate your own pairs from DIR/left and DIR/right instead")
-    p.add_argument("--board", type=parse_board, default=(9, 9), help="inner corners COLSxROWS (default 9x9)")
+    p.add_argument("--board", type=parse_board, default=(9, 9),
+                   help="inner corners COLSxROWS, or auto to try the common sizes (default 9x9)")
+    p.add_argument("--strict", action="store_true", help="with --images: refuse a folder with an unreadable file or a "
+                   "pair without the board, instead of skipping it")
+    p.add_argument("--min-pairs", type=int, default=6, help="with --images: the fewest usable pairs (default 6)")
     p.add_argument("--square", type=float, default=100.0, help="square size in mm (default 100)")
     add_scene_options(p)
     p.set_defaults(func=cmd_calibrate)

@@ -52,16 +52,25 @@ def cmd_scene(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from vision.calibrate import calibrate_pairs, write_outputs
     from twin.studies.calibration import calibrate_rendered
-    from vision.sources import FolderSource
+    from vision.calibrate import calibrate_pairs, detect_board_size, read_pairs, write_outputs
 
     out = Path(args.out)
+    skipped = []
     if args.images:
-        src = FolderSource(args.images)
-        pairs = [(p.left, p.right) for p in src]
+        names, pairs, skipped = read_pairs(args.images, strict=args.strict)
+        if len(pairs) < args.min_pairs:
+            from vision.calibrate import CalibrationFailed
+
+            raise CalibrationFailed(f"{args.images}: {len(pairs)} readable pair(s), at least {args.min_pairs} are needed")
+        board = args.board
+        if board == "auto":
+            board = detect_board_size([p[0] for p in pairs])
+            print(f"  board          {board[0]}x{board[1]} inner corners found (--board auto)")
         size = (pairs[0][0].shape[1], pairs[0][0].shape[0])
-        result = calibrate_pairs(pairs, args.board, args.square, size, args.model, progress=True)
+        result = calibrate_pairs(pairs, board, args.square, size, args.model, progress=True, names=names,
+                                 min_pairs=args.min_pairs, strict=args.strict)
+        result.view_reports = skipped + result.view_reports
         truth = None
     else:
         cfg = scene_config_from_args(args)
@@ -69,7 +78,22 @@ def cmd_calibrate(args) -> int:
                                            renderer=args.renderer, progress=True)
     report = write_outputs(out, result, truth)
     print(f"calibration written to {out}/ (stereo.yaml, Calib_Results_stereo.mat, residuals.png, report.json)")
-    print(f"  views used     {report['views']}")
+    given = len(result.view_reports) if args.images else report["views"]
+    print(f"  views used     {report['views']} of {given} pair(s)")
+    for rep in result.view_reports:
+        if not rep["used"]:
+            print(f"    skipped      {rep['name']}: {rep['reason']}")
+    detectors = [rep.get("detector_left", "") + "/" + rep.get("detector_right", "") for rep in result.view_reports
+                 if rep["used"]]
+    if any("classic" in d for d in detectors):
+        print(f"  detector       {sum('classic' in d for d in detectors)} view(s) found by the classic detector "
+              "(findChessboardCorners + cornerSubPix), the rest by findChessboardCornersSB")
+    s = report["std"]
+    print(f"  std deviation  fc left {s['fc_left'][0]:.2f}/{s['fc_left'][1]:.2f} px, cc left "
+          f"{s['cc_left'][0]:.2f}/{s['cc_left'][1]:.2f} px; T {' / '.join(f'{v:.3f}' for v in s['T'])} mm; "
+          f"om {' / '.join(f'{v * 1e3:.3f}' for v in s['om'])} mrad")
+    for w in report["warnings"]:
+        print(f"  warning        {w}")
     print(f"  RMS            left {report['rms_left_px']:.3f} px, right {report['rms_right_px']:.3f} px, "
           f"stereo {report['rms_stereo_px']:.3f} px")
     print(f"  baseline       {report['baseline_mm']:.3f} mm")
