@@ -79,6 +79,7 @@ class Decision:
     raw_mm: np.ndarray | None = None  # triangulated position before the filters (left-camera frame)
     filtered_mm: np.ndarray | None = None
     step_scaled: bool = False  # the step limiter acted
+    pixels: tuple | None = None  # (xL, xR) as triangulated (the preset's convention, skew compensation applied)
 
 
 class VisualServoing:
@@ -132,10 +133,11 @@ class VisualServoing:
             else:
                 self._last_left = (t, xL.copy())
         raw = triangulate(self.rig, xL, xR, self.settings.triangulation, self.settings.iterations)[:, 0]
+        pixels = (tuple(xL[:, 0]), tuple(xR[:, 0]))
         if not np.all(np.isfinite(raw)) and not self.nan_flows:
-            return Decision(State.NOT_DETECTED, np.zeros(3), det, raw)
+            return Decision(State.NOT_DETECTED, np.zeros(3), det, raw, pixels=pixels)
         res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
-        return Decision(res.state, res.send, det, raw, res.v_filtered, res.step_scaled)
+        return Decision(res.state, res.send, det, raw, res.v_filtered, res.step_scaled, pixels)
 
     def _epipolar_match(self, det: Detection) -> Detection:
         rig = self.rig

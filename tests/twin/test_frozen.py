@@ -31,7 +31,14 @@ def test_frozen_metrics_reproduced(case, tmp_path):
     got = _metrics(case, tmp_path)
     want.pop("version", None)
     got.pop("version", None)
-    assert got == want
+    assert _restricted(got, want) == want, "a frozen figure changed"
+
+
+def _restricted(got, want):
+    """``got`` restricted to the keys ``want`` has (a metric added later is not a change of behaviour)."""
+    if isinstance(want, dict) and isinstance(got, dict):
+        return {k: _restricted(got[k], v) if k in got else None for k, v in want.items()}
+    return got
 
 
 if __name__ == "__main__":

@@ -179,3 +179,36 @@ def test_scenario_file_errors_name_the_key_and_the_closest(tmp_path):
     f.write_text("[timing]\nprocessing_s = \"fast\"\n")
     with pytest.raises(ConfigError, match="timing"):
         load_toml(f)
+
+
+def test_the_triangulation_error_splits_into_calibration_centroids_and_skew(tmp_path):
+    """The three parts add up to the error of every cycle; with the true rig the calibration part is zero, and a
+    wrong calibration changes that part only (the images, hence the pixels, do not depend on it)."""
+    from twin.experiment.loop import simulate
+    from twin.world.cameras import C270Rig
+    from twin.world.scene import Scene
+    from vision.calibration import save_yaml
+    from vision.camera import StereoRig
+
+    base = scenario("thesis-demo")
+    sc = base.with_(duration_s=5.0, scene=replace(base.scene, optics=base.scene.optics.at_width(640)))
+    log_truth, _, _ = simulate(sc, tmp_path / "truth")
+    with C270Rig(Scene.build(sc.scene)) as rig:
+        true = rig.true_rig("mm")
+    wrong = StereoRig(true.left, true.right, true.om, (true.T[0] + 2.0, true.T[1], true.T[2]))
+    save_yaml(tmp_path / "wrong.yaml", wrong, (640, 480))
+    log_wrong, _, _ = simulate(sc.with_(vision=replace(sc.vision, calibration=str(tmp_path / "wrong.yaml"))),
+                               tmp_path / "wrong")
+    rows = [c for c in log_truth.cycles if "err_skew_mm" in c]
+    assert len(rows) >= 10
+    for c in rows:
+        total = np.array(c["raw_mm"]) - np.array(c["true_mm"])
+        parts = np.array(c["err_calibration_mm"]) + np.array(c["err_centroid_mm"]) + np.array(c["err_skew_mm"])
+        assert np.allclose(parts, total, atol=1e-9)
+        assert np.allclose(c["err_calibration_mm"], 0.0, atol=1e-12)
+    wrong_rows = {c["k"]: c for c in log_wrong.cycles if "err_skew_mm" in c}
+    assert any(np.linalg.norm(c["err_calibration_mm"]) > 1.0 for c in wrong_rows.values())
+    for c in rows:
+        w = wrong_rows[c["k"]]
+        assert np.allclose(w["err_centroid_mm"], c["err_centroid_mm"], atol=1e-9)
+        assert np.allclose(w["err_skew_mm"], c["err_skew_mm"], atol=1e-9)

@@ -46,6 +46,10 @@ def print_summary(m: dict) -> None:
          " / ".join(f"{v:.1f}" for v in m["final_drift_mm"]) + f" mm (|d| {m['final_drift_norm_mm']:.1f} mm)"),
         ("triangulation error", "-" if not tri else "RMS " + " / ".join(f"{v:.1f}" for v in tri["rms"])
          + " mm, mean " + " / ".join(f"{v:.1f}" for v in tri["mean"]) + " mm"),
+        *([] if not (tri or {}).get("split") else [
+            (f"  from {label}", "RMS " + " / ".join(f"{v:.1f}" for v in tri["split"][key]["rms"]) + " mm")
+            for key, label in (("calibration", "calibration"), ("centroid", "centroids"), ("skew", "capture skew"))
+            if key in tri["split"]]),
         ("vision states", ", ".join(f"{k} {v}" for k, v in m["vision"]["states"].items())),
         ("step limiter", f"{m['vision']['step_limited']} of {m['vision']['cycles']} cycles"),
         ("frames", f"sent {fr['sent']}, received {fr['received']}, lost {fr['lost']}, read twice {fr['read_twice']}, "

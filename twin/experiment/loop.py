@@ -75,6 +75,37 @@ def _vision_settings(scenario: Scenario):
     return at_width(resolve(scenario.vision.preset), scenario.scene.optics.width_px)
 
 
+class ErrorSplit:
+    """The triangulation error of a cycle in three parts that add up to it (mm, left-camera frame):
+
+    - calibration: the vision's rig against the true rig, for the pixels the vision triangulated;
+    - centroids: those pixels against the exact centroids of the sphere's images (detection, rounding, the
+      thesis's 1-based pixels, noise), both through the true rig;
+    - capture skew: the exact centroids, the right one 71 ms later, against the target where it was when the
+      left image was taken.
+    """
+
+    def __init__(self, true_rig, left_cam, right_cam, target_diameter_mm: float, method: str, iterations: int):
+        from twin.station.truth import sphere_image_centroid
+        from vision.triangulate import triangulate
+
+        self.rig, self.left, self.right = true_rig, left_cam, right_cam
+        self.radius_m = target_diameter_mm / 2000.0
+        self.method, self.iterations = method, iterations
+        self._centroid, self._tri = sphere_image_centroid, triangulate
+
+    def terms(self, raw_mm, pixels, p_left_m, p_right_m) -> dict:
+        xL, xR = (np.array(v, dtype=float).reshape(2, 1) for v in pixels)
+        true_pixels = self._tri(self.rig, xL, xR, self.method, self.iterations)[:, 0]
+        pR = self.rig.R @ (np.asarray(p_right_m) * 1000.0) + np.array(self.rig.T)  # mm, right camera
+        eL = self._centroid(self.left, np.asarray(p_left_m), self.radius_m).reshape(2, 1)
+        eR = self._centroid(self.right, pR / 1000.0, self.radius_m).reshape(2, 1)
+        exact = self._tri(self.rig, eL, eR, self.method, self.iterations)[:, 0]
+        true = np.asarray(p_left_m) * 1000.0
+        return {"err_calibration_mm": (np.asarray(raw_mm) - true_pixels).tolist(),
+                "err_centroid_mm": (true_pixels - exact).tolist(), "err_skew_mm": (exact - true).tolist()}
+
+
 def program_name(scenario: Scenario) -> str:
     """The controller's program: the scenario's, or the thesis's (strict when the scenario says so)."""
     return scenario.controller.program or ("thesis-strict" if scenario.controller.strict else "thesis")
@@ -122,6 +153,8 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng)
     capture = RigCapture(cams, world)
     vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
+    split = ErrorSplit(cams.true_rig("mm"), cams.left.bouguet, cams.right.bouguet, scenario.scene.target_diameter_mm,
+                       vision_settings.triangulation, vision_settings.iterations)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
@@ -138,6 +171,8 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             "sent": None if d.send is None else [float(v) for v in d.send],
             "step_limited": d.step_scaled, "xL": d.detection.xL, "xR": d.detection.xR,
             "blobs": len(d.detection.left_blobs)}
+        if d.raw_mm is not None and d.pixels is not None and np.all(np.isfinite(d.raw_mm)):
+            cycle.update(split.terms(d.raw_mm, d.pixels, operator.p_m(c.t_left), operator.p_m(c.t_right)))
         if recorder is not None:
             wr = time.perf_counter()
             recorder.frame(c.t_left, c.left, c.right, d, cycle)

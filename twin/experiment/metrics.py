@@ -14,7 +14,7 @@ from collections import Counter
 
 import numpy as np
 
-METRICS_VERSION = 1
+METRICS_VERSION = 2  # 2: the triangulation error's split (calibration, centroids, capture skew)
 
 
 def _stats(x: np.ndarray) -> dict:
@@ -90,6 +90,15 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
         out["triangulation_error_mm"] = {"mean": [float(v) for v in e.mean(axis=0)],
                                          "rms": [float(v) for v in np.sqrt(np.mean(e ** 2, axis=0))],
                                          "count": len(tri)}
+        split = {}
+        for part in ("calibration", "centroid", "skew"):
+            vals = [c[f"err_{part}_mm"] for c in cycles if f"err_{part}_mm" in c]
+            if vals:
+                v = np.array(vals)
+                split[part] = {"mean": [float(x) for x in v.mean(axis=0)],
+                               "rms": [float(x) for x in np.sqrt(np.mean(v ** 2, axis=0))]}
+        if split:
+            out["triangulation_error_mm"]["split"] = split
     else:
         out["triangulation_error_mm"] = None
     states = Counter(c["state"] for c in cycles)
