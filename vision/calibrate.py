@@ -8,8 +8,12 @@ errors) and the pair by ``cv2.stereoCalibrate``. The standard deviations of R an
 the per-view relative poses (OpenCV gives none for the pair). What the views cannot determine is said in
 ``warnings``: a focal length whose standard deviation is a large share of it, boards all nearly
 fronto-parallel or all at one distance, with the views to add. Distortion models (``model``): ``k1k2`` (radial 2), ``k1k2p`` (radial 2 +
-tangential: Bouguet's default, k3 fixed at 0), ``full`` (k1, k2, p1, p2, k3). OpenCV does not estimate
-skew: ``alpha_c`` is 0 in the result, as with Bouguet's default ``est_alpha = 0``.
+tangential: Bouguet's default, k3 fixed at 0), ``full`` (k1, k2, p1, p2, k3), and ``thesis``: the thesis's
+settings (section 2.4.3.1) — skew and the sixth-order radial term estimated, and of the views given the
+``THESIS_DROPPED`` with the highest reprojection error dropped. OpenCV does not estimate skew, so for
+``thesis`` each camera is refined by a bundle adjustment of Bouguet's model (`refine_with_skew`, scipy) and
+the pair is solved on the normalised points; the other models leave ``alpha_c`` at 0, as Bouguet's default
+``est_alpha = 0`` does.
 """
 
 from __future__ import annotations
@@ -32,7 +36,10 @@ MODELS = {
     "k1k2": cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST,
     "k1k2p": cv2.CALIB_FIX_K3,
     "full": 0,
+    "thesis": 0,  # k1, k2, p1, p2, k3 and the skew alpha_c (refined with the Bouguet model, see `refine_with_skew`)
 }
+#: The thesis's calibration (section 2.4.3.1): 30 views, the 3 with the highest reprojection error dropped.
+THESIS_VIEWS, THESIS_DROPPED = 30, 3
 
 
 SB_FLAGS = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
@@ -167,10 +174,27 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
                                                                           flags=flags, criteria=crit)
     rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r = cv2.calibrateCameraExtended(obj, img_r, image_size, None, None,
                                                                           flags=flags, criteria=crit)
+    if model == "thesis" and len(obj) - THESIS_DROPPED >= max(3, min_pairs):
+        worst = set(np.argsort(-(pv_l.ravel() + pv_r.ravel()))[:THESIS_DROPPED].tolist())
+        for k in sorted(worst):
+            used[k].update(used=False, reason="dropped: one of the 3 views with the highest reprojection error "
+                           "(the thesis's calibration)")
+        keep = [k for k in range(len(obj)) if k not in worst]
+        obj, img_l, img_r, used = ([x[k] for k in keep] for x in (obj, img_l, img_r, used))
+        rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l = cv2.calibrateCameraExtended(obj, img_l, image_size, None, None,
+                                                                              flags=flags, criteria=crit)
+        rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r = cv2.calibrateCameraExtended(obj, img_r, image_size, None, None,
+                                                                              flags=flags, criteria=crit)
     rms, K1, d1, K2, d2, R, T, _, _ = cv2.stereoCalibrate(
         obj, img_l, img_r, K1, d1, K2, d2, image_size, flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS, criteria=crit)
     left = BouguetCamera.from_opencv(K1, d1.ravel()[:5], image_size)
     right = BouguetCamera.from_opencv(K2, d2.ravel()[:5], image_size)
+    if model == "thesis":  # skew: a bundle adjustment of Bouguet's model per camera, then the pair
+        left, pv_l, rv_l, tv_l = refine_with_skew(obj, img_l, K1, d1, rv_l, tv_l, image_size)
+        right, pv_r, rv_r, tv_r = refine_with_skew(obj, img_r, K2, d2, rv_r, tv_r, image_size)
+        rms_l, rms_r = float(np.sqrt(np.mean(pv_l ** 2))), float(np.sqrt(np.mean(pv_r ** 2)))
+        R, T = stereo_from_normalised(obj, img_l, img_r, left, right, image_size)
+        K1, d1, K2, d2 = left.K, left.dist, right.K, right.dist
     rig = StereoRig(left, right, tuple(cv2.Rodrigues(R)[0].ravel()), tuple(T.ravel()))
     res, pts = [], []
     rel_om, rel_T = [], []
@@ -225,6 +249,60 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
     for w in result.warnings:
         log.warning("%s", w)
     return result
+
+
+def refine_with_skew(obj, img, K, d, rvecs, tvecs, image_size) -> tuple[BouguetCamera, np.ndarray, list, list]:
+    """Bouguet's full model (fc, cc, alpha_c, kc of 5) and the views' poses refined together from OpenCV's
+    estimate, by least squares on the reprojection error (scipy, with the Jacobian's sparsity given).
+
+    Returns the camera, the per-view RMS (px) and the refined rvecs and tvecs."""
+    from scipy.optimize import least_squares
+    from scipy.sparse import lil_matrix
+
+    n, m = len(obj), len(obj[0])
+    x0 = np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2], 0.0], np.asarray(d, float).ravel()[:5],
+                         *[np.concatenate([np.ravel(r), np.ravel(t)]) for r, t in zip(rvecs, tvecs)]])
+    P = [np.asarray(o, float) for o in obj]
+    U = [np.asarray(u, float).reshape(-1, 2) for u in img]
+
+    def residuals(x):
+        fx, fy, cx, cy, alpha = x[:5]
+        k1, k2, p1, p2, k3 = x[5:10]
+        out = []
+        for i in range(n):
+            rv, tv = x[10 + 6 * i:13 + 6 * i], x[13 + 6 * i:16 + 6 * i]
+            Xc = P[i] @ cv2.Rodrigues(rv)[0].T + tv
+            xn, yn = Xc[:, 0] / Xc[:, 2], Xc[:, 1] / Xc[:, 2]
+            r2 = xn * xn + yn * yn
+            rad = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 ** 3
+            xd = xn * rad + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
+            yd = yn * rad + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
+            out.append(np.column_stack([fx * (xd + alpha * yd) + cx - U[i][:, 0], fy * yd + cy - U[i][:, 1]]).ravel())
+        return np.concatenate(out)
+
+    S = lil_matrix((2 * m * n, x0.size), dtype=int)
+    S[:, :10] = 1
+    for i in range(n):
+        S[2 * m * i:2 * m * (i + 1), 10 + 6 * i:16 + 6 * i] = 1
+    sol = least_squares(residuals, x0, jac_sparsity=S, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                        max_nfev=200)
+    x = sol.x
+    cam = BouguetCamera((x[0], x[1]), (x[2], x[3]), tuple(x[5:10]), float(x[4]), image_size)
+    r = residuals(x).reshape(n, -1)
+    per_view = np.sqrt(np.mean(r ** 2, axis=1) * 2.0)  # RMS of the corner distances, px
+    return cam, per_view, [x[10 + 6 * i:13 + 6 * i] for i in range(n)], [x[13 + 6 * i:16 + 6 * i] for i in range(n)]
+
+
+def stereo_from_normalised(obj, img_l, img_r, left: BouguetCamera, right: BouguetCamera, image_size):
+    """R and T of the pair with both cameras fixed (any model, skew included): OpenCV's stereo calibration on
+    the points normalised and undistorted by each camera, with identity intrinsics."""
+    nl = [left.normalize(np.asarray(u, float).reshape(-1, 2).T, iterations=50).T.astype(np.float32) for u in img_l]
+    nr = [right.normalize(np.asarray(u, float).reshape(-1, 2).T, iterations=50).T.astype(np.float32) for u in img_r]
+    eye, zero = np.eye(3), np.zeros(5)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-15)
+    rms, _, _, _, _, R, T, _, _ = cv2.stereoCalibrate(obj, nl, nr, eye, zero, eye, zero, image_size,
+                                                      flags=cv2.CALIB_FIX_INTRINSIC, criteria=crit)
+    return R, T
 
 
 def _warnings(r: CalibrationResult, rvecs, tvecs, centre) -> list[str]:
@@ -329,6 +407,7 @@ def write_outputs(out: Path, result: CalibrationResult, truth: StereoRig | None)
     out.mkdir(parents=True, exist_ok=True)
     save_yaml(out / "stereo.yaml", result.rig, result.image_size, result.rms_stereo)
     save_mat(out / "Calib_Results_stereo.mat", result.rig, result.image_size)
+    save_mat(out / "Calib_stereo_Results.mat", result.rig, result.image_size)  # the name the thesis's A.1 loads
     residual_plot(out / "residuals.png", result)
     report = {"views": result.views, "rms_left_px": result.rms_left, "rms_right_px": result.rms_right,
               "rms_stereo_px": result.rms_stereo, "baseline_mm": result.rig.baseline, "std": result.std,

@@ -94,3 +94,25 @@ def test_calibrate_command_on_user_images(tmp_path, calibrated):
     assert "baseline" in r.stdout and "ground truth" not in r.stdout
     rig = load_stereo(tmp_path / "out" / "stereo.yaml")
     assert abs(rig.baseline - 70.0) < 2.0  # 640 x 480 and 12 views: coarser, still right
+
+
+def test_the_thesis_calibration_model_estimates_skew_and_k3_and_drops_three_views(tmp_path):
+    """Section 2.4.3.1 as the `thesis` model: 30 views, the 3 with the highest reprojection error dropped, skew
+    and the sixth-order radial term estimated; both .mat names written (A.1 loads Calib_stereo_Results.mat)."""
+    from twin.station.config import SceneConfig
+    from vision.calibrate import write_outputs
+    from vision.calibration import load_stereo
+
+    cfg = SceneConfig(optics=SceneConfig().optics.at_width(640))
+    result, truth = calibrate_rendered(cfg, views=30, seed=1, model="thesis")
+    dropped = [v for v in result.view_reports if "dropped" in v.get("reason", "")]
+    assert len(dropped) == 3
+    worst_kept = max(max(v["rms_left_px"], v["rms_right_px"]) for v in result.view_reports if v["used"])
+    assert result.views == 30 - 3 - sum(1 for v in result.view_reports if "not found" in v.get("reason", ""))
+    assert abs(result.rig.left.alpha_c) < 1e-3 and abs(result.rig.right.alpha_c) < 1e-3, "true skew is 0"
+    assert result.rig.left.alpha_c != 0.0, "the skew is estimated, not fixed"
+    assert result.rig.left.kc[4] != 0.0, "k3 is estimated"
+    assert abs(result.rig.baseline - truth.baseline) < 0.5 and worst_kept < 0.5
+    write_outputs(tmp_path, result, truth)
+    a, b = load_stereo(tmp_path / "Calib_stereo_Results.mat"), load_stereo(tmp_path / "Calib_Results_stereo.mat")
+    assert a.left.alpha_c == b.left.alpha_c == result.rig.left.alpha_c

@@ -82,10 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
                        "images of the 1 x 1 m board, or on your own image pairs")
     p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
-    p.add_argument("--views", type=int, default=28, help="board poses to render (default 28)")
+    p.add_argument("--views", type=int, default=30, help="board poses to render (default 30, as the thesis)")
     p.add_argument("--seed", type=int, default=0, help="seed of the board poses (default 0)")
-    p.add_argument("--model", choices=("k1k2", "k1k2p", "full"), default="k1k2p",
-                   help="distortion model (default k1k2p: radial k1 k2 and tangential, Bouguet's default)")
+    p.add_argument("--model", choices=("k1k2", "k1k2p", "full", "thesis"), default="thesis",
+                   help="distortion model (default thesis: k1 k2 p1 p2 k3 and the skew estimated, the 3 views with the "
+                   "highest error dropped; k1k2p is Bouguet's default)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default="mujoco", help="renderer (default mujoco)")
     p.add_argument("--images", default=None, help="calibrate your own pairs from DIR/left and DIR/right instead")
     p.add_argument("--board", type=parse_board, default=(9, 9),
