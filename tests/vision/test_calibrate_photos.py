@@ -138,7 +138,7 @@ def test_views_at_one_distance_warn(tmp_path):
 def test_twin_calibrate_images_reports_skips_and_warnings(corrupted, tmp_path):
     out = tmp_path / "cal"
     r = subprocess.run([sys.executable, "-m", "twin.cli", "calibrate", "--images", str(corrupted), "--board", "auto",
-                        "--square", "30", "--out", str(out)], capture_output=True, text=True)
+                        "--square", "30", "--model", "k1k2p", "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "6x5 inner corners found" in r.stdout and "views used     10 of 14 pair(s)" in r.stdout, r.stdout
     assert r.stdout.count("skipped") == 4
