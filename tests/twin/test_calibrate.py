@@ -41,7 +41,7 @@ def test_mat_file_has_the_thesis_names_in_mm(calibrated):
     for name in MAT_FIELDS:
         assert name in data, name
     assert data["T"].shape == (3, 1) and data["fc_left"].shape == (2, 1) and data["kc_left"].shape == (5, 1)
-    assert abs(np.linalg.norm(data["T"]) - 70.0) < 0.5, "T in mm, as Bouguet's toolbox writes it"
+    assert abs(np.linalg.norm(data["T"]) - truth.baseline) < 0.5, "T in mm, as Bouguet's toolbox writes it"
     rig = load_stereo(out / "Calib_Results_stereo.mat")
     assert np.allclose(rig.T, result.rig.T) and np.allclose(rig.left.kc, result.rig.left.kc)
 

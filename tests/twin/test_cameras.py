@@ -14,6 +14,10 @@ from twin.errors import RenderError
 from twin.station.optics import C270Optics
 from twin.station.config import Distractor, SceneConfig
 from twin.world.scene import Scene
+from twin.station.mounting import MountingErrors
+
+#: These tests check the cameras and the scene as drawn; the mounting errors are tested on their own.
+DRAWN = MountingErrors.none()
 
 # target positions (left-camera frame, m) spread over the image and the working depth
 SPREAD = [(0.0, 0.0, 1.5), (0.3, 0.25, 1.3), (-0.35, -0.3, 1.9), (0.4, -0.28, 1.6), (-0.3, 0.22, 1.1), (0.05, -0.1, 2.0)]
@@ -27,7 +31,7 @@ def blob_centroid(img: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def full_res():
-    scene = Scene.build()
+    scene = Scene.build(SceneConfig(mounting=DRAWN))
     rig = C270Rig(scene)
     yield scene, rig
     rig.close()
@@ -56,7 +60,7 @@ def test_rendered_centroid_is_the_centroid_of_the_spheres_image(full_res, record
 
 
 def test_both_renderers_agree():
-    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(640)))
+    scene = Scene.build(SceneConfig(mounting=DRAWN, optics=C270Optics().at_width(640)))
     with C270Rig(scene, renderer="mujoco") as a, C270Rig(scene, renderer="pyrender") as b:
         for p in SPREAD[:4]:
             scene.set_target(np.array(p))
@@ -71,7 +75,7 @@ def test_distorted_markers_land_where_opencv_projects_them():
     ~1000 px disc's centroid by up to 0.1 px by aliasing alone (checked against an exact point-sampled
     oracle); at ~4000 px it stays under 0.05 px, leaving the 0.1 px bound to the distortion path."""
     markers = [(x, y, 1.6) for x in (-0.45, 0.0, 0.45) for y in (-0.32, 0.0, 0.32)]
-    cfg = SceneConfig(distractors=tuple(Distractor((x * 1000, y * 1000, z * 1000), 80.0, marker=True) for x, y, z in markers))
+    cfg = SceneConfig(mounting=DRAWN, distractors=tuple(Distractor((x * 1000, y * 1000, z * 1000), 80.0, marker=True) for x, y, z in markers))
     scene = Scene.build(cfg)
     scene.set_target(np.array([0.0, 0.0, -3.0]))
     with C270Rig(scene) as rig:
@@ -123,7 +127,7 @@ def test_gain_and_offset_are_the_thesis_settings(full_res):
 
 
 def test_capture_skew_displaces_a_moving_target():
-    scene = Scene.build()
+    scene = Scene.build(SceneConfig(mounting=DRAWN))
     speed = np.array([0.5, 0.0, 0.0])  # m/s along the left camera's x
     p0 = np.array([-0.1, 0.05, 1.5])
     target_at = lambda t: p0 + speed * t  # noqa: E731
@@ -139,7 +143,7 @@ def test_capture_skew_displaces_a_moving_target():
 
 
 def test_capture_rate_is_limited_to_30_fps():
-    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
+    scene = Scene.build(SceneConfig(mounting=DRAWN, optics=C270Optics().at_width(320)))
     with C270Rig(scene) as rig:
         rig.capture(0.0, lambda t: None, lambda t: np.zeros(3))
         with pytest.raises(RenderError, match="at most 30 frames per second"):
@@ -148,7 +152,7 @@ def test_capture_rate_is_limited_to_30_fps():
 
 
 def test_motion_blur_spreads_the_target():
-    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(640)))
+    scene = Scene.build(SceneConfig(mounting=DRAWN, optics=C270Optics().at_width(640)))
     settings = CaptureSettings(exposure_s=0.03)
     with C270Rig(scene, settings=settings) as blurred, C270Rig(scene) as sharp:
         move = lambda t: scene.set_target(np.array([2.0 * t, 0.0, 1.5]))  # noqa: E731

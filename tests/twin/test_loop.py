@@ -182,8 +182,9 @@ def test_scenario_file_errors_name_the_key_and_the_closest(tmp_path):
 
 
 def test_the_triangulation_error_splits_into_calibration_centroids_and_skew(tmp_path):
-    """The three parts add up to the error of every cycle; with the true rig the calibration part is zero, and a
-    wrong calibration changes that part only (the images, hence the pixels, do not depend on it)."""
+    """The four parts add up to the error of every cycle; with the true rig the calibration part is zero, and a
+    wrong calibration changes that part only (the images, hence the pixels, do not depend on it); the mounting
+    part is the left camera's mounting error, zero for a station as drawn."""
     from twin.experiment.loop import simulate
     from twin.world.cameras import C270Rig
     from twin.world.scene import Scene
@@ -203,7 +204,8 @@ def test_the_triangulation_error_splits_into_calibration_centroids_and_skew(tmp_
     assert len(rows) >= 10
     for c in rows:
         total = np.array(c["raw_mm"]) - np.array(c["true_mm"])
-        parts = np.array(c["err_calibration_mm"]) + np.array(c["err_centroid_mm"]) + np.array(c["err_skew_mm"])
+        parts = (np.array(c["err_calibration_mm"]) + np.array(c["err_centroid_mm"]) + np.array(c["err_skew_mm"])
+                 + np.array(c["err_mounting_mm"]))
         assert np.allclose(parts, total, atol=1e-9)
         assert np.allclose(c["err_calibration_mm"], 0.0, atol=1e-12)
     wrong_rows = {c["k"]: c for c in log_wrong.cycles if "err_skew_mm" in c}
@@ -212,3 +214,10 @@ def test_the_triangulation_error_splits_into_calibration_centroids_and_skew(tmp_
         w = wrong_rows[c["k"]]
         assert np.allclose(w["err_centroid_mm"], c["err_centroid_mm"], atol=1e-9)
         assert np.allclose(w["err_skew_mm"], c["err_skew_mm"], atol=1e-9)
+        assert np.allclose(w["err_mounting_mm"], c["err_mounting_mm"], atol=1e-12)
+    assert 0.5 < np.linalg.norm(rows[0]["err_mounting_mm"]) < 20.0, "the default station's left camera is off its drawing"
+    from twin.station.mounting import MountingErrors
+
+    drawn = sc.with_(scene=replace(sc.scene, mounting=MountingErrors.none()), duration_s=3.0)
+    log_drawn, _, _ = simulate(drawn, tmp_path / "drawn")
+    assert all(np.allclose(c["err_mounting_mm"], 0.0, atol=1e-12) for c in log_drawn.cycles if "err_mounting_mm" in c)

@@ -16,6 +16,10 @@ from twin.errors import ConfigError
 from twin.station.config import CAMERA_NAMES, WOBJ_SITE, Distractor, SceneConfig
 from twin.station.optics import C270Optics
 from twin.world.scene import Scene, mujoco_warnings
+from twin.station.mounting import MountingErrors
+
+#: These tests check the cameras and the scene as drawn; the mounting errors are tested on their own.
+DRAWN = MountingErrors.none()
 
 
 def _blobs(gray: np.ndarray) -> list[int]:
@@ -26,19 +30,33 @@ def _blobs(gray: np.ndarray) -> list[int]:
 
 @pytest.fixture(scope="module")
 def default_scene():
-    scene = Scene.build()
+    scene = Scene.build(SceneConfig(mounting=DRAWN))
     cams = MujocoCameras(scene)
     yield scene, cams
     cams.close()
 
 
 def test_thesis_station_is_the_default():
+    """As drawn, the default station is the thesis's; its real cameras carry the mounting errors, which the
+    drawing does not: the rig is no longer a standard one, by a few tenths of a degree and about a millimetre."""
+    from scipy.spatial.transform import Rotation
+
+    from twin.station.mounting import MountingErrors
+
     cfg = SceneConfig()
     assert cfg.wobj_camera() == thesis_wobj_camera()
-    assert np.allclose(np.array(cfg.T_camL_camR.translation), [0.070, 0, 0])
-    # left camera 2 m above the floor, looking down
-    T = cfg.T_world_camL
+    assert np.allclose(np.array(cfg.T_drawnL_drawnR.translation), [0.070, 0, 0])
+    # the drawn left camera 2 m above the floor, looking down
+    T = cfg.T_world_drawnL
     assert math.isclose(T.translation[2], 2.0) and np.allclose(np.array(T.rotation)[:, 2], [0, 0, -1])
+    real = cfg.T_camL_camR
+    angle = np.degrees(np.linalg.norm(Rotation.from_matrix(np.array(real.rotation)).as_rotvec()))
+    assert 0.05 < angle < 3.0 and 0.0 < np.linalg.norm(np.array(real.translation) - [0.070, 0, 0]) < 0.01
+    assert SceneConfig().T_camL_camR == real, "the same station every run (seeded)"
+    assert SceneConfig(mounting=MountingErrors(seed=1)).T_camL_camR != real, "another seed, another station"
+    ideal = SceneConfig(mounting=MountingErrors.none())
+    assert np.array_equal(np.array(ideal.T_camL_camR.translation), np.array(cfg.T_drawnL_drawnR.translation))
+    assert ideal.T_world_camL == ideal.T_world_drawnL
 
 
 def test_target_is_the_only_blob_in_both_images(default_scene):
@@ -91,7 +109,7 @@ def test_robot_is_not_visible_at_the_default_offset(default_scene):
 
 def test_robot_is_visible_with_the_arc_over_it():
     """The same probe does see the robot when the station stands over it (the test above can fail)."""
-    scene = Scene.build(SceneConfig(station_offset_mm=(0, 0, 0), optics=C270Optics().at_width(320)))
+    scene = Scene.build(SceneConfig(mounting=DRAWN, station_offset_mm=(0, 0, 0), optics=C270Optics().at_width(320)))
     with MujocoCameras(scene) as cams:
         seen = np.isin(cams.segmentation(CAMERA_NAMES[0]), scene.robot_geom_ids()).sum()
         assert seen > 1000
@@ -99,7 +117,7 @@ def test_robot_is_visible_with_the_arc_over_it():
 
 
 def test_distractor_gives_a_second_blob():
-    cfg = SceneConfig(optics=C270Optics().at_width(640), distractors=(Distractor((200.0, -150.0, 1600.0)),))
+    cfg = SceneConfig(mounting=DRAWN, optics=C270Optics().at_width(640), distractors=(Distractor((200.0, -150.0, 1600.0)),))
     scene = Scene.build(cfg)
     with MujocoCameras(scene) as cams:
         assert len(_blobs(cams.gray(CAMERA_NAMES[0]))) == 2
@@ -127,7 +145,7 @@ def test_wobj_site_is_the_work_object(default_scene):
 
 
 def test_geometry_options_move_the_cameras():
-    cfg = SceneConfig(arc_height_mm=2500, baseline_mm=150, toe_in_deg=5)
+    cfg = SceneConfig(mounting=DRAWN, arc_height_mm=2500, baseline_mm=150, toe_in_deg=5)
     assert math.isclose(cfg.T_world_camL.translation[2], 2.5)
     d = np.array(cfg.T_world_camR.translation - cfg.T_world_camL.translation)
     assert math.isclose(np.linalg.norm(d), 0.150)
@@ -150,7 +168,7 @@ def test_geometry_options_move_the_cameras():
 )
 def test_bad_scene_settings_are_named(kwargs, message):
     with pytest.raises(Exception, match=message):
-        SceneConfig(**kwargs)
+        SceneConfig(mounting=DRAWN, **kwargs)
 
 
 def test_bad_optics_suggest_the_valid_names():

@@ -43,7 +43,7 @@ def test_twin_run_loads_a_preset(tmp_path):
 
     s = PRESETS["thesis"]
     save_preset(tmp_path / "p.toml", replace(s, filters=replace(s.filters, window=3)))
-    r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "3", "--width", "320", "--no-record",
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "4", "--width", "640", "--no-record",
                         "--vision-preset", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

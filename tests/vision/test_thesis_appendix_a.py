@@ -144,7 +144,10 @@ def test_the_sequences_exercise_every_branch(runs):
     limited = [d.step_scaled for d in (x[2] for x in runs["steps beyond the limiter"][0])]
     assert any(limited)
     outl = runs["outliers"][0]
-    assert any(m["Vabs"] is not None and m["Vabs"][2] >= 2000 for m, _, _ in outl), "an outlier was triangulated"
+    def outlier(v):  # A.1's box: z in [0, 2000), |y| < 650, |x| < 750
+        return v[2] >= 2000 or v[2] < 0 or abs(v[1]) >= 650 or abs(v[0]) >= 750
+
+    assert any(m["Vabs"] is not None and outlier(m["Vabs"]) for m, _, _ in outl), "an outlier was triangulated"
 
 
 def test_a_nan_point_holds_vabsold_nan_and_zeroes_the_window(runs):

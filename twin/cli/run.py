@@ -38,6 +38,8 @@ def print_summary(m: dict) -> None:
     f = lambda v, fmt="{:.1f}": "-" if v is None else fmt.format(v)  # noqa: E731
     rows = [
         ("scenario", f"{m['scenario']} (seed {m['seed']}, {m['duration_s']:g} s simulated)"),
+        *([] if "station" not in m else [("camera mounting", m["station"]["mounting"]),
+                                         ("calibration", m["station"]["calibration"])]),
         ("movement starts", f(m.get("movement_start_s"), "{:.2f} s")),
         ("tracking error", f"RMS {f(tr.get('rms'))} mm, p95 {f(tr.get('p95'))} mm, max {f(tr.get('max'))} mm"),
         ("  per axis RMS", "-" if not tr else " / ".join(f"{v:.1f}" for v in tr["per_axis_rms"]) + " mm (X / Y / Z)"),
@@ -48,7 +50,8 @@ def print_summary(m: dict) -> None:
          + " mm, mean " + " / ".join(f"{v:.1f}" for v in tri["mean"]) + " mm"),
         *([] if not (tri or {}).get("split") else [
             (f"  from {label}", "RMS " + " / ".join(f"{v:.1f}" for v in tri["split"][key]["rms"]) + " mm")
-            for key, label in (("calibration", "calibration"), ("centroid", "centroids"), ("skew", "capture skew"))
+            for key, label in (("calibration", "calibration"), ("centroid", "centroids"), ("skew", "capture skew"),
+                               ("mounting", "camera mounting"))
             if key in tri["split"]]),
         ("vision states", ", ".join(f"{k} {v}" for k, v in m["vision"]["states"].items())),
         ("step limiter", f"{m['vision']['step_limited']} of {m['vision']['cycles']} cycles"),

@@ -76,16 +76,19 @@ def _vision_settings(scenario: Scenario):
 
 
 class ErrorSplit:
-    """The triangulation error of a cycle in three parts that add up to it (mm, left-camera frame):
+    """The triangulation error of a cycle in four parts that add up to it (mm, left-camera frame):
 
     - calibration: the vision's rig against the true rig, for the pixels the vision triangulated;
     - centroids: those pixels against the exact centroids of the sphere's images (detection, rounding, the
       thesis's 1-based pixels, noise), both through the true rig;
     - capture skew: the exact centroids, the right one 71 ms later, against the target where it was when the
-      left image was taken.
+      left image was taken, in the real left camera's frame;
+    - mounting: that point in the real left camera's frame against the station's (the drawn left camera,
+      ``Wobj_camera``), which no calibration of the pair can see.
     """
 
-    def __init__(self, true_rig, left_cam, right_cam, target_diameter_mm: float, method: str, iterations: int):
+    def __init__(self, true_rig, left_cam, right_cam, target_diameter_mm: float, method: str, iterations: int,
+                 T_drawnL_camL=None):
         from twin.station.truth import sphere_image_centroid
         from vision.triangulate import triangulate
 
@@ -93,17 +96,25 @@ class ErrorSplit:
         self.radius_m = target_diameter_mm / 2000.0
         self.method, self.iterations = method, iterations
         self._centroid, self._tri = sphere_image_centroid, triangulate
+        self.mount = None if T_drawnL_camL is None or T_drawnL_camL.isIdentity() else T_drawnL_camL.inverse()
+
+    def _real(self, p_m) -> np.ndarray:
+        """A point of the station's frame in the real left camera's frame (m)."""
+        p = np.asarray(p_m, dtype=float)
+        return p if self.mount is None else np.asarray(self.mount.act(p))
 
     def terms(self, raw_mm, pixels, p_left_m, p_right_m) -> dict:
         xL, xR = (np.array(v, dtype=float).reshape(2, 1) for v in pixels)
         true_pixels = self._tri(self.rig, xL, xR, self.method, self.iterations)[:, 0]
-        pR = self.rig.R @ (np.asarray(p_right_m) * 1000.0) + np.array(self.rig.T)  # mm, right camera
-        eL = self._centroid(self.left, np.asarray(p_left_m), self.radius_m).reshape(2, 1)
+        pL_real = self._real(p_left_m)
+        pR = self.rig.R @ (self._real(p_right_m) * 1000.0) + np.array(self.rig.T)  # mm, right camera
+        eL = self._centroid(self.left, pL_real, self.radius_m).reshape(2, 1)
         eR = self._centroid(self.right, pR / 1000.0, self.radius_m).reshape(2, 1)
         exact = self._tri(self.rig, eL, eR, self.method, self.iterations)[:, 0]
-        true = np.asarray(p_left_m) * 1000.0
+        real, true = pL_real * 1000.0, np.asarray(p_left_m) * 1000.0
         return {"err_calibration_mm": (np.asarray(raw_mm) - true_pixels).tolist(),
-                "err_centroid_mm": (true_pixels - exact).tolist(), "err_skew_mm": (exact - true).tolist()}
+                "err_centroid_mm": (true_pixels - exact).tolist(), "err_skew_mm": (exact - real).tolist(),
+                "err_mounting_mm": (real - true).tolist()}
 
 
 def program_name(scenario: Scenario) -> str:
@@ -154,7 +165,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     capture = RigCapture(cams, world)
     vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
     split = ErrorSplit(cams.true_rig("mm"), cams.left.bouguet, cams.right.bouguet, scenario.scene.target_diameter_mm,
-                       vision_settings.triangulation, vision_settings.iterations)
+                       vision_settings.triangulation, vision_settings.iterations, scenario.scene.T_drawnL_camL)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None

@@ -62,7 +62,10 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     cycles = log.cycles
     start = next((c["t_left"] for c in cycles if c["state"] in ("initialising", "triangulating")), None)
     out = {"version": METRICS_VERSION, "scenario": scenario.name, "seed": scenario.seed,
-           "duration_s": scenario.duration_s, "movement_start_s": start}
+           "duration_s": scenario.duration_s, "movement_start_s": start,
+           "station": {"mounting": scenario.scene.mounting.summary(),
+                       "calibration": "truth (the cameras' true parameters: ideal)"
+                       if scenario.vision.calibration == "truth" else str(scenario.vision.calibration)}}
     if start is not None and len(t):
         i0 = int(np.searchsorted(t, start))
         tt, a, b = t[i0:], tcp[i0:] - tcp[i0], target[i0:] - target[i0]
@@ -91,7 +94,7 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
                                          "rms": [float(v) for v in np.sqrt(np.mean(e ** 2, axis=0))],
                                          "count": len(tri)}
         split = {}
-        for part in ("calibration", "centroid", "skew"):
+        for part in ("calibration", "centroid", "skew", "mounting"):
             vals = [c[f"err_{part}_mm"] for c in cycles if f"err_{part}_mm" in c]
             if vals:
                 v = np.array(vals)

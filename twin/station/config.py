@@ -20,6 +20,7 @@ import pinocchio as pin
 from controller.programs.thesis_data import THESIS_WOBJ_CAMERA
 from controller.rapid import Pose, WobjData
 from twin.errors import ConfigError, unknown_name
+from twin.station.mounting import MountingErrors
 from twin.station.optics import C270Optics
 
 if TYPE_CHECKING:
@@ -85,6 +86,7 @@ class SceneConfig:
     calibration_board: bool = False  # the thesis's 1 x 1 m, 10 x 10 squares board, as a mocap body
     wobj_literal: str = THESIS_WOBJ_CAMERA  # RAPID Wobj_camera of appendix B
     mjcf: str | None = None  # robot description (an MJCF with robot.toml beside it); None = the shipped IRB 120
+    mounting: MountingErrors = field(default_factory=MountingErrors)  # the cameras' real poses on the arc
 
     def __post_init__(self):
         if not 300.0 <= float(self.arc_height_mm) <= 6000.0:
@@ -99,6 +101,8 @@ class SceneConfig:
             raise ConfigError(f"lamp_above_arc_mm must be in (0, 5000] mm, got {self.lamp_above_arc_mm!r}")
         object.__setattr__(self, "station_offset_mm", _finite(self.station_offset_mm, 3, "station_offset_mm"))
         object.__setattr__(self, "target_start_mm", _finite(self.target_start_mm, 3, "target_start_mm"))
+        if not isinstance(self.mounting, MountingErrors):
+            raise ConfigError(f"mounting must be MountingErrors, got {type(self.mounting).__name__}")
         if not isinstance(self.optics, C270Optics):
             raise ConfigError(f"optics must be a C270Optics, got {type(self.optics).__name__}")
         object.__setattr__(self, "distractors", tuple(self.distractors))
@@ -138,25 +142,48 @@ class SceneConfig:
         return pin.SE3(np.eye(3), np.array(self.station_offset_mm) / 1000.0)
 
     @property
-    def T_world_camL(self) -> pin.SE3:
-        """Left camera (OpenCV axes) in the world."""
+    def T_world_drawnL(self) -> pin.SE3:
+        """The left camera as drawn (OpenCV axes) in the world: the station's frame, ``Wobj_camera``'s
+        equivalent. Targets, the operator and the metrics speak this frame ("the left-camera frame")."""
         return self.T_world_station * self.wobj_camera().T_base_obj
 
     @property
-    def T_camL_camR(self) -> pin.SE3:
-        """Right camera in the left one: the baseline along left x, toe-in turning both toward each other."""
+    def T_drawnL_drawnR(self) -> pin.SE3:
+        """The right camera as drawn, in the drawn left one: the baseline along x, toe-in turning both inward."""
         toe = math.radians(self.toe_in_deg)
         T_camL_arc = pin.SE3(pin.utils.rotate("y", -toe), np.zeros(3))  # undo the left camera's toe-in
         T_arc_camR = pin.SE3(pin.utils.rotate("y", -toe), np.array([self.baseline_mm / 1000.0, 0.0, 0.0]))
         return T_camL_arc * T_arc_camR
 
     @property
+    def T_world_camL(self) -> pin.SE3:
+        """The real left camera (OpenCV axes) in the world: as drawn, with its mounting error."""
+        if self.mounting.is_none:
+            return self.T_world_drawnL
+        return self.T_world_drawnL * self.mounting.poses()[0]
+
+    @property
+    def T_camL_camR(self) -> pin.SE3:
+        """The real right camera in the real left one (what a stereo calibration measures)."""
+        if self.mounting.is_none:
+            return self.T_drawnL_drawnR
+        ML, MR = self.mounting.poses()
+        return ML.inverse() * self.T_drawnL_drawnR * MR
+
+    @property
     def T_world_camR(self) -> pin.SE3:
-        return self.T_world_camL * self.T_camL_camR
+        if self.mounting.is_none:
+            return self.T_world_drawnL * self.T_drawnL_drawnR
+        return self.T_world_drawnL * self.T_drawnL_drawnR * self.mounting.poses()[1]
+
+    @property
+    def T_drawnL_camL(self) -> pin.SE3:
+        """The real left camera in the drawn one (its mounting error)."""
+        return self.mounting.poses()[0]
 
     def camL_to_world(self, p_camL_m: np.ndarray) -> np.ndarray:
-        """Points (3,) or (N, 3) in the left-camera frame, metres, to world metres."""
-        T = self.T_world_camL
+        """Points (3,) or (N, 3) in the left-camera frame as drawn (the station's), metres, to world metres."""
+        T = self.T_world_drawnL
         p = np.atleast_2d(np.asarray(p_camL_m, dtype=float))
         out = p @ np.array(T.rotation).T + np.array(T.translation)
         return out[0] if np.ndim(p_camL_m) == 1 else out

@@ -39,6 +39,7 @@ from twin.station.lens import LensModel
 from twin.station.truth import lens_camera, stereo_truth
 from twin.errors import ConfigError
 from twin.station.optics import C270Optics
+from twin.station.mounting import MountingErrors
 from twin.station.config import SceneConfig
 from vision.camera import StereoRig
 from vision.triangulate import stereo_triangulation
@@ -65,7 +66,7 @@ class Geometry:
         if width_px != optics.width_px:
             optics = optics.at_width(width_px)
         return SceneConfig(arc_height_mm=self.arc_height_mm, baseline_mm=self.baseline_mm, toe_in_deg=self.toe_in_deg,
-                           optics=optics)
+                           optics=optics, mounting=MountingErrors.none())  # the design, as drawn
 
     def rig(self, width_px: int = 1280) -> StereoRig:
         """The rig in Bouguet's form (T in mm): the rendered cameras' truth for this geometry."""

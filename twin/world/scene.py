@@ -97,8 +97,9 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
 
     # The arc: two posts and a beam, beside the field of view (the beam is above the cameras).
     h = cfg.arc_height_mm / 1000.0
-    ex = np.array(cfg.T_world_camL.rotation)[:, 0]  # the baseline direction in the world
-    centre = (np.array(cfg.T_world_camL.translation) + np.array(cfg.T_world_camR.translation)) / 2.0
+    ex = np.array(cfg.T_world_drawnL.rotation)[:, 0]  # the baseline direction in the world (as drawn)
+    drawn_R = cfg.T_world_drawnL * cfg.T_drawnL_drawnR
+    centre = (np.array(cfg.T_world_drawnL.translation) + np.array(drawn_R.translation)) / 2.0
     centre[2] = 0.0
     half_span = 1.4
     for side, sign in (("left", -1.0), ("right", 1.0)):
@@ -123,7 +124,7 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     lamp = world.add_light()
     lamp.name = "lamp"
     lamp.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    lamp.pos = np.array(cfg.T_world_camL.translation) + np.array([0.0, 0.0, cfg.lamp_above_arc_mm / 1000.0])
+    lamp.pos = np.array(cfg.T_world_drawnL.translation) + np.array([0.0, 0.0, cfg.lamp_above_arc_mm / 1000.0])
     lamp.dir = [0.0, 0.0, -1.0]
     lamp.diffuse = [0.6, 0.6, 0.6]
     lamp.ambient = [0.3, 0.3, 0.3]
