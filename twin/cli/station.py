@@ -59,10 +59,11 @@ def cmd_calibrate(args) -> int:
     skipped = []
     if args.images:
         names, pairs, skipped = read_pairs(args.images, strict=args.strict)
-        if len(pairs) < args.min_pairs:
+        if len(pairs) < max(3, args.min_pairs):
             from vision.calibrate import CalibrationFailed
 
-            raise CalibrationFailed(f"{args.images}: {len(pairs)} readable pair(s), at least {args.min_pairs} are needed")
+            raise CalibrationFailed(f"{args.images}: {len(pairs)} readable pair(s), at least {max(3, args.min_pairs)} "
+                                    "are needed")
         board = args.board
         if board == "auto":
             board = detect_board_size([p[0] for p in pairs])
