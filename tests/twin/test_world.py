@@ -17,7 +17,8 @@ from twin.world.physics import PhysicsWarning, World
 from twin.world.scene import Scene
 
 
-def test_a_mujoco_warning_stops_the_run_at_its_step_naming_time_and_warning():
+def test_a_mujoco_warning_stops_the_run_at_its_step_naming_time_and_warning(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it runs
     scene = Scene.build(SceneConfig())
     q_home = scene.q_home
     bad_after = 0.02
