@@ -7,6 +7,11 @@ import os
 # Offscreen GL before any test module imports mujoco (twin/__init__ does the same for users).
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# One station-calibration cache for the whole session (and the commands it starts), not the user's.
+if "TWIN_CACHE_DIR" not in os.environ:
+    import tempfile
+
+    os.environ["TWIN_CACHE_DIR"] = tempfile.mkdtemp(prefix="twin-test-cache-")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -156,7 +156,7 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
             rep["reason"] = f"board of {pattern[0]}x{pattern[1]} inner corners not found in the {sides} image"
             if strict:
                 raise CalibrationFailed(f"{name}: {rep['reason']} (--strict refuses a pair it cannot use)")
-            log.warning("%s skipped: %s", name, rep["reason"])
+            log.info("%s skipped: %s", name, rep["reason"])  # in the report; `twin calibrate` prints each
             reports.append(rep)
             continue
         rep.update(used=True, reason="")

@@ -192,7 +192,8 @@ def test_the_triangulation_error_splits_into_calibration_centroids_and_skew(tmp_
     from vision.camera import StereoRig
 
     base = scenario("thesis-demo")
-    sc = base.with_(duration_s=5.0, scene=replace(base.scene, optics=base.scene.optics.at_width(640)))
+    sc = base.with_(duration_s=5.0, scene=replace(base.scene, optics=base.scene.optics.at_width(640)),
+                    vision=replace(base.vision, calibration="truth"))
     log_truth, _, _ = simulate(sc, tmp_path / "truth")
     with C270Rig(Scene.build(sc.scene)) as rig:
         true = rig.true_rig("mm")

@@ -93,6 +93,8 @@ def scenario_from_args(args):
         from twin.experiment.scenario import VisionSettings
 
         sc = sc.with_(vision=VisionSettings(args.vision_preset, sc.vision.calibration))
+    if getattr(args, "calibration", None):
+        sc = sc.with_(vision=replace(sc.vision, calibration=args.calibration))
     return sc
 
 

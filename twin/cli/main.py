@@ -42,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "written by `twin tune` (default: the scenario's, thesis)")
     p.add_argument("--program", default=None, help="the controller's built-in RAPID program: thesis, thesis-strict "
                    "(default: the scenario's, thesis)")
+    p.add_argument("--calibration", default=None, help="the vision's rig: rendered (the station calibrated as the thesis "
+                   "did, cached), truth (the ideal) or a .yaml/.mat file (default: the scenario's, rendered)")
     p.add_argument("--out", default="out/run", help="output folder (default out/run)")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
     p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")

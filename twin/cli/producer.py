@@ -19,8 +19,13 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-def vision_rig(calibration: str, scene_cfg, lens: str):
-    """The stereo rig the vision program uses: a calibration file, or the station's truth (no rendering)."""
+def vision_rig(calibration: str, scene_cfg, lens: str, capture=None):
+    """The stereo rig the vision program uses: a calibration file, the station's truth (no rendering), or the
+    station's rendered calibration ("rendered", cached)."""
+    if calibration == "rendered":
+        from twin.studies.calibration import station_calibration
+
+        return station_calibration(scene_cfg, lens, capture)[0]
     if calibration != "truth":
         from vision.calibration import load_stereo
 
@@ -85,7 +90,7 @@ def run_producer(args) -> int:
         width = sc.scene.optics.width_px
     settings = at_width(resolve(sc.vision.preset), width)
     rig = cams.true_rig("mm") if cams is not None and calibration == "truth" else vision_rig(
-        calibration, sc.scene, sc.cameras.lens)
+        calibration, sc.scene, sc.cameras.lens, sc.cameras.capture)
     feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
     clock = WallClock()
     sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
@@ -135,7 +140,8 @@ def add_parser(sub) -> None:
     p.add_argument("--vision-preset", default=None,
                    help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML (default: the scenario's, thesis)")
     p.add_argument("--calibration", default=None,
-                   help="the rig as OpenCV YAML or Bouguet .mat (default: the scenario's, the station's truth)")
+                   help="the rig: rendered (the station calibrated, cached), truth, or OpenCV YAML / Bouguet .mat "
+                   "(default: the scenario's, rendered)")
     p.add_argument("--feedback", default=None,
                    help="the robot's position file beside the buffer (default Feedback.txt in the absolute-target mode, else none)")
     p.add_argument("--processing-s", type=float, default=None,

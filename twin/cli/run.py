@@ -78,6 +78,14 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
           f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
+    if sc.vision.calibration == "rendered":
+        from twin.studies.calibration import cache_dir, station_calibration, station_key
+
+        key = station_key(sc.scene, sc.cameras.lens, sc.cameras.capture)
+        if not (cache_dir() / "calibration" / key / "stereo.yaml").is_file():
+            print("calibrating this station first (rendered board, the thesis's model; once per station, cached in "
+                  f"{cache_dir()})", flush=True)
+        station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
     m = run(sc, out, record=not args.no_record, progress=True)
     print_summary(m)
     print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, plots/*.png"

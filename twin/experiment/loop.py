@@ -62,9 +62,15 @@ class RunLog:
 
 
 def _rig_for_vision(scenario: Scenario, cams: C270Rig):
+    """The rig the vision program uses: "rendered" (the default: the station calibrated as the thesis did it,
+    cached), "truth" (the cameras' true parameters: the ideal) or a calibration file."""
     cal = scenario.vision.calibration
     if cal == "truth":
         return cams.true_rig("mm")
+    if cal == "rendered":
+        from twin.studies.calibration import station_calibration
+
+        return station_calibration(scenario.scene, scenario.cameras.lens, scenario.cameras.capture)[0]
     from vision.calibration import load_stereo
 
     return load_stereo(cal)

@@ -64,8 +64,9 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     out = {"version": METRICS_VERSION, "scenario": scenario.name, "seed": scenario.seed,
            "duration_s": scenario.duration_s, "movement_start_s": start,
            "station": {"mounting": scenario.scene.mounting.summary(),
-                       "calibration": "truth (the cameras' true parameters: ideal)"
-                       if scenario.vision.calibration == "truth" else str(scenario.vision.calibration)}}
+                       "calibration": {"truth": "truth (the cameras' true parameters: ideal)",
+                                       "rendered": "rendered (twin calibrate of this station, the thesis's model)"}
+                       .get(scenario.vision.calibration, str(scenario.vision.calibration))}}
     if start is not None and len(t):
         i0 = int(np.searchsorted(t, start))
         tt, a, b = t[i0:], tcp[i0:] - tcp[i0], target[i0:] - target[i0]

@@ -13,7 +13,8 @@ setting has the thesis's value as its default. TOML layout (all tables and keys 
                  # speed_scale, tremor_mm
     [cameras]    # lens ("webcam" or "ideal"), renderer ("mujoco" or "pyrender"), brightness, contrast,
                  # noise_sigma, exposure_s, skew_s
-    [vision]     # preset ("thesis", "subpixel"), calibration ("truth" or a .yaml/.mat path)
+    [vision]     # preset (a name or a .toml), calibration ("rendered": the station calibrated and cached, the
+                 # default; "truth": the cameras' true parameters; or a .yaml/.mat path)
     [controller] # strict, buffer, dt_lookahead_s, override
     [timing]     # processing_s, producer_poll_s, consumer_poll_s, metrics_hz
 """
@@ -39,12 +40,17 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class VisionSettings:
     preset: "str | PipelineSettings" = "thesis"  # a named preset, a preset file (.toml) or a value
-    calibration: str = "truth"  # the rendered cameras' true parameters, or a calibration file
+    # "rendered": the station calibrated as the thesis did (twin calibrate's thesis model, cached per station);
+    # "truth": the cameras' true parameters (the ideal); or a calibration file (.yaml/.yml/.mat)
+    calibration: str = "rendered"
 
     def __post_init__(self):
         from vision.pipeline import PipelineSettings
         from vision.presets import PRESETS
 
+        cal = self.calibration
+        if not isinstance(cal, str) or not (cal in ("rendered", "truth") or cal.lower().endswith((".yaml", ".yml", ".mat"))):
+            raise ConfigError(f"vision.calibration must be rendered, truth or a .yaml/.yml/.mat file, got {cal!r}")
         if isinstance(self.preset, PipelineSettings):
             return
         if not isinstance(self.preset, str):

@@ -3,17 +3,22 @@
 compared with the ground truth."""
 
 from __future__ import annotations
+import logging
 import math
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 from twin.world.cameras import C270Rig
-from twin.station.lens import CaptureSettings
+from twin.station.lens import CaptureSettings, LensModel
 from twin.errors import ConfigError
 from twin.station.config import BOARD_SQUARE_M, BOARD_SQUARES, CAMERA_NAMES, SceneConfig, board_corners_board_frame
 from twin.world.scene import Scene
 from vision.camera import StereoRig
 from vision.calibrate import CalibrationFailed, CalibrationResult, calibrate_pairs
+
+log = logging.getLogger(__name__)
 
 
 def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: StereoRig, margin_px: float = 25.0):
@@ -51,7 +56,8 @@ def render_pairs(scene: Scene, rig: C270Rig, poses) -> list[tuple[np.ndarray, np
 
 
 def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: int = 0, model: str = "k1k2p",
-                       renderer: str = "mujoco", progress: bool = False) -> tuple[CalibrationResult, StereoRig]:
+                       renderer: str = "mujoco", progress: bool = False, lens: str = "webcam",
+                       capture: CaptureSettings | None = None) -> tuple[CalibrationResult, StereoRig]:
     """The thesis's calibration on rendered images; returns the result and the ground truth (T in mm)."""
     if not 6 <= views <= 200:
         raise ConfigError(f"views must be in 6..200, got {views}")
@@ -60,7 +66,8 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
     scene = Scene.build(cfg)
     scene.set_target(np.array([0.0, 0.0, -3.0]))  # the ball out of sight, behind the cameras
     rng = np.random.default_rng(seed)
-    with C270Rig(scene, settings=CaptureSettings(), renderer=renderer, rng=rng) as rig:
+    lenses = {n: LensModel.webcam(n) if lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
+    with C270Rig(scene, lenses=lenses, settings=capture or CaptureSettings(), renderer=renderer, rng=rng) as rig:
         truth = rig.true_rig("mm")
         truth_m = rig.true_rig("m")
         poses = board_poses(views, rng, cfg, truth_m)
@@ -69,3 +76,75 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
     result = calibrate_pairs(pairs, (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model,
                              progress)
     return result, truth
+
+
+#: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
+CACHE_VERSION = 1
+STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
+
+
+def cache_dir() -> Path:
+    """Where station calibrations are kept: ``$TWIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/irb120-twin`` (or
+    ``~/.cache/irb120-twin``)."""
+    import os
+
+    if os.environ.get("TWIN_CACHE_DIR"):
+        return Path(os.environ["TWIN_CACHE_DIR"])
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "irb120-twin"
+
+
+def station_key(cfg: SceneConfig, lens: str, capture: CaptureSettings) -> str:
+    """What a station calibration depends on: the cameras, their mounting and the image formation (not the
+    target, the distractors or the operator)."""
+    import dataclasses
+    import hashlib
+    import json
+
+    cams = {k: v for k, v in dataclasses.asdict(cfg).items()
+            if k in ("arc_height_mm", "baseline_mm", "toe_in_deg", "station_offset_mm", "optics", "lamp_above_arc_mm",
+                     "wobj_literal", "mjcf", "mounting")}
+    cap = {k: v for k, v in dataclasses.asdict(capture).items() if k in ("brightness", "contrast", "noise_sigma")}
+    doc = {"v": CACHE_VERSION, "station": cams, "lens": lens, "capture": cap, "views": STATION_VIEWS,
+           "seed": STATION_SEED, "model": STATION_MODEL}
+    return hashlib.sha1(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def station_calibration(cfg: SceneConfig, lens: str = "webcam", capture: CaptureSettings | None = None,
+                        progress: bool = False) -> tuple[StereoRig, dict]:
+    """The vision's calibration of a station, as the thesis made it: ``twin calibrate`` on rendered board views
+    (the thesis's model: 30 views, the 3 worst dropped), computed once per station and cached (`cache_dir`).
+
+    Returns the rig (T in mm) and a short report (views used, RMS). The cache is written atomically, so two
+    processes calibrating the same station at once both end with the same file."""
+    import json
+    import os
+
+    from vision.calibration import load_stereo
+
+    capture = capture or CaptureSettings()
+    key = station_key(cfg, lens, capture)
+    d = cache_dir() / "calibration" / key
+    yaml, rep = d / "stereo.yaml", d / "report.json"
+    if yaml.is_file() and rep.is_file():
+        try:
+            return load_stereo(yaml), json.loads(rep.read_text())
+        except (OSError, ValueError) as exc:  # a corrupt cache entry is recomputed, not trusted
+            log.warning("station calibration cache %s is unreadable (%s): calibrating again", d, exc)
+    log.info("calibrating the station (rendered board, %d views, model %s): once per station", STATION_VIEWS,
+             STATION_MODEL)
+    result, _ = calibrate_rendered(cfg, views=STATION_VIEWS, seed=STATION_SEED, model=STATION_MODEL, lens=lens,
+                                   capture=capture, progress=progress)
+    report = {"views_used": result.views, "views": STATION_VIEWS, "model": STATION_MODEL,
+              "rms_stereo_px": round(result.rms_stereo, 6)}
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = d / f".stereo.{os.getpid()}.yaml"
+    from vision.calibration import save_yaml
+
+    save_yaml(tmp, result.rig, result.image_size, result.rms_stereo)
+    rig = load_stereo(tmp)  # what every later run reads back, exactly
+    os.replace(tmp, yaml)
+    tmp_r = d / f".report.{os.getpid()}.json"
+    tmp_r.write_text(json.dumps(report))
+    os.replace(tmp_r, rep)
+    return rig, report
