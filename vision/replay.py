@@ -19,8 +19,6 @@ import csv
 import math
 from pathlib import Path
 
-import numpy as np
-
 from vision.camera import StereoRig
 from vision.detect import Detection
 from vision.filters import State
@@ -91,7 +89,3 @@ def write_csv(path: Path | str, rows: list[dict]) -> None:
         w.writeheader()
         w.writerows(rows)
 
-
-def as_array(rows: list[dict], columns: list[str]) -> np.ndarray:
-    """Numeric columns of the rows (empty -> NaN), for comparisons."""
-    return np.array([[math.nan if r[c] in ("", None) else float(r[c]) for c in columns] for r in rows], dtype=float)

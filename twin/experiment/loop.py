@@ -34,12 +34,14 @@ from twin.experiment.scenario import Scenario
 from twin.station.config import CAMERA_NAMES
 from twin.station.lens import LensModel
 from twin.station.operator import Operator
+from twin.station.truth import sphere_image_centroid
 from twin.world.cameras import C270Rig, RigCapture
 from twin.world.physics import World
 from twin.world.scene import Scene
 from vision.pipeline import VisualServoing
 from vision.presets import at_width, resolve
 from vision.producer import Cycle, ProducerActor, ProducerTiming
+from vision.triangulate import triangulate
 
 log = logging.getLogger(__name__)
 
@@ -95,13 +97,9 @@ class ErrorSplit:
 
     def __init__(self, true_rig, left_cam, right_cam, target_diameter_mm: float, method: str, iterations: int,
                  T_drawnL_camL=None):
-        from twin.station.truth import sphere_image_centroid
-        from vision.triangulate import triangulate
-
         self.rig, self.left, self.right = true_rig, left_cam, right_cam
         self.radius_m = target_diameter_mm / 2000.0
         self.method, self.iterations = method, iterations
-        self._centroid, self._tri = sphere_image_centroid, triangulate
         self.mount = None if T_drawnL_camL is None or T_drawnL_camL.isIdentity() else T_drawnL_camL.inverse()
 
     def _real(self, p_m) -> np.ndarray:
@@ -111,12 +109,12 @@ class ErrorSplit:
 
     def terms(self, raw_mm, pixels, p_left_m, p_right_m) -> dict:
         xL, xR = (np.array(v, dtype=float).reshape(2, 1) for v in pixels)
-        true_pixels = self._tri(self.rig, xL, xR, self.method, self.iterations)[:, 0]
+        true_pixels = triangulate(self.rig, xL, xR, self.method, self.iterations)[:, 0]
         pL_real = self._real(p_left_m)
         pR = self.rig.R @ (self._real(p_right_m) * 1000.0) + np.array(self.rig.T)  # mm, right camera
-        eL = self._centroid(self.left, pL_real, self.radius_m).reshape(2, 1)
-        eR = self._centroid(self.right, pR / 1000.0, self.radius_m).reshape(2, 1)
-        exact = self._tri(self.rig, eL, eR, self.method, self.iterations)[:, 0]
+        eL = sphere_image_centroid(self.left, pL_real, self.radius_m).reshape(2, 1)
+        eR = sphere_image_centroid(self.right, pR / 1000.0, self.radius_m).reshape(2, 1)
+        exact = triangulate(self.rig, eL, eR, self.method, self.iterations)[:, 0]
         real, true = pL_real * 1000.0, np.asarray(p_left_m) * 1000.0
         return {"err_calibration_mm": (np.asarray(raw_mm) - true_pixels).tolist(),
                 "err_centroid_mm": (true_pixels - exact).tolist(), "err_skew_mm": (exact - real).tolist(),

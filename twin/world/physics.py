@@ -27,7 +27,7 @@ class PhysicsWarning(TwinError):
 class World:
     """The MuJoCo side: the robot under its servos, the target, stepped up to a requested time.
 
-    ``reference(t)`` is the joint set-point at time t (the controller's `q_ref`), connected with `follow`.
+    ``reference(t)`` is the joint set-point at time t (the controller's `q_ref`).
     """
 
     def __init__(self, scene: Scene, operator: Operator, reference: Callable[[float], np.ndarray] | None = None):
@@ -41,9 +41,6 @@ class World:
         self.reference = reference
         self.steps = 0
         self.wall_s = 0.0
-
-    def follow(self, reference: Callable[[float], np.ndarray]) -> None:
-        self.reference = reference
 
     def advance_to(self, t: float) -> None:
         w0 = time.perf_counter()
