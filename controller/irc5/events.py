@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import os
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,21 +55,53 @@ class Event:
 
 @dataclass
 class EventLog:
+    """The events, in memory and appended to ``path`` as they come: the file is opened once, never through a
+    symbolic link and only if it is a regular file (`controller.transport.safedir`), so a log that is made
+    a link, a FIFO or a directory is refused when the log starts (`LinkError`, one line) and one swapped
+    later is never written through."""
+
     events: list[Event] = field(default_factory=list)
     path: Path | None = None  # appended to as events come, when given
+
+    def __post_init__(self):
+        self._fd = -1
+        if self.path is not None:
+            from controller.transport.safedir import LinkError, SafeDir
+
+            self.path = Path(self.path)
+            try:
+                sd = SafeDir(self.path.parent)
+                try:
+                    self._fd = sd.open_append(self.path.name)
+                finally:
+                    sd.close()
+            except LinkError as exc:
+                raise LinkError(f"event log {self.path}: {exc}") from None
+            except OSError as exc:
+                raise LinkError(f"event log {self.path} cannot be opened: {exc.strerror}") from None
 
     def add(self, t: float, code: int, title: str, description: str, severity: str = "info") -> Event:
         ev = Event(len(self.events) + 1, t, code, title, description, severity)
         self.events.append(ev)
         (log.warning if severity != "info" else log.info)("%s", ev.line())
-        if self.path is not None:
+        if self._fd >= 0:
             try:
-                with open(self.path, "a", encoding="utf-8") as fh:
-                    fh.write(ev.line() + "\n")
-            except OSError as exc:  # the log's folder went away: keep the events in memory, say so once
+                os.write(self._fd, (ev.line() + "\n").encode("utf-8"))
+            except OSError as exc:  # a full disk, a device gone: keep the events in memory, say so once
                 log.warning("event log %s cannot be written (%s): events stay in memory", self.path, exc.strerror)
-                self.path = None
+                self.close()
         return ev
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
 
     def codes(self) -> list[int]:
         return [e.code for e in self.events]

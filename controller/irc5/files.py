@@ -15,19 +15,20 @@ pointer to the instruction it performs, so an error names it.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from controller.irc5.controller import IRC5, RapidError
 from controller.transport.files import (
     CONSUMER_POLL_S,
+    COPY_MAX_BYTES,
     MAX_FRAME_BYTES,
     Consumer,
+    DiskFull,
+    LinkError,
     LinkNames,
+    SafeDir,
     UnsafeFile,
-    copy_exclusive,
     is_plain_name,
-    read_bounded,
     write_feedback,
 )
 
@@ -67,8 +68,10 @@ class RapidFiles:
 
     def __init__(self, directory: Path | str):
         self.dir = Path(directory)
-        if not self.dir.is_dir():
-            raise RapidError("ERR_FILEACC", f"controller directory {self.dir} does not exist")
+        try:
+            self.sd = SafeDir(self.dir)
+        except LinkError as exc:
+            raise RapidError("ERR_FILEACC", f"controller directory: {exc}") from None
 
     def path(self, name: str) -> Path:
         if not is_plain_name(name):
@@ -76,31 +79,60 @@ class RapidFiles:
         return self.dir / name
 
     def is_file(self, name: str) -> bool:
-        return os.path.lexists(self.path(name))
+        self.path(name)
+        try:
+            return self.sd.exists(name)
+        except LinkError as exc:
+            raise RapidError("ERR_FILEACC", f"IsFile {name}: {exc}") from None
 
     def remove_file(self, name: str) -> None:
+        self.path(name)
         try:
-            os.remove(self.path(name))
+            self.sd.remove(name)
+        except LinkError as exc:
+            raise RapidError("ERR_FILEACC", f"RemoveFile {name}: {exc}") from None
         except OSError as exc:
             raise RapidError("ERR_FILEACC", f"RemoveFile {name}: {exc.strerror}") from exc
 
     def copy_file(self, src: str, dst: str) -> None:
+        self.path(src), self.path(dst)
         try:
-            copy_exclusive(self.path(src), self.path(dst))
+            self.sd.copy(src, dst, COPY_MAX_BYTES)
         except FileExistsError as exc:
             raise RapidError("ERR_FILEEXIST", f"CopyFile: {dst} already exists") from exc
+        except DiskFull as exc:
+            raise RapidError("ERR_FILEACC", f"CopyFile: cannot create {dst}: {exc}") from None
+        except LinkError as exc:
+            raise RapidError("ERR_FILEACC", f"CopyFile {src}: {exc}") from None
+        except FileNotFoundError as exc:
+            raise RapidError("ERR_FILEACC", f"CopyFile: cannot read {src}: it is missing") from exc
         except OSError as exc:
-            raise RapidError("ERR_FILEACC", f"CopyFile: cannot read {src}: {exc.strerror}") from exc
+            raise RapidError("ERR_FILEACC", f"CopyFile {src} to {dst}: {exc.strerror}") from exc
+
+    def open_write(self, name: str, append: bool):
+        """``Open ... \\Write`` or ``\\Append``: a descriptor on a regular file (never a link, FIFO or device)."""
+        self.path(name)
+        try:
+            if append:
+                return self.sd.open_append(name)
+            if self.sd.check_regular(name):
+                self.sd.remove(name)  # \\Write starts a new file; the old one goes, whatever links to it
+            return self.sd.open_append(name)
+        except LinkError as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc}") from None
+        except OSError as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
 
     def open(self, name: str) -> IODev:
         """``Open ... \\Read``: never through a symlink, and at most `MAX_FRAME_BYTES` are read.
 
         Three ReadStr calls consume at most 3 x 81 bytes, so the bound changes nothing the program sees.
         """
+        self.path(name)
         try:
-            raw, size = read_bounded(self.path(name), MAX_FRAME_BYTES)
-        except UnsafeFile as exc:
-            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc} (symbolic links are refused)") from exc
+            raw, size = self.sd.read(name, MAX_FRAME_BYTES)
+        except (UnsafeFile, LinkError) as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc}") from exc
         except OSError as exc:
             raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
         return IODev(raw[:MAX_FRAME_BYTES].decode("latin-1"), size)
@@ -151,4 +183,7 @@ class RapidFileSource:
     def report(self, c: IRC5, p, frames: int) -> None:
         """The absolute-target mode's feedback ``X:Y:Z:N`` beside the buffer (nothing without it)."""
         if self.feedback:
-            write_feedback(self.dir, self.feedback, p.trans, frames)
+            try:
+                write_feedback(self.files.sd, self.feedback, p.trans, frames)
+            except (OSError, LinkError) as exc:
+                raise RapidError("ERR_FILEACC", f"feedback {self.feedback}: {getattr(exc, 'strerror', None) or exc}") from None

@@ -7,8 +7,10 @@ by copying ``Copy.txt`` (RAPID cannot create an empty file).
 The twin's additions, all on the safe side of the thesis's behaviour:
 - the buffer is written atomically (a temporary file renamed in the same directory), so a reader never
   sees half a frame;
-- the buffer is never followed through a symlink, never read past `MAX_FRAME_BYTES`, and no configured
-  name may leave the directory;
+- every file is opened through `controller.transport.safedir.SafeDir`: never through a symlink, only a
+  regular file, read with a bound, created exclusively; no configured name may leave the directory;
+- the buffer's text is written to a temporary file before semaphoreB is removed, so a full disk is found
+  while the handshake is still whole (the producer keeps semaphoreB and reports `DiskFull`);
 - waits take a clock (`WallClock` or a simulated one), a poll period and a timeout.
 
 Bootstrap (the thesis creates the first semaphoreB by hand): `Consumer.start` creates ``Copy.txt`` if it is
@@ -22,15 +24,19 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import re
-import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-from controller.errors import ControllerError
+from controller.transport.safedir import (  # noqa: F401 - re-exported: the link's errors and names live there
+    DiskFull,
+    LinkError,
+    SafeDir,
+    UnsafeFile,
+    is_plain_name,
+)
 
 log = logging.getLogger(__name__)
 
@@ -38,10 +44,9 @@ log = logging.getLogger(__name__)
 MAX_FRAME_BYTES = 256
 PRODUCER_POLL_S = 0.1  # MATLAB's pause(0.1)
 CONSUMER_POLL_S = 0.01  # RAPID's WaitTime 0.01
-
-
-class LinkError(ControllerError):
-    """The handshake directory or one of its files is not usable."""
+#: Copy.txt (empty in the thesis) and any file RAPID's CopyFile copies: refused above this size.
+COPY_MAX_BYTES = 1 << 20
+JOURNAL_MAX_BYTES = 4096
 
 
 class FrameError(LinkError):
@@ -68,42 +73,6 @@ class WallClock:
         time.sleep(seconds)
 
 
-_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
-
-
-def is_plain_name(name) -> bool:
-    """A file name of letters, digits, '_', '-' and '.' that stays inside its directory."""
-    return isinstance(name, str) and bool(_NAME.fullmatch(name)) and name not in (".", "..")
-
-
-class UnsafeFile(LinkError):
-    """A protocol file that is a symbolic link or not a regular file: it is never followed or read."""
-
-
-def read_bounded(path: Path, limit: int) -> tuple[bytes, int]:
-    """At most ``limit + 1`` bytes of a regular file, never through a symlink, and the file's size.
-
-    Raises `UnsafeFile` for a link or a non-regular file; a missing file raises FileNotFoundError.
-    """
-    st = os.lstat(path)
-    if stat.S_ISLNK(st.st_mode):
-        raise UnsafeFile(f"{Path(path).name} is a symbolic link; protocol files must be regular files")
-    if not stat.S_ISREG(st.st_mode):
-        raise UnsafeFile(f"{Path(path).name} is not a regular file")
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-    with os.fdopen(fd, "rb") as fh:
-        return fh.read(limit + 1), st.st_size
-
-
-def copy_exclusive(src: Path, dst: Path) -> None:
-    """Copy ``src`` to a new file ``dst`` (RAPID's CopyFile): FileExistsError if ``dst`` exists, OSError
-    if ``src`` cannot be read."""
-    data = Path(src).read_bytes()
-    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-
-
 @dataclass(frozen=True)
 class LinkNames:
     """File names of the protocol; defaults are the RAPID program's (the MATLAB writes ``Coordenadas.txt``)."""
@@ -125,7 +94,8 @@ class LinkNames:
             raise LinkError(f"the four protocol files need four different names, got {names}")
 
 
-_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+#: ASCII digits only (RAPID's StrToVal reads no other digits; Python's \d would take Arabic-Indic ones).
+_NUMBER = re.compile(r"^[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$", re.ASCII)
 
 
 def parse_frame(text: str) -> tuple[float, float, float]:
@@ -169,30 +139,35 @@ def format_frame(v, precision: int | None = None) -> str:
     return ":".join(f"{x:.{precision}g}" for x in vals) + "\n"
 
 
-def read_feedback(path: Path) -> tuple[tuple[float, float, float], int] | None:
+def read_feedback(sd: SafeDir, name: str) -> tuple[tuple[float, float, float], int] | None:
     """The robot's reported position ``X:Y:Z:N`` (mm, frame count N) from the feedback file, or None."""
     try:
-        raw, _ = read_bounded(path, MAX_FRAME_BYTES)
-    except (OSError, UnsafeFile):
+        raw = sd.read_limited(name, MAX_FRAME_BYTES)
+    except FileNotFoundError:
+        return None
+    except (OSError, LinkError) as exc:
+        log.warning("feedback file %s cannot be read: %s", name, exc)
         return None
     try:
         *xyz, n = raw.decode("ascii").strip().split(":")
         return parse_frame(":".join(xyz)), int(n)
     except (UnicodeDecodeError, ValueError, FrameError):
-        log.warning("feedback file %s is malformed: %r", path, raw[:40])
+        log.warning("feedback file %s is malformed: %r", name, raw[:40])
         return None
 
 
 class _End:
     def __init__(self, directory: Path | str, names: LinkNames | None, clock: Clock | None, poll_s: float, timeout_s):
         self.dir = Path(directory)
-        if not self.dir.is_dir():
-            raise LinkError(f"handshake directory {self.dir} does not exist or is not a directory")
+        self.sd = SafeDir(self.dir)
         self.names = names or LinkNames()
         self.clock = clock or WallClock()
         if not poll_s > 0:
             raise LinkError(f"poll period must be > 0 s, got {poll_s!r}")
         self.poll_s = poll_s
+        if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s)
+                                          and timeout_s >= 0):
+            raise LinkError(f"timeout must be a finite number of seconds >= 0 or None, got {timeout_s!r}")
         self.timeout_s = timeout_s
 
     def path(self, name: str) -> Path:
@@ -208,20 +183,16 @@ class _End:
         The timeout counts the pauses, so the same code times out alike in simulated and wall time.
         """
         waited = 0.0
-        while not os.path.lexists(self.path(name)):
+        while not self.sd.exists(name):
             if self.timeout_s is not None and waited >= self.timeout_s:
                 raise LinkTimeout(f"no {name} in {self.dir} after {self.timeout_s} s")
             waited += self.poll_s
             yield self.poll_s
 
 
-def write_feedback(directory: Path, name: str, p_mm, frames: int) -> None:
-    """``X:Y:Z:N`` (mm in the work object, N = frames read so far) in ``directory/name``, replaced atomically."""
-    if not is_plain_name(name):
-        raise LinkError(f"feedback file name {name!r} is not a plain name inside {directory}")
-    tmp = Path(directory) / f".{name}.tmp"
-    tmp.write_text(f"{p_mm[0]!r}:{p_mm[1]!r}:{p_mm[2]!r}:{frames}\n")
-    os.replace(tmp, Path(directory) / name)
+def write_feedback(sd: SafeDir, name: str, p_mm, frames: int) -> None:
+    """``X:Y:Z:N`` (mm in the work object, N = frames read so far) in the directory's ``name``, replaced atomically."""
+    sd.replace(name, f"{p_mm[0]!r}:{p_mm[1]!r}:{p_mm[2]!r}:{frames}\n".encode("ascii"))
 
 
 class Producer(_End):
@@ -245,13 +216,13 @@ class Producer(_End):
 
     def in_flight(self) -> bool:
         """A frame is written and the consumer has not taken it yet (semaphoreA is there)."""
-        return os.path.lexists(self.path(self.names.semaphore_a))
+        return self.sd.exists(self.names.semaphore_a)
 
     def feedback(self) -> tuple[tuple[float, float, float], int] | None:
         """The robot's last reported position (mm) and frame count, or None (no feedback file, or none yet)."""
         if self.feedback_name is None:
             return None
-        return read_feedback(self.path(self.feedback_name))
+        return read_feedback(self.sd, self.feedback_name)
 
     def send(self, v) -> None:
         """Send one frame, sleeping on the producer's clock while semaphoreB is missing."""
@@ -261,17 +232,45 @@ class Producer(_End):
     def send_steps(self, v):
         """`send` as a generator of poll pauses, for a simulated-time driver (``text = yield from ...``): it
         returns the frame's text."""
+        n, sd = self.names, self.sd
         text = format_frame(v, self.digits or None)
-        yield from self.wait_steps(self.names.semaphore_b)
-        os.remove(self.path(self.names.semaphore_b))
-        tmp = self.path(f".{self.names.buffer}.tmp")
-        with open(tmp, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, self.path(self.names.buffer))
-        with open(self.path(self.names.semaphore_a), "w"):
-            pass
+        yield from self.wait_steps(n.semaphore_b)
+        for name in (n.buffer, n.semaphore_a):
+            sd.check_regular(name)  # a hostile entry is refused before the handshake is touched
+        if sd.exists(n.semaphore_a):
+            raise LinkError(f"{n.semaphore_a} and {n.semaphore_b} both exist: the consumer has not taken the last "
+                            f"frame, or another producer writes into {self.dir}; this frame is not sent")
+        try:  # the frame is on disk before the turn is taken: a full disk leaves semaphoreB in place
+            tmp = sd.prepare(n.buffer, text.encode("ascii"))
+        except OSError as exc:
+            raise LinkError(f"frame not sent: {exc.strerror} writing into {self.dir}") from None
+        try:
+            sd.remove(n.semaphore_b)
+        except (OSError, LinkError):
+            sd.discard(tmp)
+            raise
+        try:
+            sd.commit(tmp, n.buffer)
+            sd.create(n.semaphore_a)
+        except FileExistsError:
+            raise LinkError(f"{n.semaphore_a} appeared while this frame was written: another producer writes into "
+                            f"{self.dir}; this frame is not announced") from None
+        except (OSError, LinkError) as exc:
+            self._restore_semaphore_b()
+            if isinstance(exc, LinkError):
+                raise
+            raise LinkError(f"frame not sent: {exc.strerror or exc} writing into {self.dir}") from None
         self.sent += 1
         return text
+
+    def _restore_semaphore_b(self) -> None:
+        """After a failed write, give the turn back (this producer removed semaphoreB itself); if even that
+        fails, the consumer's lost-semaphore rule re-creates it (`controller.transport.watch`)."""
+        try:
+            self.sd.create(self.names.semaphore_b)
+        except (OSError, LinkError) as exc:
+            log.warning("%s could not be restored (%s): the consumer re-creates it after its lost-semaphore time",
+                        self.names.semaphore_b, exc)
 
 
 class Consumer(_End):
@@ -283,15 +282,17 @@ class Consumer(_End):
 
     def start(self) -> None:
         """Bootstrap the directory (see the module docstring)."""
-        n = self.names
-        if not os.path.lexists(self.path(n.copy)):
-            self.path(n.copy).write_bytes(b"")
+        n, sd = self.names, self.sd
+        for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
+            sd.check_regular(name)  # a hostile entry stops the consumer before it starts
+        if not sd.exists(n.copy):
+            sd.create(n.copy)
             log.info("created %s", n.copy)
-        a, b = os.path.lexists(self.path(n.semaphore_a)), os.path.lexists(self.path(n.semaphore_b))
+        a, b = sd.exists(n.semaphore_a), sd.exists(n.semaphore_b)
         if a and b:
             log.warning("both %s and %s exist at start: removing %s, the pending frame is kept",
                         n.semaphore_a, n.semaphore_b, n.semaphore_b)
-            os.remove(self.path(n.semaphore_b))
+            sd.remove(n.semaphore_b)
         elif a:
             log.info("%s exists at start: a frame written before this consumer started is consumed first", n.semaphore_a)
         elif not b:
@@ -300,23 +301,31 @@ class Consumer(_End):
 
     def copy_semaphore_b(self) -> None:
         """RAPID's ``CopyFile Copy.txt, semaphoreB.txt``: refuses to overwrite (ERR_FILEEXIST)."""
-        src, dst = self.path(self.names.copy), self.path(self.names.semaphore_b)
+        src, dst = self.names.copy, self.names.semaphore_b
         try:
-            copy_exclusive(src, dst)
+            self.sd.copy(src, dst, COPY_MAX_BYTES)
         except FileExistsError as exc:
-            raise LinkError(f"ERR_FILEEXIST: {dst.name} already exists") from exc
+            raise LinkError(f"ERR_FILEEXIST: {dst} already exists") from exc
+        except DiskFull as exc:
+            raise LinkError(f"ERR_FILEACC: cannot create {dst}: {exc}") from exc
+        except UnsafeFile as exc:
+            raise LinkError(f"ERR_FILEACC: {exc}") from exc
+        except FileNotFoundError as exc:
+            raise LinkError(f"ERR_FILEACC: cannot read {src}: it is missing") from exc
         except OSError as exc:
-            raise LinkError(f"ERR_FILEACC: cannot read {src}: {exc}") from exc
+            raise LinkError(f"ERR_FILEACC: CopyFile {src} to {dst}: {exc.strerror}") from exc
 
     def read_buffer(self) -> str:
         """The buffer's text: never through a symlink, never more than `MAX_FRAME_BYTES`, decoded as UTF-8."""
         p = self.path(self.names.buffer)
         try:
-            raw, size = read_bounded(p, MAX_FRAME_BYTES)
+            raw, size = self.sd.read(p.name, MAX_FRAME_BYTES)
         except FileNotFoundError as exc:
             raise FrameError(f"{p.name} is missing") from exc
         except UnsafeFile as exc:
             raise FrameError(str(exc)) from exc
+        except OSError as exc:
+            raise FrameError(f"{p.name} cannot be read: {exc.strerror}") from exc
         if size > MAX_FRAME_BYTES:
             raise FrameError(f"{p.name} holds {size} bytes; a frame is at most {MAX_FRAME_BYTES}")
         if len(raw) > MAX_FRAME_BYTES:
@@ -333,7 +342,7 @@ class Consumer(_End):
         producer is never left waiting. Not crash-safe: see `JournaledConsumer`.
         """
         self._wait_for(self.names.semaphore_a)
-        os.remove(self.path(self.names.semaphore_a))
+        self.sd.remove(self.names.semaphore_a)
         try:
             text = self.read_buffer()
         finally:
@@ -365,16 +374,19 @@ class JournaledConsumer(Consumer):
                  grace_s: float = 1.0, durable: bool = False):
         super().__init__(directory, names, clock, poll_s, timeout_s)
         self.durable = durable  # fsync the journal: survives power loss, not only a killed process
-        self.journal = self.path(f".{self.names.buffer}.journal")
+        self.journal_name = f".{self.names.buffer}.journal"
+        self.journal = self.path(self.journal_name)
         self.grace_s = grace_s
         self.number, self._state, self._text = self._read_journal()
         self._pending: str | None = None
 
     def _read_journal(self) -> tuple[int, str, str]:
         try:
-            raw = self.journal.read_text(encoding="utf-8")
+            raw = self.sd.read_limited(self.journal_name, JOURNAL_MAX_BYTES).decode("utf-8")
         except FileNotFoundError:
             return 0, "done", ""
+        except (UnsafeFile, UnicodeDecodeError) as exc:
+            raise LinkError(f"journal {self.journal} is not usable ({exc}); remove it to start afresh") from None
         head, _, text = raw.partition("\n")
         try:
             number_s, state = head.split(" ")
@@ -386,34 +398,30 @@ class JournaledConsumer(Consumer):
         return number, state, text
 
     def _write_journal(self, number: int, state: str, text: str) -> None:
-        tmp = self.journal.with_name(self.journal.name + ".tmp")
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(f"{number} {state}\n{text}")
-            if self.durable:
-                fh.flush()
-                os.fsync(fh.fileno())
-        os.replace(tmp, self.journal)
+        self.sd.replace(self.journal_name, f"{number} {state}\n{text}".encode("utf-8"), durable=self.durable)
 
     def start(self) -> None:
-        n = self.names
+        n, sd = self.names, self.sd
         if self.number == 0:  # no journal: a fresh directory or a fresh consumer
             super().start()
             return
         log.warning("restart after frame %d (%s): finishing its handshake, delivering it again",
                     self.number, self._state)
-        if not os.path.lexists(self.path(n.copy)):
-            self.path(n.copy).write_bytes(b"")
+        for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
+            sd.check_regular(name)
+        if not sd.exists(n.copy):
+            sd.create(n.copy)
         if self._state == "taken":
-            if os.path.lexists(self.path(n.semaphore_a)):
-                os.remove(self.path(n.semaphore_a))  # still ours: the producer had no semaphoreB
-            if not os.path.lexists(self.path(n.semaphore_b)):
+            if sd.exists(n.semaphore_a):
+                sd.remove(n.semaphore_a)  # still ours: the producer had no semaphoreB
+            if not sd.exists(n.semaphore_b):
                 self.copy_semaphore_b()
-        elif not any(os.path.lexists(self.path(x)) for x in (n.semaphore_a, n.semaphore_b)):
+        elif not any(sd.exists(x) for x in (n.semaphore_a, n.semaphore_b)):
             # semaphoreB was created, or was about to be: with neither present a producer may be writing
             start = self.clock.now()
-            while not os.path.lexists(self.path(n.semaphore_a)) and self.clock.now() - start < self.grace_s:
+            while not sd.exists(n.semaphore_a) and self.clock.now() - start < self.grace_s:
                 self.clock.sleep(self.poll_s)
-            if not os.path.lexists(self.path(n.semaphore_a)):
+            if not sd.exists(n.semaphore_a):
                 self.copy_semaphore_b()
         self._pending = self._text
         self._write_journal(self.number, "done", self._text)
@@ -435,7 +443,7 @@ class JournaledConsumer(Consumer):
             text = f"\0{exc}"
         number = self.number + 1
         self._write_journal(number, "taken", text)
-        os.remove(self.path(self.names.semaphore_a))
+        self.sd.remove(self.names.semaphore_a)
         self._write_journal(number, "released", text)
         self.copy_semaphore_b()
         self._write_journal(number, "done", text)

@@ -30,7 +30,7 @@ from controller.kinematics import Kinematics
 from controller.motion import MotionProfile
 from controller.programs import program as builtin_program
 from controller.transport.files import LinkNames, Producer
-from twin.errors import ConfigError
+from twin.errors import ConfigError, TwinError
 from twin.experiment.scenario import Scenario
 from twin.station.config import CAMERA_NAMES
 from twin.station.lens import LensModel
@@ -168,6 +168,29 @@ def egm_transport(directory: Path, names: LinkNames, feedback: str | None, scena
 TRANSPORTS = {"files": file_transport, "socket": socket_transport, "egm": egm_transport}
 
 
+#: The file a run leaves in its handshake folder, so that a later run into the same --out may remove it.
+HANDSHAKE_MARK = ".twin-handshake"
+
+
+def fresh_handshake(run_dir: Path, names: LinkNames, extra: tuple = ()) -> Path:
+    """An empty ``run_dir/handshake``: one a previous run made is removed; a folder holding anything a run
+    does not write there is refused (`TwinError`), so a user's files are never deleted."""
+    handshake = Path(run_dir) / "handshake"
+    if handshake.is_symlink() or (handshake.exists() and not handshake.is_dir()):
+        raise TwinError(f"{handshake} is not a folder a run made (a link or a file): remove it or choose another --out")
+    if handshake.is_dir():
+        ours = {HANDSHAKE_MARK, names.semaphore_a, names.semaphore_b, names.buffer, names.copy, "Feedback.txt", *extra}
+        foreign = sorted(e.name for e in handshake.iterdir()
+                         if e.name not in ours and not (e.name.startswith(".") and e.name.endswith((".tmp", ".journal"))))
+        if foreign or any(e.is_dir() and not e.is_symlink() for e in handshake.iterdir()):
+            raise TwinError(f"{handshake} holds files a run does not write ({', '.join(foreign[:5]) or 'a folder'}): "
+                            "it is not removed; move them or choose another --out")
+        shutil.rmtree(handshake)
+    handshake.mkdir(parents=True)
+    (handshake / HANDSHAKE_MARK).write_text("made by twin run; a later run into the same folder replaces it\n")
+    return handshake
+
+
 def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
              transport=None) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``.
@@ -180,19 +203,20 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     """
     transport = transport or TRANSPORTS[scenario.controller.transport]
     run_dir = Path(run_dir)
-    handshake = run_dir / "handshake"
-    if handshake.exists():
-        shutil.rmtree(handshake)
-    handshake.mkdir(parents=True)
+    names = LinkNames(buffer=scenario.controller.buffer)
+    handshake = fresh_handshake(run_dir, names, (scenario.controller.feedback,) if scenario.controller.feedback else ())
     w_start = time.perf_counter()
     scene = Scene.build(scenario.scene)
     kin = Kinematics(scene.robot)
     q_home = scene.q_home
-    names = LinkNames(buffer=scenario.controller.buffer)
     profile = MotionProfile(dt_lookahead_s=scenario.controller.dt_lookahead_s, override=scenario.controller.override)
     vision_settings = _vision_settings(scenario)
     feedback = scenario.controller.feedback or ("Feedback.txt" if vision_settings.absolute else None)
-    (run_dir / "events.log").write_text("")
+    events = run_dir / "events.log"
+    if events.is_symlink() or (events.exists() and not events.is_file()):
+        raise TwinError(f"{events} is not a regular file (a link, a directory or a device): remove it or choose "
+                        "another --out")
+    events.unlink(missing_ok=True)
     irc5 = IRC5(kin=kin, q0=q_home, profile=profile, event_file=run_dir / "events.log")
     sink, link = transport(handshake, names, feedback, scenario)
     operator = Operator(scenario.operator, scenario.seed)

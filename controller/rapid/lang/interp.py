@@ -16,6 +16,7 @@ error [assumed]. The program pointer is a source position (``Module/routine line
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,11 +154,17 @@ class Mounts:
 
 
 class _WriteDev:
-    def __init__(self, path: Path, append: bool):
-        self.f = open(path, "a" if append else "w", encoding="latin-1", newline="")
+    """A file a program writes (``Open ... \\Write`` / ``\\Append``), on a descriptor `RapidFiles.open_write` gave."""
+
+    def __init__(self, fd: int):
+        self.f = os.fdopen(fd, "a", encoding="latin-1", newline="")
 
     def write(self, s: str) -> None:
-        self.f.write(s)
+        try:
+            self.f.write(s)
+            self.f.flush()
+        except OSError as exc:
+            raise RapidError("ERR_FILEACC", f"Write: {exc.strerror}") from None
 
     def close(self) -> None:
         self.f.close()
@@ -274,15 +281,9 @@ class Task:
         return self.mounts.resolve(path)
 
     def open_write(self, files: RapidFiles, name: str, append: bool):
-        p = files.path(name)
-        if p.is_symlink():
-            raise RapidError("ERR_FILEOPEN", f"Open {name}: symbolic links are refused")
-        try:
-            dev = _WriteDev(p, append)
-            self.open_objects.append(dev)
-            return dev
-        except OSError as exc:
-            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
+        dev = _WriteDev(files.open_write(name, append))
+        self.open_objects.append(dev)
+        return dev
 
     def on_open(self, files, name, dev) -> None:
         link = self.link
