@@ -42,8 +42,18 @@ def run_simpy(env, c: IRC5, program, name: str | None = None):
         yield env.timeout(max(0.0, w.until - env.now))
 
 
-def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: str | None = None) -> None:
-    """Run the program on the wall clock for ``seconds`` (None: until it ends or faults)."""
+def _time_limit(c: IRC5, seconds: float) -> None:
+    c.now = seconds
+    c.running = False
+    c.events.add(seconds, EventCode.TIME_LIMIT, "Time limit", f"stopped after {seconds:g} s (--seconds) at "
+                 f"{c.program_pointer or 'the start'}")
+
+
+def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: str | None = None,
+             watch=None, watch_period_s: float = 0.1) -> None:
+    """Run the program on the wall clock for ``seconds`` (None: until it ends or faults); the run lasts
+    ``seconds`` even when the program waits longer. ``watch(c, t)`` is called between steps, at least every
+    ``watch_period_s`` while the program waits (`controller.transport.watch.LinkWatch`)."""
     from controller.transport.files import WallClock
 
     clock = clock or WallClock()
@@ -53,17 +63,18 @@ def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: s
         w = step_program(c, program, clock.now() - t0)
         if w is None:
             return
+        end = w.until if seconds is None else min(w.until, seconds)
+        while (now := clock.now() - t0) < end:
+            if watch is not None:
+                watch(c, now)
+            clock.sleep(min(end - now, watch_period_s) if watch is not None else end - now)
         if seconds is not None and w.until >= seconds:
-            c.now = seconds
-            c.running = False
+            _time_limit(c, seconds)
             return
-        delay = w.until - (clock.now() - t0)
-        if delay > 0:
-            clock.sleep(delay)
 
 
 def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=None, name: str | None = None,
-                    served=None) -> None:
+                    served=None, watch=None) -> None:
     """`run_wall` for a controller served over RWS: ``served.requests`` ("start", "stop", "resetpp") are taken
     between steps, under ``served.lock``; ``make_program()`` gives a fresh run of the program (after resetpp).
     Runs until ``seconds`` (None: until stopped by the user)."""
@@ -106,5 +117,9 @@ def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=N
                     program = None
                 else:
                     wake = w.until
+            if watch is not None and c.running:
+                watch(c, now)
         clock.sleep(max(0.0, min(wake - (clock.now() - t0), 0.01)) if c.running else 0.01)
+    if seconds is not None:
+        _time_limit(c, seconds)
     c.running = False

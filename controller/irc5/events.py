@@ -35,6 +35,10 @@ class EventCode(enum.IntEnum):
     EGM_STOPPED = 90011
     EGM_TIMEOUT = 90012  # the sensor stopped sending
     EGM_REJECTED = 90013  # a datagram refused (malformed, unknown sender, burst, bad target)
+    NO_FRAME = 90020  # no frame for the watch's idle time (controller.transport.watch)
+    SEMAPHORE_RECREATED = 90021  # the lost-semaphore rule re-created semaphoreB
+    LINK_REFUSED = 90022  # a file of the handshake directory refused (a link, a FIFO, a device, ...)
+    TIME_LIMIT = 90023  # the run reached --seconds
 
     def __format__(self, spec: str) -> str:  # the number, in logs and files
         return format(int(self), spec)

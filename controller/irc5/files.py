@@ -159,7 +159,8 @@ class RapidFileSource:
 
     def bootstrap(self) -> None:
         """Prepare the directory as `controller.transport.files.Consumer.start` documents (Copy.txt, first semaphoreB)."""
-        Consumer(self.dir, self.names).start()
+        self.consumer = Consumer(self.dir, self.names)  # kept: it holds the directory's consumer lock
+        self.consumer.start()
 
     def take(self, c: IRC5):
         """Wait for semaphoreA (IsFile, WaitTime), remove it, open the buffer: the open device."""

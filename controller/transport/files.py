@@ -47,6 +47,11 @@ CONSUMER_POLL_S = 0.01  # RAPID's WaitTime 0.01
 #: Copy.txt (empty in the thesis) and any file RAPID's CopyFile copies: refused above this size.
 COPY_MAX_BYTES = 1 << 20
 JOURNAL_MAX_BYTES = 4096
+#: The lost-semaphore rule: neither semaphore for this long (50 of MATLAB's polls) and the consumer re-creates
+#: semaphoreB. A producer takes milliseconds from removing semaphoreB to creating semaphoreA.
+LOST_S = 5.0
+#: The consumer's lock file beside the semaphores (`Consumer.hold_lock`).
+CONSUMER_LOCK = ".twin-consumer.lock"
 
 
 class FrameError(LinkError):
@@ -154,6 +159,50 @@ def read_feedback(sd: SafeDir, name: str) -> tuple[tuple[float, float, float], i
     except (UnicodeDecodeError, ValueError, FrameError):
         log.warning("feedback file %s is malformed: %r", name, raw[:40])
         return None
+
+
+class LostSemaphoreRule:
+    """Who may re-create which file, after how long, when a side died between two steps of the handshake.
+
+    The handshake has one state with neither semaphore: a producer between removing semaphoreB and creating
+    semaphoreA (milliseconds), or a consumer between removing semaphoreA and copying semaphoreB (no wait in
+    the RAPID program). A side killed there (or stopped by a full disk) leaves both waiting forever. The rule:
+
+    - only the consumer re-creates, and only semaphoreB (by its own CopyFile, as it always does);
+    - only after neither semaphore has been seen for ``lost_s`` seconds without a break (default `LOST_S`);
+    - the producer never re-creates anything: a restarted producer waits for semaphoreB (with its timeout).
+
+    A frame the dead producer had written but not announced is not delivered (it was never sent); the frame
+    the consumer had taken is delivered (the consumer's own state). Assumption: neither side spends
+    ``lost_s`` between its two steps; on NFS, choose ``lost_s`` above the mount's attribute-cache time.
+    """
+
+    def __init__(self, lost_s: float | None = LOST_S):
+        if lost_s is not None and not (isinstance(lost_s, (int, float)) and math.isfinite(lost_s) and lost_s > 0):
+            raise LinkError(f"lost-semaphore time must be a finite number of seconds > 0 or None, got {lost_s!r}")
+        self.lost_s = lost_s
+        self.since: float | None = None
+        self.recreated = 0
+
+    def step(self, sd: SafeDir, names: "LinkNames", now: float) -> bool:
+        """Look at the directory at time ``now``; True when semaphoreB was re-created by the rule."""
+        if self.lost_s is None or sd.exists(names.semaphore_a) or sd.exists(names.semaphore_b):
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = now
+            return False
+        if now - self.since < self.lost_s:
+            return False
+        self.since = None
+        try:
+            sd.copy(names.copy, names.semaphore_b, COPY_MAX_BYTES)
+        except FileExistsError:  # the producer's turn came back meanwhile
+            return False
+        self.recreated += 1
+        log.warning("neither %s nor %s for %.1f s: %s re-created (lost-semaphore rule)",
+                    names.semaphore_a, names.semaphore_b, self.lost_s, names.semaphore_b)
+        return True
 
 
 class _End:
@@ -276,13 +325,34 @@ class Producer(_End):
 class Consumer(_End):
     """The controller side, as the RAPID loop does it: `receive` returns the buffer's raw text."""
 
-    def __init__(self, directory, names=None, clock=None, poll_s: float = CONSUMER_POLL_S, timeout_s=None):
+    def __init__(self, directory, names=None, clock=None, poll_s: float = CONSUMER_POLL_S, timeout_s=None,
+                 lost_s: float | None = LOST_S):
         super().__init__(directory, names, clock, poll_s, timeout_s)
         self.received = 0
+        self.lost = LostSemaphoreRule(lost_s)
+
+    def hold_lock(self) -> None:
+        """One consumer per directory: a second one (another process) is refused with the holder's pid."""
+        if getattr(self, "_lock_fd", None) is None:
+            self._lock_fd = self.sd.lock(CONSUMER_LOCK, "consumer")
+
+    def release_lock(self) -> None:
+        fd, self._lock_fd = getattr(self, "_lock_fd", None), None
+        if fd is not None:
+            import os
+
+            os.close(fd)
+
+    def _wait_for(self, name: str) -> None:
+        """Wait for semaphoreA, applying the lost-semaphore rule while waiting."""
+        for pause in self.wait_steps(name):
+            self.lost.step(self.sd, self.names, self.clock.now())
+            self.clock.sleep(pause)
 
     def start(self) -> None:
         """Bootstrap the directory (see the module docstring)."""
         n, sd = self.names, self.sd
+        self.hold_lock()
         for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
             sd.check_regular(name)  # a hostile entry stops the consumer before it starts
         if not sd.exists(n.copy):
@@ -371,8 +441,8 @@ class JournaledConsumer(Consumer):
     """
 
     def __init__(self, directory, names=None, clock=None, poll_s: float = CONSUMER_POLL_S, timeout_s=None,
-                 grace_s: float = 1.0, durable: bool = False):
-        super().__init__(directory, names, clock, poll_s, timeout_s)
+                 grace_s: float = 1.0, durable: bool = False, lost_s: float | None = LOST_S):
+        super().__init__(directory, names, clock, poll_s, timeout_s, lost_s)
         self.durable = durable  # fsync the journal: survives power loss, not only a killed process
         self.journal_name = f".{self.names.buffer}.journal"
         self.journal = self.path(self.journal_name)
@@ -407,6 +477,7 @@ class JournaledConsumer(Consumer):
             return
         log.warning("restart after frame %d (%s): finishing its handshake, delivering it again",
                     self.number, self._state)
+        self.hold_lock()
         for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
             sd.check_regular(name)
         if not sd.exists(n.copy):

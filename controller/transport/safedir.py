@@ -259,6 +259,29 @@ class SafeDir:
             raise UnsafeFile(f"{name} is a directory; accepted: {ACCEPTED}")
         os.unlink(name, dir_fd=self.fd)
 
+    def lock(self, name: str, who: str) -> int:
+        """Hold an exclusive lock on ``name`` (a regular file, created if missing) for as long as the returned
+        descriptor is open (the kernel releases it when the process dies). `LinkError` naming the holder when
+        another process has it. On a local disk it is exclusive; on NFS only if the server runs a lock manager
+        (NLM or NFSv4 locks), otherwise two machines may each take it."""
+        import fcntl
+
+        fd = self.open_append(name)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = b""
+            try:
+                holder = self.read_limited(name, 256)
+            except (OSError, LinkError):
+                pass
+            os.close(fd)
+            raise LinkError(f"{self.path} is held by another {who} ({holder.decode('ascii', 'replace').strip() or 'unknown'});"
+                            f" one {who} per directory (the lock file is {name})") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}\n".encode("ascii"))
+        return fd
+
     def _unlink_quietly(self, name: str) -> None:
         try:
             os.unlink(name, dir_fd=self.fd)

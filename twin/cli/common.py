@@ -2,36 +2,44 @@
 
 from __future__ import annotations
 import argparse
+import math
 
 
 EXIT_ERROR = 2
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (what was wrong, what is accepted, where the help is)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_ERROR, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def add_scene_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scene (defaults: the thesis's station)")
-    g.add_argument("--arc-height-mm", type=float, default=2000.0, help="camera height above the floor (default 2000)")
-    g.add_argument("--baseline-mm", type=float, default=70.0, help="distance between the cameras (default 70)")
-    g.add_argument("--toe-in-deg", type=float, default=0.0, help="each camera turned toward the other (default 0)")
+    g.add_argument("--arc-height-mm", type=FINITE, default=2000.0, help="camera height above the floor (default 2000)")
+    g.add_argument("--baseline-mm", type=FINITE, default=70.0, help="distance between the cameras (default 70)")
+    g.add_argument("--toe-in-deg", type=FINITE, default=0.0, help="each camera turned toward the other (default 0)")
     g.add_argument(
         "--station-offset-mm",
-        type=float,
+        type=num(-20000, 20000),
         nargs=3,
         metavar=("X", "Y", "Z"),
         default=(-2500.0, 0.0, 0.0),
         help="where the station stands relative to Wobj_camera; 0 0 0 puts the arc over the robot "
         "(default -2500 0 0, beside the cell)",
     )
-    g.add_argument("--width", type=int, default=1280, help="image width in px; the field of view is kept (default 1280)")
+    g.add_argument("--width", type=WIDTH, default=1280, help="image width in px; the field of view is kept (default 1280)")
     g.add_argument(
         "--fov-reading",
         choices=("diagonal", "horizontal"),
         default="diagonal",
         help="how the C270's 60 deg field of view is read (default diagonal, Logitech's reading)",
     )
-    g.add_argument("--target-mm", type=float, default=120.0, help="target ball diameter (default 120)")
+    g.add_argument("--target-mm", type=FINITE, default=120.0, help="target ball diameter (default 120)")
     g.add_argument(
         "--distractor",
-        type=float,
+        type=num(-20000, 20000),
         nargs=4,
         action="append",
         default=[],
@@ -100,8 +108,45 @@ def scenario_from_args(args):
     return sc
 
 
-def floats(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+def num(lo=None, hi=None, kind=float, lo_open: bool = False):
+    """An argparse type: a finite number of ``kind`` (an int is written without a point) within [lo, hi]
+    (``lo_open``: lo itself excluded). The message says what is accepted."""
+    what = "an integer" if kind is int else "a number"
+    rng = ("" if lo is None and hi is None else
+           f" {'>' if lo_open else '>='} {lo:g}" + ("" if hi is None else f" and <= {hi:g}") if lo is not None else
+           f" <= {hi:g}")
+
+    def parse(text: str):
+        try:
+            v = int(text) if kind is int else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}{rng}, got {text!r}") from None
+        if not math.isfinite(v) or (lo is not None and (v <= lo if lo_open else v < lo)) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"expected {what}{rng}, got {text!r}")
+        return v
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+def floats_in(lo=None, hi=None, lo_open: bool = False):
+    """An argparse type: comma-separated finite numbers within [lo, hi], at least one."""
+    one = num(lo, hi, float, lo_open)
+
+    def parse(text: str):
+        parts = [v for v in text.split(",") if v.strip()]
+        if not parts:
+            raise argparse.ArgumentTypeError(f"expected comma-separated numbers (at least one), got {text!r}")
+        try:
+            return [one(v.strip()) for v in parts]
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentTypeError(f"in {text!r}: {exc}") from None
+
+    parse.__name__ = "numbers"
+    return parse
+
+
+FINITE = num()  # a finite number; the range is the configuration's to check (one message for CLI and TOML)
+SECONDS = num(0, 1e6, lo_open=True)
+SEED = num(0, 2**32 - 1, int)
+WIDTH = num(64, 4096, int)

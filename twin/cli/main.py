@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from twin.cli.common import EXIT_ERROR, add_scene_options, floats, parse_board
+from twin.cli.common import EXIT_ERROR, OneLineParser, add_scene_options, parse_board, SECONDS, SEED, WIDTH, floats_in, num
 from twin.cli.station import cmd_calibrate, cmd_scene
 from twin.cli import producer, rapid, vision_replay
 from twin.cli.run import cmd_consumer, cmd_run
@@ -16,7 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     from twin.experiment.scenario import REGISTRY
     from vision.presets import PRESETS
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="twin",
         description="Digital-twin testbench of the vision-guided ABB IRB 120 (two C270 webcams, file "
         "semaphores, an emulated IRC5).",
@@ -34,10 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="thesis-demo", help=f"a registered scenario ({', '.join(REGISTRY)}) or a "
                    "TOML file (default thesis-demo)")
     p.add_argument("--operator", default=None, help="override the operator: a registered motion or a CSV of t_s,x_mm,y_mm,z_mm")
-    p.add_argument("--seconds", type=float, default=None, help="simulated seconds (default: the scenario's, 30)")
-    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's, 0)")
+    p.add_argument("--seconds", type=SECONDS, default=None, help="simulated seconds (default: the scenario's, 30)")
+    p.add_argument("--seed", type=SEED, default=None, help="seed (default: the scenario's, 0)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
-    p.add_argument("--width", type=int, default=None, help="image width in px, field of view kept (default 1280)")
+    p.add_argument("--width", type=WIDTH, default=None, help="image width in px, field of view kept (default 1280)")
     p.add_argument("--vision-preset", default=None, help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML "
                    "written by `twin tune` (default: the scenario's, thesis)")
     p.add_argument("--program", default=None, help="the controller's program: a built-in (twin rapid list) or a RAPID "
@@ -59,28 +59,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
                        "area and capture skew over a grid of baselines, arc heights and toe-in angles")
     p.add_argument("--out", default="out/geometry", help="output folder (default out/geometry)")
-    p.add_argument("--baselines", type=floats, default=[30, 50, 70, 100, 150, 200, 300, 400],
+    p.add_argument("--baselines", type=floats_in(0, 5000, lo_open=True), default=[30, 50, 70, 100, 150, 200, 300, 400],
                    help="baselines in mm, comma-separated (default 30,...,400)")
-    p.add_argument("--heights", type=floats, default=[1200, 1500, 2000, 2500, 3000],
+    p.add_argument("--heights", type=floats_in(100, 20000), default=[1200, 1500, 2000, 2500, 3000],
                    help="arc heights in mm (default 1200,1500,2000,2500,3000)")
-    p.add_argument("--toe-ins", type=floats, default=[0, 2.5, 5, 10], help="toe-in angles in deg (default 0,2.5,5,10)")
+    p.add_argument("--toe-ins", type=floats_in(-45, 45), default=[0, 2.5, 5, 10], help="toe-in angles in deg (default 0,2.5,5,10)")
     p.add_argument("--fov-reading", choices=("diagonal", "horizontal", "both"), default="both",
                    help="reading of the C270's 60 deg (default both)")
-    p.add_argument("--sigma-px", type=float, default=0.5, help="centroid noise in px (default 0.5)")
-    p.add_argument("--speed", type=float, default=0.1, help="target speed in m/s for the skew error (default 0.1)")
-    p.add_argument("--samples", type=int, default=3000, help="points per workspace for coverage (default 3000)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
-    p.add_argument("--min-coverage", type=float, default=0.95, help="constraint: reach coverage (default 0.95)")
-    p.add_argument("--max-depth-sigma", type=float, default=10.0, help="constraint: depth sigma at the floor, mm (default 10)")
+    p.add_argument("--sigma-px", type=num(0, 100), default=0.5, help="centroid noise in px (default 0.5)")
+    p.add_argument("--speed", type=num(0, 10), default=0.1, help="target speed in m/s for the skew error (default 0.1)")
+    p.add_argument("--samples", type=num(1, 10_000_000, int), default=3000, help="points per workspace for coverage (default 3000)")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the samples (default 0)")
+    p.add_argument("--min-coverage", type=num(0, 1), default=0.95, help="constraint: reach coverage (default 0.95)")
+    p.add_argument("--max-depth-sigma", type=num(0, 1e6, lo_open=True), default=10.0, help="constraint: depth sigma at the floor, mm (default 10)")
     p.set_defaults(func=cmd_geometry)
 
     p = sub.add_parser("tune", help="sweep vision and filter settings over closed-loop runs; write the best as a preset")
     p.add_argument("--scenarios", nargs="+", default=["figure-eight", "steps"], help="scenarios (default figure-eight steps)")
-    p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (default 1)")
+    p.add_argument("--seeds", type=num(1, 1000, int), default=1, help="seeds per scenario (default 1)")
     p.add_argument("--space", default=None, help="search space TOML (default: the presets thesis, kalman, kalman-absolute)")
-    p.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per evaluation (default 20)")
-    p.add_argument("--width", type=int, default=640, help="image width per evaluation, px (default 640)")
-    p.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
+    p.add_argument("--seconds", type=SECONDS, default=20.0, help="simulated seconds per evaluation (default 20)")
+    p.add_argument("--width", type=WIDTH, default=640, help="image width per evaluation, px (default 640)")
+    p.add_argument("--workers", type=num(1, 256, int), default=2, help="local processes (default 2)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786) instead of the local pool")
     p.add_argument("--out", default="out/tune", help="output folder (default out/tune); an interrupted sweep resumes from it")
     p.set_defaults(func=cmd_tune)
@@ -88,8 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="stereo calibration like the thesis's (Bouguet's toolbox) on rendered "
                        "images of the 1 x 1 m board, or on your own image pairs")
     p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
-    p.add_argument("--views", type=int, default=30, help="board poses to render (default 30, as the thesis)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the board poses (default 0)")
+    p.add_argument("--views", type=num(3, 1000, int), default=30, help="board poses to render (default 30, as the thesis)")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the board poses (default 0)")
     p.add_argument("--model", choices=("k1k2", "k1k2p", "full", "thesis"), default="thesis",
                    help="distortion model (default thesis: k1 k2 p1 p2 k3 and the skew estimated, the 3 views with the "
                    "highest error dropped; k1k2p is Bouguet's default)")
@@ -99,8 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="inner corners COLSxROWS, or auto to try the common sizes (default 9x9)")
     p.add_argument("--strict", action="store_true", help="with --images: refuse a folder with an unreadable file or a "
                    "pair without the board, instead of skipping it")
-    p.add_argument("--min-pairs", type=int, default=6, help="with --images: the fewest usable pairs (default 6)")
-    p.add_argument("--square", type=float, default=100.0, help="square size in mm (default 100)")
+    p.add_argument("--min-pairs", type=num(3, 10000, int), default=6, help="with --images: the fewest usable pairs (default 6)")
+    p.add_argument("--square", type=num(0, 10000, lo_open=True), default=100.0, help="square size in mm (default 100)")
     add_scene_options(p)
     p.set_defaults(func=cmd_calibrate)
 
@@ -114,14 +114,19 @@ def build_parser() -> argparse.ArgumentParser:
                    ".mod/.sys (default thesis; thesis-strict with --strict)")
     p.add_argument("--feedback", default=None, help="report the robot's position in this file beside the buffer, "
                    "for a producer in the absolute-target mode (default: none, the thesis's protocol)")
-    p.add_argument("--poll-s", type=float, default=0.01, help="the program's WaitTime while polling semaphoreA (default 0.01)")
+    p.add_argument("--poll-s", type=num(0, 10, lo_open=True), default=0.01, help="the program's WaitTime while polling semaphoreA (default 0.01)")
     p.add_argument("--rws", type=host_port, default=None, metavar="HOST:PORT",
                    help="serve Robot Web Services on this address (e.g. 127.0.0.1:8080; port 0 picks one)")
     p.add_argument("--egm", type=host_port, default=None, metavar="HOST:PORT",
                    help="the EGM sensor (the UDP unicast device EGMSensor of the egm-joint, egm-pose and egm-pathcorr "
                    "programs)")
-    p.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: run until stopped)")
+    p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: run until stopped)")
     p.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
+    p.add_argument("--idle-s", type=num(0, 1e6), default=10.0,
+                   help="an event when no frame has come for this long, again at each doubling (default 10; 0: never)")
+    p.add_argument("--lost-s", type=num(0, 1e6), default=5.0,
+                   help="the lost-semaphore rule: neither semaphore for this long and semaphoreB is re-created "
+                   "(default 5; 0: never; on NFS, above the mount's attribute-cache time)")
     p.set_defaults(func=cmd_consumer)
     return parser
 
@@ -156,3 +161,23 @@ def main(argv: list[str] | None = None) -> int:
     except roots as exc:
         print(f"twin {args.command}: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except OSError as exc:  # the operating system's errors, once: the file and what went wrong
+        print(f"twin {args.command}: {os_error_line(exc)}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an operating-system error: what failed, on which file, and what is needed."""
+    import errno
+
+    what = exc.strerror or str(exc)
+    where = f" {exc.filename}" if exc.filename else ""
+    hint = {errno.ENOSPC: "free some space or choose another --out",
+            errno.EDQUOT: "free some space or choose another --out",
+            errno.EACCES: "a folder this user may write into is needed",
+            errno.EPERM: "a folder this user may write into is needed",
+            errno.EROFS: "a writable folder is needed",
+            errno.ENOTDIR: "a folder is needed there, not a file",
+            errno.EEXIST: "a folder is needed there, not a file",
+            errno.EISDIR: "a file is needed there, not a folder"}.get(exc.errno, "")
+    return f"{what}:{where}" + (f" ({hint})" if hint else "")

@@ -10,6 +10,8 @@ processing) and, in the absolute-target mode, the robot's feedback file beside t
 
 from __future__ import annotations
 
+from twin.cli.common import SECONDS, WIDTH, num
+
 import csv
 import logging
 from pathlib import Path
@@ -128,10 +130,10 @@ def add_parser(sub) -> None:
                        "webcams, the vision pipeline, frames into a handshake directory")
     p.add_argument("--dir", required=True, help="the handshake directory")
     p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
-    p.add_argument("--seconds", type=float, default=None,
+    p.add_argument("--seconds", type=SECONDS, default=None,
                    help="stop after S seconds (default: the scenario's; with --images or --webcams, the end of the frames)")
     p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
-    p.add_argument("--width", type=int, default=None, help="rendered image width in px (default 1280)")
+    p.add_argument("--width", type=WIDTH, default=None, help="rendered image width in px (default 1280)")
     p.add_argument("--images", default=None, help="recorded stereo pairs DIR/left/*, DIR/right/* instead of rendering")
     p.add_argument("--webcams", nargs=2, default=None, metavar=("LEFT", "RIGHT"),
                    help="two webcams (OpenCV device numbers or paths) instead of rendering")
@@ -144,7 +146,7 @@ def add_parser(sub) -> None:
                    "(default: the scenario's, rendered)")
     p.add_argument("--feedback", default=None,
                    help="the robot's position file beside the buffer (default Feedback.txt in the absolute-target mode, else none)")
-    p.add_argument("--processing-s", type=float, default=None,
+    p.add_argument("--processing-s", type=num(0, 10), default=None,
                    help="the pipeline's pause per pair, s (default: the scenario's, 0.05)")
     p.add_argument("--frames", default=None, help="write cycle, frame, state and the sent frame per cycle to this CSV")
     p.set_defaults(func=run_producer, operator=None, seed=None, renderer=None)

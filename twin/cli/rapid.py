@@ -11,6 +11,8 @@ RobotStudio or Windows.
 
 from __future__ import annotations
 
+from twin.cli.common import SECONDS, num
+
 import sys
 from pathlib import Path
 
@@ -24,8 +26,8 @@ def add_parser(sub) -> None:
     r = rs.add_parser("run", help="run PROC main on the wall clock against the emulated robot")
     r.add_argument("files", nargs="+", help="module files (.mod, .sys, .prg) or built-in module names")
     r.add_argument("--dir", default="out/rapid", help="the controller's file devices HOME: and pc1: (default out/rapid)")
-    r.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: until the program ends)")
-    r.add_argument("--socket-port", type=int, default=None,
+    r.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: until the program ends)")
+    r.add_argument("--socket-port", type=num(0, 65535, int), default=None,
                    help="the port every SocketBind/SocketConnect uses instead of the program's (default: the program's own)")
     r.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
     r.set_defaults(func=cmd_run)

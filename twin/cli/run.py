@@ -10,16 +10,30 @@ def cmd_consumer(args) -> int:
     from controller.programs import program
     from controller.transport.files import LinkNames
 
+    from controller.transport.files import LinkError
+    from controller.transport.watch import LinkWatch
+
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
     name = args.program or ("thesis-strict" if args.strict else "thesis")
     make = program(name)
-    link = RapidFileSource(directory, LinkNames(buffer=args.buffer), poll_s=args.poll_s, feedback=args.feedback)
+    names = LinkNames(buffer=args.buffer)
+    taken = {names.semaphore_a: "semaphore A", names.semaphore_b: "semaphore B", names.buffer: "the buffer",
+             names.copy: "Copy.txt"}
+    if args.feedback in taken:
+        raise LinkError(f"--feedback {args.feedback} is also {taken[args.feedback]}: give it a name of its own")
+    if args.feedback:
+        taken[args.feedback] = "the feedback file"
+    if events.parent.resolve() == directory.resolve() and events.name in taken:
+        raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
+                        "--events or --buffer")
+    link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
     c = IRC5(event_file=events)
     c.tp_echo = lambda s: print(s, flush=True)
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
     link.bootstrap()
+    watch = LinkWatch(link, idle_s=args.idle_s or None, lost_s=args.lost_s or None)
     print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
           f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
     rws = None
@@ -35,9 +49,9 @@ def cmd_consumer(args) -> int:
             served = RwsController(c, directory, loader)
             rws = RwsServer(served, *args.rws).start()
             print(f"RWS on http://{rws.host}:{rws.port}/ (Default User / robotics; $HOME is {directory})", flush=True)
-            run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served)
+            run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served, watch=watch)
         else:
-            run_wall(c, make(c, link), seconds=args.seconds, name=name)
+            run_wall(c, make(c, link), seconds=args.seconds, name=name, watch=watch)
     except KeyboardInterrupt:
         c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
     finally:

@@ -6,6 +6,8 @@ MATLAB, frame by frame (`vision.replay`).
 
 from __future__ import annotations
 
+from twin.cli.common import num
+
 from pathlib import Path
 
 
@@ -41,7 +43,7 @@ def add_parser(sub) -> None:
     p.add_argument("--calibration", required=True, help="the stereo calibration: OpenCV YAML or Bouguet .mat")
     p.add_argument("--preset", default="thesis",
                    help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML (default thesis)")
-    p.add_argument("--period-s", type=float, default=0.2,
+    p.add_argument("--period-s", type=num(0, 3600, lo_open=True), default=0.2,
                    help="time between frames, for the presets that compensate the capture skew (default 0.2)")
     p.add_argument("--out", default="out/vision/frames.csv", help="the CSV to write (default out/vision/frames.csv)")
     p.set_defaults(func=cmd_vision)

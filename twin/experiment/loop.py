@@ -320,10 +320,9 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     from tqdm import tqdm
 
     from twin.experiment.metrics import compute
-    from twin.experiment.record import Recorder, plots
+    from twin.experiment.record import Recorder, check_out_dir, plots, write_atomic
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_out_dir(Path(out))
     bar = tqdm(total=round(scenario.duration_s, 2), unit="sim s", disable=not progress, leave=False,
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     last = [0.0]
@@ -339,17 +338,16 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     finally:
         bar.close()
     metrics = compute(log_, irc5, scenario, log_.pending)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+    write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, sort_keys=True))
     # wall-clock figures vary from run to run: they go beside metrics.json, which is repeatable
     timing = {"wall_s": {k: round(v, 4) for k, v in log_.wall.items()},
               "real_time_factor": round(scenario.duration_s / max(log_.wall["total"], 1e-9), 4),
               "physics_steps": world.steps}
-    (out / "timing.json").write_text(json.dumps(timing, indent=2, sort_keys=True))
+    write_atomic(out / "timing.json", json.dumps(timing, indent=2, sort_keys=True))
     metrics = {**metrics, "timing": timing}
-    with open(out / "samples.csv", "w") as fh:
-        fh.write("t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n")
-        for t, a, b in zip(log_.t, log_.tcp_wobj_mm, log_.target_mm):
-            fh.write(f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n")
+    write_atomic(out / "samples.csv", "t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n" + "".join(
+        f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n"
+        for t, a, b in zip(log_.t, log_.tcp_wobj_mm, log_.target_mm)))
     if make_plots:
         plots(out / "plots", log_, metrics)
     return metrics

@@ -175,3 +175,28 @@ def plots(out: Path, log_, metrics: dict) -> list[Path]:
     fig.savefig(files[-1])
     plt.close(fig)
     return files
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a whole file or nothing: a temporary file beside it, renamed over it. A full disk leaves the
+    previous file (or none), never half of one; the error propagates (OSError) for the command to report."""
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "x", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def check_out_dir(out: Path) -> Path:
+    """Make the output folder and prove it can be written before a long run: one OSError naming it, now."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / ".twin-write-test", "")
+    (out / ".twin-write-test").unlink()
+    return out
