@@ -12,6 +12,13 @@ if "TWIN_CACHE_DIR" not in os.environ:
     import tempfile
 
     os.environ["TWIN_CACHE_DIR"] = tempfile.mkdtemp(prefix="twin-test-cache-")
+# The commands the tests start as processes compile their modules once, into a cache outside the checkout
+# (an environment with PYTHONDONTWRITEBYTECODE would compile every module in every process: ~1 s each).
+if os.environ.get("PYTHONDONTWRITEBYTECODE") and "PYTHONPYCACHEPREFIX" not in os.environ:
+    import tempfile
+
+    os.environ.pop("PYTHONDONTWRITEBYTECODE")
+    os.environ["PYTHONPYCACHEPREFIX"] = tempfile.mkdtemp(prefix="twin-test-pycache-")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -252,12 +252,17 @@ class SafeDir:
         self.create(dst, self.read_limited(src, limit))
 
     def remove(self, name: str) -> None:
-        """Remove a name. A symbolic link is removed itself (nothing outside changes); a directory is refused."""
+        """Remove a regular file; anything else under the name (a link, a FIFO, a device, a directory) is
+        refused and left as it is, so that it is seen and named rather than taken for a semaphore."""
         name = self._name(name)
-        st = self.lstat_or_none(name)
-        if st is not None and stat.S_ISDIR(st.st_mode):
-            raise UnsafeFile(f"{name} is a directory; accepted: {ACCEPTED}")
-        os.unlink(name, dir_fd=self.fd)
+        if not self.check_regular(name):
+            raise FileNotFoundError(errno.ENOENT, "No such file or directory", name)
+        try:
+            os.unlink(name, dir_fd=self.fd)
+        except FileNotFoundError:
+            raise
+        except OSError as exc:
+            raise LinkError(f"{name} cannot be removed from {self.path}: {exc.strerror}") from None
 
     def lock(self, name: str, who: str) -> int:
         """Hold an exclusive lock on ``name`` (a regular file, created if missing) for as long as the returned

@@ -60,6 +60,8 @@ def cmd_consumer(args) -> int:
     print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
           f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
           f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
+    p = c.crobt().trans
+    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm (base frame)")
     for e in c.events.events:
         print(e.line())
     return 1 if c.fault is not None else 0
