@@ -50,6 +50,7 @@ class RapidError(ControllerError):
     def __init__(self, name: str, message: str, code: int = EventCode.EXECUTION_ERROR):
         super().__init__(f"{name}: {message}")
         self.name = name
+        self.message = message
         self.code = code
 
 
@@ -231,6 +232,6 @@ class IRC5:
         self.fault = err
         self.running = False
         self.planner.stop(self.now)
-        self.events.add(self.now, err.code, err.name, f"{err} (at {self.program_pointer})", "error")
+        self.events.add(self.now, err.code, err.name, f"{getattr(err, 'message', err)} (at {self.program_pointer})", "error")
         self.events.add(self.now, EventCode.PROGRAM_STOPPED, "Program stopped",
                         f"program pointer at {self.program_pointer}", "error")

@@ -39,6 +39,7 @@ class EventCode(enum.IntEnum):
     SEMAPHORE_RECREATED = 90021  # the lost-semaphore rule re-created semaphoreB
     LINK_REFUSED = 90022  # a file of the handshake directory refused (a link, a FIFO, a device, ...)
     TIME_LIMIT = 90023  # the run reached --seconds
+    LINK_RECOVERED = 90024  # the consumer found the handshake stopped mid-way at its start, and finished it
 
     def __format__(self, spec: str) -> str:  # the number, in logs and files
         return format(int(self), spec)

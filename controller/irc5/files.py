@@ -157,10 +157,11 @@ class RapidFileSource:
     def dir(self) -> Path:
         return self.files.dir
 
-    def bootstrap(self) -> None:
-        """Prepare the directory as `controller.transport.files.Consumer.start` documents (Copy.txt, first semaphoreB)."""
+    def bootstrap(self) -> str:
+        """Prepare the directory as `controller.transport.files.Consumer.start` documents (Copy.txt, first
+        semaphoreB); what it found, in words."""
         self.consumer = Consumer(self.dir, self.names)  # kept: it holds the directory's consumer lock
-        self.consumer.start()
+        return self.consumer.start()
 
     def take(self, c: IRC5):
         """Wait for semaphoreA (IsFile, WaitTime), remove it, open the buffer: the open device."""

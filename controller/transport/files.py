@@ -291,6 +291,8 @@ class Producer(_End):
                             f"frame, or another producer writes into {self.dir}; this frame is not sent")
         try:  # the frame is on disk before the turn is taken: a full disk leaves semaphoreB in place
             tmp = sd.prepare(n.buffer, text.encode("ascii"))
+        except DiskFull as exc:
+            raise DiskFull(f"frame not sent: {exc}; {n.semaphore_b} is kept, the next frame tries again") from None
         except OSError as exc:
             raise LinkError(f"frame not sent: {exc.strerror} writing into {self.dir}") from None
         try:
@@ -330,6 +332,7 @@ class Consumer(_End):
         super().__init__(directory, names, clock, poll_s, timeout_s)
         self.received = 0
         self.lost = LostSemaphoreRule(lost_s)
+        self.grace_s = 1.0  # how long `start` waits for a producer between its two steps
 
     def hold_lock(self) -> None:
         """One consumer per directory: a second one (another process) is refused with the holder's pid."""
@@ -349,13 +352,16 @@ class Consumer(_End):
             self.lost.step(self.sd, self.names, self.clock.now())
             self.clock.sleep(pause)
 
-    def start(self) -> None:
-        """Bootstrap the directory (see the module docstring)."""
+    def start(self) -> str:
+        """Bootstrap the directory (see the module docstring); returns what it found, in words: "fresh" (no
+        Copy.txt: a new directory), "resumed" (semaphoreB there: the last consumer stopped between frames),
+        or a sentence for a state a stop mid-handshake leaves (the caller makes it an event)."""
         n, sd = self.names, self.sd
         self.hold_lock()
         for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
             sd.check_regular(name)  # a hostile entry stops the consumer before it starts
-        if not sd.exists(n.copy):
+        fresh = not sd.exists(n.copy)
+        if fresh:
             sd.create(n.copy)
             log.info("created %s", n.copy)
         a, b = sd.exists(n.semaphore_a), sd.exists(n.semaphore_b)
@@ -363,11 +369,22 @@ class Consumer(_End):
             log.warning("both %s and %s exist at start: removing %s, the pending frame is kept",
                         n.semaphore_a, n.semaphore_b, n.semaphore_b)
             sd.remove(n.semaphore_b)
-        elif a:
+            return f"both {n.semaphore_a} and {n.semaphore_b} at start: {n.semaphore_b} removed, the pending frame kept"
+        if a:
             log.info("%s exists at start: a frame written before this consumer started is consumed first", n.semaphore_a)
-        elif not b:
-            self.copy_semaphore_b()
-            log.info("created the first %s", n.semaphore_b)
+            return f"{n.semaphore_a} at start: the frame written before this consumer started is taken first"
+        if b:
+            return "resumed"
+        if not fresh:  # neither: a producer may be between its two steps; give it the grace time
+            t0 = self.clock.now()
+            while not sd.exists(n.semaphore_a) and self.clock.now() - t0 < self.grace_s:
+                self.clock.sleep(self.poll_s)
+            if sd.exists(n.semaphore_a):
+                return f"{n.semaphore_a} came within {self.grace_s:g} s of the start: a producer was writing"
+        self.copy_semaphore_b()
+        log.info("created the first %s", n.semaphore_b)
+        return "fresh" if fresh else (f"neither semaphore at start (a side stopped mid-handshake): {n.semaphore_b} "
+                                      "created; a frame the last consumer had taken and not acted on is lost")
 
     def copy_semaphore_b(self) -> None:
         """RAPID's ``CopyFile Copy.txt, semaphoreB.txt``: refuses to overwrite (ERR_FILEEXIST)."""
@@ -470,11 +487,10 @@ class JournaledConsumer(Consumer):
     def _write_journal(self, number: int, state: str, text: str) -> None:
         self.sd.replace(self.journal_name, f"{number} {state}\n{text}".encode("utf-8"), durable=self.durable)
 
-    def start(self) -> None:
+    def start(self) -> str:
         n, sd = self.names, self.sd
         if self.number == 0:  # no journal: a fresh directory or a fresh consumer
-            super().start()
-            return
+            return super().start()
         log.warning("restart after frame %d (%s): finishing its handshake, delivering it again",
                     self.number, self._state)
         self.hold_lock()
@@ -495,8 +511,9 @@ class JournaledConsumer(Consumer):
             if not sd.exists(n.semaphore_a):
                 self.copy_semaphore_b()
         self._pending = self._text
+        state, self._state = self._state, "done"
         self._write_journal(self.number, "done", self._text)
-        self._state = "done"
+        return f"restart after frame {self.number} ({state}): its handshake finished, the frame delivered again"
 
     def receive_numbered(self) -> tuple[int, str]:
         """``(number, text)`` of the next frame; after a restart, first the frame that was in hand.

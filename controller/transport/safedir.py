@@ -183,7 +183,12 @@ class SafeDir:
         """A new file (``O_EXCL``): FileExistsError when the name is taken, whatever it is; `DiskFull` when
         it cannot be written whole (the partial file is removed)."""
         name = self._name(name)
-        fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | _NOCTTY, mode, dir_fd=self.fd)
+        try:
+            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | _NOCTTY, mode, dir_fd=self.fd)
+        except OSError as exc:
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                raise self._write_error(name, exc) from None
+            raise
         try:
             self._write_all(fd, data, name, durable)
         except OSError as exc:

@@ -32,7 +32,9 @@ def cmd_consumer(args) -> int:
     c.tp_echo = lambda s: print(s, flush=True)
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
-    link.bootstrap()
+    found = link.bootstrap()
+    if found not in ("fresh", "resumed"):
+        c.events.add(0.0, EventCode.LINK_RECOVERED, "Handshake recovered", found, "warning")
     watch = LinkWatch(link, idle_s=args.idle_s or None, lost_s=args.lost_s or None)
     print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
           f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
