@@ -34,8 +34,8 @@ def read_toml(path, what: str) -> dict:
     if not p.is_file():
         raise ConfigError(f"{what} {p} not found")
     try:
-        return tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p} is not a text file") from exc
+        raise ConfigError(f"{p} is not a UTF-8 text file (byte {exc.start}); save it as UTF-8") from exc

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 import tomllib
 import types
 import typing
@@ -79,6 +80,66 @@ def _tuples(v):
     return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
 
 
+_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string in quotes"}
+
+
+def _type_problem(v, tp) -> str | None:
+    """Why the TOML value ``v`` is not a ``tp`` (what is accepted), or None when it is (or when ``tp`` is
+    not one this reader checks). A string is never a boolean, a boolean never a number, a float never
+    silently an integer; an integer is a float."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type) and isinstance(v, tp):
+        return None  # a value already made (a caller's, not a file's)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        problems = [_type_problem(v, a) for a in args]
+        if any(pr is None for pr in problems):
+            return None
+        return " or ".join(pr for pr in problems if pr)
+    if origin is typing.Literal:
+        allowed = typing.get_args(tp)
+        return None if v in allowed else "one of " + ", ".join(repr(a) for a in allowed)
+    if tp is bool:
+        return None if isinstance(v, bool) else _NAMES[bool]
+    if tp is int:
+        return None if isinstance(v, numbers.Integral) and not isinstance(v, bool) else _NAMES[int]
+    if tp is float:
+        return None if isinstance(v, numbers.Real) and not isinstance(v, bool) else _NAMES[float]
+    if tp is str:
+        return None if isinstance(v, str) else _NAMES[str]
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            return "a list [...]"
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            pairs = [(x, args[0]) for x in v]
+        elif args:
+            if len(v) != len(args):
+                return f"a list of {len(args)} values"
+            pairs = list(zip(v, args))
+        else:
+            return None
+        bad = next((pr for pr in (_type_problem(x, a) for x, a in pairs) if pr), None)
+        return None if bad is None else f"a list whose items are each {bad}"
+    if dataclasses.is_dataclass(tp):
+        return None if isinstance(v, dict) else "a table"
+    return None
+
+
+def _shown(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v[:40]}"'
+    if isinstance(v, float):
+        return f"{v!r} (a number with a point)"
+    if isinstance(v, list):
+        return "a list"
+    if isinstance(v, dict):
+        return "a table"
+    return repr(v)
+
+
 def from_dict(cls, data: dict, where: str, base=None, error: type[Exception] = SettingsError):
     """``data`` onto ``base`` (default: ``cls()``) as a new frozen value of ``cls``; see the module docstring."""
     if not isinstance(data, dict):
@@ -90,6 +151,10 @@ def from_dict(cls, data: dict, where: str, base=None, error: type[Exception] = S
     hints = _hints(cls)
     values = {}
     for key, v in data.items():
+        if key in hints:
+            problem = _type_problem(v, hints[key])
+            if problem is not None:
+                raise error(f"{where}: {key} must be {problem}, got {_shown(v)}")
         sub = _dataclass_of(hints.get(key))
         if sub is not None and isinstance(v, dict):
             current = getattr(base, key, None) if base is not None else None

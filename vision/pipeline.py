@@ -19,7 +19,7 @@ from vision.detect import (
     Outcome,
     epipolar_distance,
 )
-from vision.errors import SettingsError
+from vision.errors import CalibrationError, SettingsError
 from vision.filters import (
     FilterSettings,
     State,
@@ -30,6 +30,10 @@ from vision.filters import (
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
+
+
+#: comp_distortion_oulu converges in a few steps; more than this is a typo, and a frame would never end.
+MAX_ITERATIONS = 1000
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,9 @@ class PipelineSettings:
             raise SettingsError(f"unknown triangulation {self.triangulation!r}: valid are {', '.join(METHODS)}")
         if not 0.0 <= self.skew_compensation_s <= 1.0:
             raise SettingsError(f"skew_compensation_s must be in [0, 1] s, got {self.skew_compensation_s!r}")
-        if not isinstance(self.iterations, int) or self.iterations < 1:
-            raise SettingsError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
+        if not isinstance(self.iterations, int) or not 1 <= self.iterations <= MAX_ITERATIONS:
+            raise SettingsError(f"iterations must be a whole number in 1..{MAX_ITERATIONS} (the thesis's is 20), "
+                                f"got {self.iterations!r}")
 
 
 #: How the thesis's MATLAB prints each state (A.1's disp); "several objects" is its "Target not detected".
@@ -111,10 +116,25 @@ class VisualServoing:
         self.detector.reset()
         self.filter.reset()
 
+    def _check_size(self, left: np.ndarray, right: np.ndarray) -> None:
+        """Images of the size the rig was calibrated at (when the calibration says it), or `CalibrationError`:
+        a calibration used at another size triangulates metres wrong."""
+        shapes = (left.shape[:2], right.shape[:2])
+        if shapes == getattr(self, "_size_ok", None):
+            return
+        for cam, img, side in ((self.rig.left, left, "left"), (self.rig.right, right, "right")):
+            if cam.image_size is not None and tuple(cam.image_size) != (img.shape[1], img.shape[0]):
+                w, h = cam.image_size
+                raise CalibrationError(f"the {side} image is {img.shape[1]}x{img.shape[0]} px but the calibration was "
+                                       f"made at {w}x{h}: calibrate at this size (twin calibrate --width "
+                                       f"{img.shape[1]}) or capture at {w}x{h}")
+        self._size_ok = shapes
+
     def step(self, left: np.ndarray, right: np.ndarray, robot_mm: np.ndarray | None = None,
              t: float | None = None) -> Decision:
         """One pair. ``robot_mm``: where the robot is expected to be (absolute-target mode only); ``t``: the
         left image's time (s), used by the skew compensation."""
+        self._check_size(left, right)
         det = self.detector.detect(left, right)
         if det.outcome is Outcome.DETECTED and self.settings.detection.right_mode == "epipolar":
             det = self._epipolar_match(det)

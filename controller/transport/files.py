@@ -234,7 +234,7 @@ class _End:
         waited = 0.0
         while not self.sd.exists(name):
             if self.timeout_s is not None and waited >= self.timeout_s:
-                raise LinkTimeout(f"no {name} in {self.dir} after {self.timeout_s} s")
+                raise LinkTimeout(f"no {name} in {self.dir} after {self.timeout_s:g} s: is the other side running?")
             waited += self.poll_s
             yield self.poll_s
 

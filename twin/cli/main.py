@@ -139,6 +139,10 @@ def host_port(text: str) -> tuple[str, int]:
     return host, int(port)
 
 
+#: The commands whose --out is a folder (the others' is a file, or they have none).
+OUT_FOLDER_COMMANDS = ("scene", "run", "geometry", "tune", "calibrate")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -157,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         pass
     try:
+        if args.command in OUT_FOLDER_COMMANDS:  # an output folder: proven writable before the work
+            from twin.experiment.record import check_out_dir
+
+            check_out_dir(args.out)
         return args.func(args)
     except roots as exc:
         print(f"twin {args.command}: {exc}", file=sys.stderr)

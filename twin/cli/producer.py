@@ -59,6 +59,10 @@ def run_producer(args) -> int:
     from vision.producer import ProducerActor, ProducerTiming, run_on_clock
     from vision.sources import FolderSource, PairCapture, WebcamSource
 
+    from controller.transport.safedir import SafeDir
+
+    SafeDir(Path(args.dir)).close()  # the directory and the buffer's name, before any rendering or calibration
+    LinkNames(buffer=args.buffer)
     sc = scenario_from_args(args)
     if args.images and args.webcams:
         raise ConfigError("--images and --webcams are two sources: give one")
@@ -96,7 +100,7 @@ def run_producer(args) -> int:
     feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
     clock = WallClock()
     sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
-                    poll_s=sc.timing.producer_poll_s, timeout_s=None, feedback=feedback, digits=settings.frame_digits)
+                    poll_s=sc.timing.producer_poll_s, timeout_s=args.timeout_s or None, feedback=feedback, digits=settings.frame_digits)
     rows = []
 
     def on_cycle(c):
@@ -148,5 +152,8 @@ def add_parser(sub) -> None:
                    help="the robot's position file beside the buffer (default Feedback.txt in the absolute-target mode, else none)")
     p.add_argument("--processing-s", type=num(0, 10), default=None,
                    help="the pipeline's pause per pair, s (default: the scenario's, 0.05)")
+    p.add_argument("--timeout-s", type=num(0, 1e6), default=30.0,
+                   help="give up when the consumer has not given the turn back (semaphoreB) for this long (default "
+                   "30; 0: wait for ever)")
     p.add_argument("--frames", default=None, help="write cycle, frame, state and the sent frame per cycle to this CSV")
     p.set_defaults(func=run_producer, operator=None, seed=None, renderer=None)

@@ -74,6 +74,13 @@ class ControllerSettings:
     def __post_init__(self):
         from controller.programs import MODULE_SUFFIXES, program_names
 
+        from controller.transport.safedir import is_plain_name
+
+        for key in ("buffer", "feedback"):
+            v = getattr(self, key)
+            if v is not None and not is_plain_name(v):
+                raise ConfigError(f"controller {key} {v!r} is not a plain file name: letters, digits, '_', '-' and "
+                                  "'.', inside the handshake folder")
         if self.transport not in ("files", "socket", "egm"):
             raise unknown_name("controller transport", str(self.transport), ("files", "socket", "egm"))
         if self.program is not None and self.program not in program_names() and \
@@ -201,10 +208,18 @@ def _distractor(x, where: str) -> Distractor:
 
 def _scene_table(sc: dict, where: str) -> dict:
     """The file's [scene] (``width_px`` and ``fov_reading`` stand for the optics; distractors are lists)."""
+    if not isinstance(sc, dict):
+        raise ConfigError(f"{where}: scene must be a table [scene], got {type(sc).__name__}")
     sc = dict(sc)
-    optics = C270Optics(fov_reading=sc.pop("fov_reading", "diagonal"))
+    fov = sc.pop("fov_reading", "diagonal")
+    if not isinstance(fov, str):
+        raise ConfigError(f"{where} [scene]: fov_reading must be a string in quotes, got {fov!r}")
+    optics = C270Optics(fov_reading=fov)
     if "width_px" in sc:
-        optics = optics.at_width(int(sc.pop("width_px")))
+        w = sc.pop("width_px")
+        if not isinstance(w, int) or isinstance(w, bool):
+            raise ConfigError(f"{where} [scene]: width_px must be an integer (pixels), got {w!r}")
+        optics = optics.at_width(w)
     if "distractors" in sc:
         sc["distractors"] = tuple(_distractor(x, f"{where} [scene] distractors[{i}]")
                                   for i, x in enumerate(sc["distractors"]))
@@ -221,6 +236,9 @@ def from_dict(d: dict, where: str = "scenario") -> Scenario:
     if extra:
         raise ConfigError(unknown_keys_message(extra, SECTIONS, where))
     d = dict(d)
+    for section in ("scene", "operator", "cameras", "vision", "controller", "timing"):
+        if section in d and not isinstance(d[section], dict):
+            raise ConfigError(f"{where}: {section} must be a table [{section}], got {type(d[section]).__name__}")
     if "scene" in d:
         scene = _scene_table(d.pop("scene"), where)
         optics = scene.pop("optics")
@@ -271,6 +289,10 @@ def load_toml(path: Path | str) -> Scenario:
         v = data.get(table, {}).get(key) if isinstance(data.get(table), dict) else None
         if isinstance(v, str) and v.lower().endswith(suffixes) and not Path(v).is_absolute() and not Path(v).exists():
             data[table] = {**data[table], key: str(p.parent / v)}
+            v = data[table][key]
+        if isinstance(v, str) and v.lower().endswith(suffixes) and not Path(v).is_file():
+            raise ConfigError(f"{p}: [{table}] {key} names {v}, which is not a file (paths are taken relative to "
+                              "the scenario's folder)")
     try:
         return from_dict(data, str(p))
     except TypeError as exc:

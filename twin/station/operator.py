@@ -85,24 +85,40 @@ class RandomWalk:
         return INITIAL_POINT_MM + ramp * np.array(self.amplitude_mm) * out
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def csv_path(path: Path | str) -> Callable[[float], np.ndarray]:
     """A path from a CSV of ``t_s, x_mm, y_mm, z_mm``: a monotone cubic (PCHIP) through the rows."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"operator CSV {p} not found")
     rows = []
-    with open(p, newline="") as fh:
-        for i, row in enumerate(csv.reader(fh), start=1):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            try:
-                rows.append([float(v) for v in row[:4]])
-            except ValueError:
-                if i == 1:
-                    continue  # a header line
-                raise ConfigError(f"{p}:{i}: expected t_s, x_mm, y_mm, z_mm as numbers, got {row!r}") from None
-            if len(row) < 4:
-                raise ConfigError(f"{p}:{i}: expected 4 columns t_s, x_mm, y_mm, z_mm, got {len(row)}")
+    try:  # utf-8-sig: the byte-order mark a spreadsheet program writes first is not part of the first cell
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            lines = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p} is not UTF-8 text (byte {exc.start}); save the CSV as UTF-8") from None
+    seen_data = False
+    for i, row in enumerate(lines, start=1):
+        if not row or not "".join(row).strip() or row[0].strip().startswith("#"):
+            continue
+        cells = [c.strip() for c in row[:4]]
+        numeric = [_is_number(c) for c in cells]
+        if not seen_data and not any(numeric):
+            continue  # a header line: no cell is a number (t_s,x_mm,y_mm,z_mm)
+        seen_data = True
+        if len(row) < 4:
+            raise ConfigError(f"{p}:{i}: expected 4 columns t_s, x_mm, y_mm, z_mm, got {len(row)}")
+        if not all(numeric):
+            bad = cells[numeric.index(False)]
+            raise ConfigError(f"{p}:{i}: expected t_s, x_mm, y_mm, z_mm as numbers, got {bad!r} in {row!r}")
+        rows.append([float(c) for c in cells])
     data = np.array(rows)
     if len(data) < 2:
         raise ConfigError(f"{p}: needs at least 2 rows of t_s, x_mm, y_mm, z_mm")

@@ -27,7 +27,7 @@ class C270Optics:
 
     def __post_init__(self):
         if self.fov_reading not in FOV_READINGS:
-            raise unknown_name("field-of-view reading", str(self.fov_reading), FOV_READINGS)
+            raise unknown_name("fov_reading (the field-of-view reading)", str(self.fov_reading), FOV_READINGS)
         for name in ("width_px", "height_px"):
             v = getattr(self, name)
             if not isinstance(v, int) or not 16 <= v <= 8192:
