@@ -10,14 +10,15 @@ anyway, as the thesis's program would.
 
 `thesis_strict` validates the frame with the protocol's parser (`controller.transport.files.parse_frame`)
 and checks the parse flags (reading with ``\\RemoveCR``), skipping a bad frame without moving, with an event
-that names the problem; it also skips a buffer that cannot be opened. Both stop on ERR_FILEEXIST.
+that names the problem (a field longer than ReadStr's 80 characters among them: it moves only by the three
+numbers the text holds); it also skips a buffer that cannot be opened. Both stop on ERR_FILEEXIST.
 """
 
 from __future__ import annotations
 
 from controller.irc5.controller import IRC5, NUM_MAX, RapidError
 from controller.irc5.events import EventCode
-from controller.irc5.files import read_str
+from controller.irc5.files import READSTR_MAX, read_str
 from controller.programs.thesis_data import thesis_phome
 from controller.rapid import RobTarget, SpeedData, ZoneData, offs, speed, zone
 from controller.transport.base import FrameSource
@@ -69,6 +70,11 @@ def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
                     for i, v in enumerate(parse_frame(dev.text), start=1):
                         if abs(v) > NUM_MAX:
                             raise FrameError(f"field {i} ({v:g}) is beyond RAPID's num range (+-{NUM_MAX:.3g})")
+                    # ReadStr takes at most 80 characters: a longer field would spill into the next variable
+                    # and the robot would move by numbers the frame does not hold (issue 15, finding 1)
+                    for i, f in enumerate(dev.text.rstrip("\r\n").split(":"), start=1):
+                        if len(f) > READSTR_MAX:
+                            raise FrameError(f"field {i} is {len(f)} characters; ReadStr reads at most {READSTR_MAX}")
                 except FrameError as err:
                     _skip(c, f"{err}: the robot does not move")
                     link.release(c)

@@ -68,7 +68,9 @@ def test_what_dlmwrite_writes_is_accepted(text, expected):
         ("nan:0:0", "not a number"), ("inf:0:0", "not a number"), ("1e309:0:0", "not finite"),
         ("1,5:0:0", "not a number"), ("\ufeff1:2:3", "byte-order mark"), ("\u22121:2:3", "not a number"),
         (" 1:2:3", "not a number"), ("1:2:3\n\n", "not a number"), ("1:2:3\r", "not a number"),
+        ("\u0661:2:3", "not a number"), ("\uff11:2:3", "not a number"), ("1:\u0967:3", "not a number"),
     ],
+    ids=lambda v: repr(v) if isinstance(v, str) and not v.isascii() else None,
 )
 def test_bad_frames_are_named(text, message):
     with pytest.raises(FrameError, match=message):

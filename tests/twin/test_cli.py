@@ -52,3 +52,39 @@ def test_consumer_runs_the_irc5_against_a_directory(tmp_path):
     log = (tmp_path / "events.log").read_text()
     assert "Motors ON state" in log and "Program started" in log
     assert os.path.exists(tmp_path / "semaphoreB.txt")
+
+
+def test_a_second_consumer_on_a_directory_is_refused_naming_the_first(tmp_path):
+    first = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--seconds", "6"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        import time
+
+        while not (tmp_path / "semaphoreB.txt").exists():
+            time.sleep(0.05)
+        r = _twin("consumer", "--dir", str(tmp_path), "--seconds", "1")
+    finally:
+        first.kill()
+        first.communicate()
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert f"held by another consumer (pid {first.pid})" in r.stderr
+
+
+def test_consumer_seconds_shorter_than_the_move_home_says_where_it_stopped(tmp_path):
+    r = _twin("consumer", "--dir", str(tmp_path), "--seconds", "0.5")
+    assert r.returncode == 0
+    assert "90023 Time limit: stopped after 0.5 s (--seconds) at MainModule/main" in r.stdout and "MoveL pHome" in r.stdout
+
+
+def test_run_never_deletes_a_handshake_folder_it_did_not_make(tmp_path):
+    mine = tmp_path / "handshake" / "my-notes.txt"
+    mine.parent.mkdir()
+    mine.write_text("precious")
+    r = _twin("run", "--seconds", "1", "--width", "160", "--calibration", "truth", "--no-record", "--out", str(tmp_path))
+    assert r.returncode == 2 and "holds files a run does not write (my-notes.txt)" in r.stderr
+    assert mine.read_text() == "precious"
+    mine.unlink()
+    r = _twin("run", "--seconds", "1", "--width", "160", "--calibration", "truth", "--no-record", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    r = _twin("run", "--seconds", "1", "--width", "160", "--calibration", "truth", "--no-record", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr  # a previous run's folder is replaced

@@ -29,7 +29,7 @@ from controller.irc5 import IRC5, RapidFileSource, run_simpy
 from controller.kinematics import Kinematics
 from controller.motion import MotionProfile
 from controller.programs import program as builtin_program
-from controller.transport.files import LinkNames, Producer
+from controller.transport.files import CONSUMER_LOCK, LinkNames, Producer
 from twin.errors import ConfigError, TwinError
 from twin.experiment.scenario import Scenario
 from twin.station.config import CAMERA_NAMES
@@ -179,7 +179,7 @@ def fresh_handshake(run_dir: Path, names: LinkNames, extra: tuple = ()) -> Path:
     if handshake.is_symlink() or (handshake.exists() and not handshake.is_dir()):
         raise TwinError(f"{handshake} is not a folder a run made (a link or a file): remove it or choose another --out")
     if handshake.is_dir():
-        ours = {HANDSHAKE_MARK, names.semaphore_a, names.semaphore_b, names.buffer, names.copy, "Feedback.txt", *extra}
+        ours = {HANDSHAKE_MARK, CONSUMER_LOCK, names.semaphore_a, names.semaphore_b, names.buffer, names.copy, "Feedback.txt", *extra}
         foreign = sorted(e.name for e in handshake.iterdir()
                          if e.name not in ours and not (e.name.startswith(".") and e.name.endswith((".tmp", ".journal"))))
         if foreign or any(e.is_dir() and not e.is_symlink() for e in handshake.iterdir()):

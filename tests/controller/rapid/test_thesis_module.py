@@ -146,3 +146,11 @@ def test_the_strict_module_never_moves_by_a_field_split_across_readstr(dirs, fra
     b, qb, _ = _run(STRICT, dirs / "rapid", [b"4:5:6\n", frame], until=2.5)
     assert b.fault is None and b.counters["frames_skipped"] == 1
     assert b.counters["moves"] == 2, "pHome and the first frame only"
+
+
+@pytest.mark.parametrize("frame", [b"0" * 81 + b"5:0:0", b"0." + b"0" * 78 + b"9:0:0"],
+                         ids=["81 zeros then 5", "a field worth 9e-79 spread over two reads"])
+def test_the_strict_python_program_and_module_agree_on_a_field_split_across_readstr(dirs, frame):
+    """The Python strict program (thesis-strict-python) refuses the long field as the module does."""
+    a, b = _same_strict(dirs, [b"4:5:6\n", frame, b"1:1:1"])
+    assert a.counters["frames_skipped"] == b.counters["frames_skipped"] == 1
