@@ -517,30 +517,45 @@ class _Handler(BaseHTTPRequestHandler):
         return True
 
     def _files(self, rel: str, body: bytes, q: dict):
+        """The file service on the controller's home, which may be the shared handshake folder: through
+        `controller.transport.safedir.SafeDir` (regular files only, never a link, a FIFO or a device)."""
+        from controller.transport.safedir import LinkError, SafeDir
+
         ctrl: RwsController = self.server.ctrl
         p = ctrl.home_path(rel)
         m = self.command
-        if m == "GET":
-            if p.is_dir():
-                items = [{"_type": "fs-file" if c.is_file() else "fs-dir", "_title": c.name}
-                         for c in sorted(p.iterdir()) if not c.is_symlink()]
-                return self._reply(200, state(*items))
-            if not p.is_file():
-                raise RwsError(404, f"{rel}: no such file")
-            data = p.read_bytes()[:MAX_BODY_BYTES]
-            return self._reply(200, raw=data, content_type="application/octet-stream")
-        if m == "PUT":
-            if p == ctrl.home or p.is_dir():
-                raise RwsError(403, "a file name is needed")
-            tmp = p.with_name(f".{p.name}.upload")
-            tmp.write_bytes(body)
-            os.replace(tmp, p)
-            return self._reply(201)
-        if m == "DELETE":
-            if not p.is_file():
-                raise RwsError(404, f"{rel}: no such file")
-            p.unlink()
-            return self._reply(204)
+        try:
+            sd = SafeDir(ctrl.home)
+        except LinkError as exc:
+            raise RwsError(500, str(exc)) from None
+        try:
+            if m == "GET":
+                if p == ctrl.home:
+                    items = [{"_type": "fs-file" if c.is_file() else "fs-dir", "_title": c.name}
+                             for c in sorted(ctrl.home.iterdir()) if not c.is_symlink()]
+                    return self._reply(200, state(*items))
+                try:
+                    data = sd.read_limited(p.name, MAX_BODY_BYTES)
+                except FileNotFoundError:
+                    raise RwsError(404, f"{rel}: no such file") from None
+                return self._reply(200, raw=data, content_type="application/octet-stream")
+            if m == "PUT":
+                if p == ctrl.home:
+                    raise RwsError(403, "a file name is needed")
+                sd.replace(p.name, body)
+                return self._reply(201)
+            if m == "DELETE":
+                try:
+                    sd.remove(p.name)
+                except FileNotFoundError:
+                    raise RwsError(404, f"{rel}: no such file") from None
+                return self._reply(204)
+        except LinkError as exc:
+            raise RwsError(403, str(exc)) from None
+        except OSError as exc:
+            raise RwsError(500, f"{p.name}: {exc.strerror}") from None
+        finally:
+            sd.close()
         raise RwsError(405, f"{m} is not allowed on the file service")
 
 

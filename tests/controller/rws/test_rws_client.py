@@ -191,3 +191,21 @@ def test_a_module_uploaded_loaded_and_started_through_rws_runs_in_the_interprete
     assert rws.get_execution_state().ctrlexecstate == "running"
     assert rws.get_rapid_variable_num("marker") == 42, "the uploaded module's main ran"
     assert any("Module loaded" in e.title for e in rws.read_event_log())
+
+
+def test_the_file_service_refuses_a_fifo_and_a_hard_link_without_hanging(controller, tmp_path):
+    import os
+
+    url, home, _ = controller
+    os.mkfifo(home / "pipe.txt")
+    outside = tmp_path / "outside-secret.txt"
+    outside.write_text("secret")
+    os.link(outside, home / "hard.txt")
+    auth = requests.auth.HTTPDigestAuth("Default User", "robotics")
+    for method in ("GET", "PUT", "DELETE"):  # a FIFO is never opened (a GET would block), written or removed
+        r = requests.request(method, f"{url}/fileservice/$HOME/pipe.txt", data=b"x", auth=auth, timeout=10)
+        assert r.status_code == 403, (method, r.status_code)
+    # a hard link to a file elsewhere is never read; PUT and DELETE change the name in $HOME, not the file
+    assert requests.get(f"{url}/fileservice/$HOME/hard.txt", auth=auth, timeout=10).status_code == 403
+    assert requests.put(f"{url}/fileservice/$HOME/hard.txt", data=b"x", auth=auth, timeout=10).status_code == 201
+    assert (home / "hard.txt").read_bytes() == b"x" and outside.read_text() == "secret"
