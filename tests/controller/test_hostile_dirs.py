@@ -350,3 +350,49 @@ def test_hostile_directory_corpus(results, capsys):
         print(f"\nhostile-directory corpus: {len(out)} cases: " + json.dumps(tally, sort_keys=True))
     assert not failures, "\n".join(failures)
     assert tally.get("refused", 0) + tally.get("named-error", 0) > len(out) / 2
+
+
+def _without_dac(cmd: list[str]) -> list[str] | None:
+    """``cmd`` run without the capabilities that let root ignore file permissions (setpriv), or None."""
+    import shutil
+
+    if os.geteuid() != 0:
+        return cmd
+    setpriv = shutil.which("setpriv")
+    if not setpriv:
+        return None
+    return [setpriv, "--bounding-set=-dac_override,-dac_read_search", *cmd]
+
+
+def test_a_directory_without_search_permission_is_named_not_waited_on(tmp_path):
+    d = tmp_path / "hs"
+    d.mkdir()
+    os.chmod(d, 0o600)  # read and write, no search
+    cmd = _without_dac([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--seconds", "3",
+                        "--events", str(tmp_path / "events.log")])
+    if cmd is None:
+        pytest.skip("no setpriv to drop root's permission override")
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=TIMEOUT_S)
+    finally:
+        os.chmod(d, 0o700)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert "cannot look into" in r.stderr and "permission denied" in r.stderr
+
+
+def test_a_buffer_of_mode_000_is_a_named_error_for_a_user_who_cannot_read_it(tmp_path):
+    d = tmp_path / "hs"
+    d.mkdir()
+    for name in ("Copy.txt", "semaphoreA.txt"):
+        (d / name).write_text("")
+    (d / "Coordinates.txt").write_text(VALID)
+    os.chmod(d / "Coordinates.txt", 0)
+    cmd = _without_dac([sys.executable, "-m", "tests.controller.hostile_actors", "journaled", str(d), "1",
+                        str(tmp_path / "received.txt")])
+    if cmd is None:
+        pytest.skip("no setpriv to drop root's permission override")
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=TIMEOUT_S)
+    # the frame is taken as unreadable (numbered, the producer released), never read as something else
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "received.txt").read_text().startswith("1 \0Coordinates.txt cannot be read: Permission denied")
+    assert (d / "semaphoreB.txt").exists()
