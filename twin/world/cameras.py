@@ -46,15 +46,31 @@ class StereoFrame:
     right: Frame
 
 
+#: How a camera's image is made: "full" renders every frame whole; "region" re-renders only the window
+#: where something moved (`twin.world.region`, exact).
+RENDER_MODES = ("full", "region")
+
+
 class C270Camera:
     """One rendered C270: true intrinsics, distortion map, grayscale formation."""
 
-    def __init__(self, scene: Scene, name: str, lens: LensModel, backend):
+    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full"):
         self.scene, self.name, self.lens, self.backend = scene, name, lens, backend
         o = scene.cfg.optics
         self.width, self.height = o.width_px, o.height_px
         self.bouguet = lens_camera(o, lens)
+        self._mxy = None
         self._build_map()
+        if render not in RENDER_MODES:
+            raise ConfigError(f"unknown render mode {render!r}: valid are {', '.join(RENDER_MODES)}")
+        self.region = None
+        if render == "region" and getattr(backend, "name", "") == "mujoco":
+            from twin.world.region import RegionCache
+
+            mx, my = self._mxy if self._mxy is not None else (None, None)
+            self.region = RegionCache(backend, scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
+                                      (self.width, self.height))
+        self._mxy = None
 
     @property
     def distorted(self) -> bool:
@@ -84,9 +100,13 @@ class C270Camera:
         mx = (xn[0] * f + (sw - 1) / 2.0).reshape(H, W).astype(np.float32)
         my = (xn[1] * f + (sh - 1) / 2.0).reshape(H, W).astype(np.float32)
         self._maps = cv2.convertMaps(mx, my, cv2.CV_16SC2)
+        self._mxy = (mx, my)
 
     def render_gray(self, dtype=np.uint8) -> np.ndarray:
         """The distorted grayscale image (uint8, or float32 for averaging) before gain, offset and noise."""
+        if self.region is not None:
+            gray = self.region.image()
+            return gray.copy() if dtype == np.uint8 else gray.astype(dtype)
         sw, sh = self.src_size
         rgb = self.backend.rgb(self.name, sw, sh, self.bouguet.fc[0])
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
@@ -103,7 +123,7 @@ class C270Rig:
 
     def __init__(self, scene: Scene, lenses: dict[str, LensModel] | None = None,
                  settings: CaptureSettings | None = None, renderer: str = "mujoco",
-                 rng: np.random.Generator | None = None):
+                 rng: np.random.Generator | None = None, render: str = "full"):
         self.scene = scene
         self.settings = settings or CaptureSettings()
         self.backend = make_backend(renderer, scene)
@@ -111,11 +131,20 @@ class C270Rig:
         missing = set(CAMERA_NAMES) - set(lenses)
         if missing:
             raise ConfigError(f"lenses must be given for {', '.join(CAMERA_NAMES)}; missing {', '.join(sorted(missing))}")
-        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend) for n in CAMERA_NAMES}
+        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render) for n in CAMERA_NAMES}
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._last_capture: float | None = None
         g, b = self.settings.gain, self.settings.beta
         self._lut = np.clip(np.rint(np.arange(256) * g + b), 0, 255).astype(np.uint8)
+
+    def render_counts(self) -> dict:
+        """Frames rendered by region, as full frames (a window too large) and as fallbacks (first frame, a
+        moving geom at the camera's plane), summed over the cameras; empty in the full mode."""
+        out: dict[str, int] = {}
+        for cam in self.cameras.values():
+            for k, v in (cam.region.counts.items() if cam.region is not None else ()):
+                out[k] = out.get(k, 0) + v
+        return out
 
     # ------------------------------------------------------------------ ground truth
     @property
@@ -183,6 +212,9 @@ class C270Rig:
         self._last_capture = t
 
     def close(self) -> None:
+        for cam in self.cameras.values():
+            if cam.region is not None:
+                cam.region.close()
         self.backend.close()
 
     def __enter__(self):
