@@ -67,3 +67,23 @@ def test_region_render_equals_the_full_render(rng, case):
     assert off_pixels <= 0.001 * total
     assert counts["region"] >= 0.25 * 2 * n, counts  # windows did part of the work (jumps need full frames)
     assert counts["fallback"] == 2  # the first frame of each camera
+
+
+@pytest.mark.parametrize("name", ["thesis-demo", "grey-objects"])
+def test_a_run_with_region_rendering_has_the_full_renders_metrics(tmp_path, name):
+    from dataclasses import replace
+
+    from twin.experiment.loop import run
+    from twin.experiment.scenario import VisionSettings, scenario
+
+    sc = scenario(name)
+    sc = sc.with_(duration_s=6.0, scene=replace(sc.scene, optics=sc.scene.optics.at_width(480)),
+                  vision=VisionSettings(sc.vision.preset, "truth"))
+    metrics = {}
+    for mode in ("full", "region"):
+        m = run(sc.with_(cameras=replace(sc.cameras, render=mode)), tmp_path / mode, record=False, make_plots=False)
+        metrics[mode] = m
+    timing = metrics["region"].pop("timing")
+    metrics["full"].pop("timing")
+    assert metrics["region"] == metrics["full"]
+    assert timing["capture"]["render"] == "region" and timing["capture"]["region"] > 0

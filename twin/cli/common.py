@@ -93,6 +93,8 @@ def scenario_from_args(args):
         sc = sc.with_(seed=args.seed)
     if args.renderer:
         sc = sc.with_(cameras=replace(sc.cameras, renderer=args.renderer))
+    if getattr(args, "render", None):
+        sc = sc.with_(cameras=replace(sc.cameras, render=args.render))
     if args.width:
         sc = sc.with_(scene=replace(sc.scene, optics=sc.scene.optics.at_width(args.width)))
     if getattr(args, "program", None):

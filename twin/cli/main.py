@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=SECONDS, default=None, help="simulated seconds (default: the scenario's, 30)")
     p.add_argument("--seed", type=SEED, default=None, help="seed (default: the scenario's, 0)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
+    p.add_argument("--render", choices=("full", "region"), default=None,
+                   help="render every frame whole, or only where something moved (exact; default: the scenario's, full)")
     p.add_argument("--width", type=WIDTH, default=None, help="image width in px, field of view kept (default 1280)")
     p.add_argument("--vision-preset", default=None, help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML "
                    "written by `twin tune` (default: the scenario's, thesis)")

@@ -104,6 +104,10 @@ def print_summary(m: dict) -> None:
         rows.append(("controller stopped", f"{m['controller_fault']['name']} at {m['controller_fault']['program_pointer']}"))
     if "timing" in m:
         rows.append(("real-time factor", f"{m['timing']['real_time_factor']:.2f} (simulated s per wall s)"))
+        cap = m["timing"].get("capture") or {}
+        if cap.get("render") == "region":
+            rows.append(("region rendering", f"{cap.get('region', 0)} windows, {cap.get('full', 0)} full frames, "
+                                             f"{cap.get('fallback', 0)} fallbacks (both cameras)"))
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")

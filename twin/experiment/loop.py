@@ -60,6 +60,7 @@ class RunLog:
     sent_texts: list = field(default_factory=list)
     received_texts: list = field(default_factory=list)  # what the controller's program read, in order
     pending: bool = False  # a frame written and not taken when the run ended
+    capture: dict = field(default_factory=dict)  # the render mode and, for region, its frame counts
     wall: dict = field(default_factory=lambda: {"render": 0.0, "vision": 0.0, "protocol": 0.0, "motion": 0.0,
                                                "physics": 0.0, "recording": 0.0, "total": 0.0})
 
@@ -225,7 +226,8 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     link.bootstrap()
     rng = np.random.default_rng(scenario.seed)
     lenses = {n: LensModel.webcam(n) if scenario.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
-    cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng)
+    cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng,
+                   render=scenario.cameras.render)
     capture = RigCapture(cams, world)
     vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
     split = ErrorSplit(cams.true_rig("mm"), cams.left.bouguet, cams.right.bouguet, scenario.scene.target_diameter_mm,
@@ -299,6 +301,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     finally:
         if recorder is not None:
             recorder.close()
+        log_.capture = {"render": scenario.cameras.render, **cams.render_counts()}
         cams.close()
     wall["total"] = time.perf_counter() - w_start
     wall["physics"] = world.wall_s
@@ -340,7 +343,7 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     metrics = compute(log_, irc5, scenario, log_.pending)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, sort_keys=True))
     # wall-clock figures vary from run to run: they go beside metrics.json, which is repeatable
-    timing = {"wall_s": {k: round(v, 4) for k, v in log_.wall.items()},
+    timing = {"wall_s": {k: round(v, 4) for k, v in log_.wall.items()}, "capture": log_.capture,
               "real_time_factor": round(scenario.duration_s / max(log_.wall["total"], 1e-9), 4),
               "physics_steps": world.steps}
     write_atomic(out / "timing.json", json.dumps(timing, indent=2, sort_keys=True))

@@ -115,12 +115,17 @@ class CameraSettings:
     lens: str = "webcam"
     renderer: str = "mujoco"
     capture: CaptureSettings = field(default_factory=CaptureSettings)
+    # "full": every frame rendered whole; "region": only the window where something moved (twin.world.region,
+    # MuJoCo renderer only; equal to the full render, tested)
+    render: str = "full"
 
     def __post_init__(self):
         if self.lens not in LENSES:
             raise unknown_name("lens", self.lens, LENSES)
         if self.renderer not in ("mujoco", "pyrender"):
             raise unknown_name("renderer", self.renderer, ("mujoco", "pyrender"))
+        if self.render not in ("full", "region"):
+            raise unknown_name("render mode", self.render, ("full", "region"))
 
 
 @dataclass(frozen=True)
@@ -246,9 +251,9 @@ def from_dict(d: dict, where: str = "scenario") -> Scenario:
     if "cameras" in d:
         cams = dict(d.pop("cameras"))
         cap_keys = {f.name for f in dataclasses.fields(CaptureSettings)}
-        extra = set(cams) - cap_keys - {"lens", "renderer"}
+        extra = set(cams) - cap_keys - {"lens", "renderer", "render"}
         if extra:
-            raise ConfigError(unknown_keys_message(extra, cap_keys | {"lens", "renderer"}, f"{where} [cameras]"))
+            raise ConfigError(unknown_keys_message(extra, cap_keys | {"lens", "renderer", "render"}, f"{where} [cameras]"))
         capture = {k: cams.pop(k) for k in list(cams) if k in cap_keys}
         d["cameras"] = onto(CameraSettings, {**cams, "capture": capture}, f"{where} [cameras]", None, ConfigError)
     d.setdefault("name", "custom")
