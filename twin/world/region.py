@@ -1,16 +1,20 @@
-"""Twin room: exact region rendering — a camera's image re-rendered only where something moved.
+"""Twin room: region rendering — a camera's image re-rendered only where something moved, equal to the full
+render but for rare pixels on a moving geom's edge (step 2).
 
 In the thesis's station nothing but the target (and the operator's hand) moves in the cameras' view, so a
 frame differs from the one before only inside the image of what moved. `RegionCache` keeps, per camera, the
 last ideal (pinhole) grayscale image and the last distorted one; per frame it
 
-1. projects the bounding sphere of every geom that can move (a geom of a body with a joint, a free joint or
-   a mocap body) into the ideal image — the eight corners of the sphere's camera-aligned bounding cube, so
+1. projects spheres that hold every geom that can move (a geom of a body with a joint, or a mocap body:
+   `_bounding_spheres`) into the ideal image — the corners of each sphere's camera-aligned bounding cube, so
    the box contains the geom's whole image — and takes the union of these boxes now and at the last frame
    (what appears and what disappears), plus a margin;
 2. renders only that window (`WindowRenderer`: the full frame's projection, its viewport moved so that the
-   window lands on a small buffer; an off-axis camera with a moved principal point gives other rounding and
-   flips edge pixels), and pastes it into the cached ideal image;
+   window lands on a small buffer, aligned to the frame's pixel grid; an off-axis camera with a moved
+   principal point gives other rounding and flips more edge pixels), and pastes it into the cached ideal
+   image. The window's translation is applied by the rasteriser in floating point, so now and then one pixel
+   on a moving geom's edge is covered in one render and not in the other (measured: a few pixels in a
+   thousand frames; `tests/twin/test_region.py` bounds them);
 3. re-applies the inverse distortion map only on the tiles of the distorted image whose sources touch the
    window (each 16 x 16 tile's source box is precomputed), reading the full cached ideal image, so every
    remapped pixel is the one the full frame would give.
@@ -28,8 +32,6 @@ import cv2
 import mujoco
 import numpy as np
 
-from twin.station.config import CV_TO_MUJOCO_CAMERA  # noqa: F401 - the frames' convention, documented there
-
 #: Pixels added around the projected box (rasterisation covers a pixel whose centre is inside a triangle).
 MARGIN_PX = 3
 #: Window sizes are rounded up to a multiple of this.
@@ -37,6 +39,8 @@ QUANTUM_PX = 16
 #: A window larger than this fraction of the frame, or than the window buffer, is rendered as the full frame.
 FULL_ABOVE = 0.35
 WINDOW_MAX_PX = 640
+#: The window keeps the frame's pixel grid modulo this many pixels (see `WindowRenderer.render`).
+ALIGN_PX = 16
 TILE_PX = 16
 NEAR_M = 0.02
 
@@ -85,10 +89,15 @@ class WindowRenderer:
         m.cam_intrinsic[cid] = (f_px, f_px, 0.0, 0.0)
         self._gl.make_current()
         mujoco.mjv_updateScene(m, data, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
-        # OpenGL counts rows from the bottom: the window's rows y0..y0+h-1 are the frame's sh-y0-h..sh-y0-1
-        mujoco.mjr_render(mujoco.MjrRect(-x0, -(sh - y0 - h), sw, sh), self._scene, self._ctx)
+        # OpenGL counts rows from the bottom: the window's rows y0..y0+h-1 are the frame's sh-y0-h..sh-y0-1. The
+        # window lands at (ax, ay) in the buffer so that every pixel keeps its column and row modulo ALIGN_PX:
+        # the rasteriser shades in 2 x 2 quads and tiles, and texture lookups take derivatives within a quad
+        b = sh - y0 - h
+        ax, ay = x0 % ALIGN_PX, b % ALIGN_PX
+        viewport, window = mujoco.MjrRect(ax - x0, ay - b, sw, sh), mujoco.MjrRect(ax, ay, w, h)
+        mujoco.mjr_render(viewport, self._scene, self._ctx)
         out = np.empty((h, w, 3), np.uint8)
-        mujoco.mjr_readPixels(out, None, mujoco.MjrRect(0, 0, w, h), self._ctx)
+        mujoco.mjr_readPixels(out, None, window, self._ctx)
         return out[::-1]
 
     def close(self) -> None:
@@ -126,28 +135,36 @@ class RegionCache:
             return "none"
         c = d.cam_xpos[self.cid]
         R = d.cam_xmat[self.cid].reshape(3, 3)
-        p = (d.geom_xpos[self.geoms] - c) @ R  # camera frame: x right, y up, looking along -z
-        r = m.geom_rbound[self.geoms]
+        centres, r, owner = _bounding_spheres(m, d, self.geoms)
+        p = (centres - c) @ R  # camera frame: x right, y up, looking along -z
         depth = -p[:, 2]
-        front = depth + r > NEAR_M
-        if not np.any(front):
+        if np.all(depth + r <= NEAR_M):
             return "none"
-        p, r, depth = p[front], r[front], depth[front]
-        if np.any(depth - r <= NEAR_M):
-            return None
-        # the bounding cube's corners: x and y extremes at the nearest depth give the widest projection
-        zn = depth - r
-        xs = np.concatenate([(p[:, 0] - r) / zn, (p[:, 0] + r) / zn, (p[:, 0] - r) / (depth + r),
-                             (p[:, 0] + r) / (depth + r)])
-        ys = np.concatenate([(p[:, 1] - r) / zn, (p[:, 1] + r) / zn, (p[:, 1] - r) / (depth + r),
-                             (p[:, 1] + r) / (depth + r)])
-        u = self.f * xs + self.sw / 2.0
-        v = -self.f * ys + self.sh / 2.0
-        x0, x1 = int(math.floor(u.min())) - MARGIN_PX, int(math.ceil(u.max())) + MARGIN_PX
-        y0, y1 = int(math.floor(v.min())) - MARGIN_PX, int(math.ceil(v.max())) + MARGIN_PX
-        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, self.sw), min(y1, self.sh)
-        if x0 >= x1 or y0 >= y1:
+        if np.any((depth - r <= NEAR_M) & (depth + r > NEAR_M)):
+            return None  # a sphere across the camera's plane: no bounded image
+        front = depth - r > NEAR_M
+        p, r, depth, owner = p[front], r[front], depth[front], owner[front]
+        # each sphere's bounding cube: its x and y extremes at the nearest and farthest depth (4 per axis)
+        zs = np.stack([depth - r, depth + r], axis=1)  # (n, 2)
+        xs = np.concatenate([(p[:, 0:1] - r[:, None]) / zs, (p[:, 0:1] + r[:, None]) / zs], axis=1)
+        ys = np.concatenate([(p[:, 1:2] - r[:, None]) / zs, (p[:, 1:2] + r[:, None]) / zs], axis=1)
+        u0 = self.f * xs.min(axis=1) + self.sw / 2.0 - MARGIN_PX
+        u1 = self.f * xs.max(axis=1) + self.sw / 2.0 + MARGIN_PX
+        v0 = -self.f * ys.max(axis=1) + self.sh / 2.0 - MARGIN_PX
+        v1 = -self.f * ys.min(axis=1) + self.sh / 2.0 + MARGIN_PX
+        # one box per geom (the hull of its spheres); a geom whose box is wholly outside adds nothing
+        n = int(owner.max()) + 1 if len(owner) else 0
+        g0, g1 = np.full(n, np.inf), np.full(n, -np.inf)
+        h0, h1 = np.full(n, np.inf), np.full(n, -np.inf)
+        np.minimum.at(g0, owner, u0)
+        np.maximum.at(g1, owner, u1)
+        np.minimum.at(h0, owner, v0)
+        np.maximum.at(h1, owner, v1)
+        seen = (g1 > 0) & (g0 < self.sw) & (h1 > 0) & (h0 < self.sh)
+        if not np.any(seen):
             return "none"
+        x0, x1 = max(int(math.floor(g0[seen].min())), 0), min(int(math.ceil(g1[seen].max())), self.sw)
+        y0, y1 = max(int(math.floor(h0[seen].min())), 0), min(int(math.ceil(h1[seen].max())), self.sh)
         return x0, y0, x1, y1
 
     def _window(self, box):
@@ -168,7 +185,8 @@ class RegionCache:
 
     def _render_window(self, x0: int, y0: int, w: int, h: int) -> None:
         if self._win is None:
-            self._win = WindowRenderer(self.scene.model, self.cid, min(WINDOW_MAX_PX, self.sw), min(WINDOW_MAX_PX, self.sh))
+            self._win = WindowRenderer(self.scene.model, self.cid, min(WINDOW_MAX_PX, self.sw) + ALIGN_PX,
+                                       min(WINDOW_MAX_PX, self.sh) + ALIGN_PX)
         rgb = self._win.render(self.scene.data, self.sw, self.sh, self.f, x0, y0, w, h)
         self._ideal[y0:y0 + h, x0:x0 + w] = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if self.maps is None:
@@ -216,6 +234,41 @@ class RegionCache:
         """Something static changed (the scene, the lighting, the intrinsics): the next frame is full."""
         self._ideal = None
         self._last_box = None
+
+
+def _bounding_spheres(m: mujoco.MjModel, d: mujoco.MjData, geoms: np.ndarray):
+    """Spheres whose convex hull holds each geom, and the index (into ``geoms``) of the geom each belongs to: a
+    sphere itself; a capsule or a cylinder, the spheres of its radius at both ends of its axis; a box, its
+    eight corners; anything else, its bounding sphere (``geom_rbound``). The image of a geom is then inside
+    the hull of its spheres' images (the projection of a convex hull is the hull of the projections)."""
+    G = mujoco.mjtGeom
+    idx = np.arange(len(geoms))
+    types = m.geom_type[geoms]
+    pos = d.geom_xpos[geoms]
+    size = m.geom_size[geoms]
+    centres, radii, owner = [], [], []
+    line = np.isin(types, (G.mjGEOM_CAPSULE, G.mjGEOM_CYLINDER))
+    box = types == G.mjGEOM_BOX
+    other = ~(line | box)
+    if np.any(other):
+        centres.append(pos[other])
+        radii.append(np.where(types[other] == G.mjGEOM_SPHERE, size[other, 0], m.geom_rbound[geoms[other]]))
+        owner.append(idx[other])
+    if np.any(line):
+        axis = d.geom_xmat[geoms[line]].reshape(-1, 3, 3)[:, :, 2] * size[line, 1:2]
+        for sign in (1.0, -1.0):
+            centres.append(pos[line] + sign * axis)
+            radii.append(size[line, 0])
+            owner.append(idx[line])
+    if np.any(box):
+        rot = d.geom_xmat[geoms[box]].reshape(-1, 3, 3)
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                for sz in (-1, 1):
+                    centres.append(pos[box] + np.einsum("nij,nj->ni", rot, size[box] * np.array([sx, sy, sz])))
+                    radii.append(np.zeros(int(box.sum())))
+                    owner.append(idx[box])
+    return np.concatenate(centres), np.concatenate(radii), np.concatenate(owner)
 
 
 def _tile_sources(mx: np.ndarray, my: np.ndarray, tile: int):
