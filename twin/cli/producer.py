@@ -91,7 +91,7 @@ def run_producer(args) -> int:
         world = World(scene, Operator(sc.operator, sc.seed), reference=lambda t: q_home)  # the robot holds home
         lenses = {n: LensModel.webcam(n) if sc.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
         cams = C270Rig(scene, lenses=lenses, settings=sc.cameras.capture, renderer=sc.cameras.renderer,
-                       rng=np.random.default_rng(sc.seed))
+                       rng=np.random.default_rng(sc.seed), render=sc.cameras.render)
         capture = RigCapture(cams, world)
         width = sc.scene.optics.width_px
     settings = at_width(resolve(sc.vision.preset), width)
@@ -138,6 +138,8 @@ def add_parser(sub) -> None:
                    help="stop after S seconds (default: the scenario's; with --images or --webcams, the end of the frames)")
     p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
     p.add_argument("--width", type=WIDTH, default=None, help="rendered image width in px (default 1280)")
+    p.add_argument("--render", choices=("full", "region"), default=None,
+                   help="render every frame whole, or only where something moved (default: the scenario's, full)")
     p.add_argument("--images", default=None, help="recorded stereo pairs DIR/left/*, DIR/right/* instead of rendering")
     p.add_argument("--webcams", nargs=2, default=None, metavar=("LEFT", "RIGHT"),
                    help="two webcams (OpenCV device numbers or paths) instead of rendering")
