@@ -26,16 +26,8 @@ def unknown_name(kind: str, name: str, valid) -> ConfigError:
 
 
 def read_toml(path, what: str) -> dict:
-    """A TOML file as a dict, or a `ConfigError` that says which file and what is wrong with it."""
-    import tomllib
-    from pathlib import Path
+    """A TOML file as a dict, or a `ConfigError` that says which file and what is wrong with it
+    (`vision.config.read_toml`, the one reader, with the twin's error)."""
+    from vision.config import read_toml as read
 
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{what} {p} not found")
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p} is not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p} is not a UTF-8 text file (byte {exc.start}); save it as UTF-8") from exc
+    return read(path, what, ConfigError)

@@ -34,7 +34,7 @@ def read_toml(path: Path | str, what: str, error: type[Exception] = SettingsErro
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{p} is not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:
-        raise error(f"{p} is not a UTF-8 text file") from exc
+        raise error(f"{p} is not a UTF-8 text file (byte {exc.start}); save it as UTF-8") from exc
 
 
 def unknown_keys_message(extra, allowed, where: str) -> str:

@@ -104,6 +104,7 @@ class VisualServoing:
                        else SmoothedFilter(settings.filters, settings.smoother))
         self._F = None
         self._last_left: tuple[float, np.ndarray] | None = None
+        self._size_ok: tuple | None = None  # the image shapes last checked against the calibration
 
     @property
     def nan_flows(self) -> bool:
@@ -120,7 +121,7 @@ class VisualServoing:
         """Images of the size the rig was calibrated at (when the calibration says it), or `CalibrationError`:
         a calibration used at another size triangulates metres wrong."""
         shapes = (left.shape[:2], right.shape[:2])
-        if shapes == getattr(self, "_size_ok", None):
+        if shapes == self._size_ok:
             return
         for cam, img, side in ((self.rig.left, left, "left"), (self.rig.right, right, "right")):
             if cam.image_size is not None and tuple(cam.image_size) != (img.shape[1], img.shape[0]):

@@ -232,6 +232,6 @@ class IRC5:
         self.fault = err
         self.running = False
         self.planner.stop(self.now)
-        self.events.add(self.now, err.code, err.name, f"{getattr(err, 'message', err)} (at {self.program_pointer})", "error")
+        self.events.add(self.now, err.code, err.name, f"{err.message} (at {self.program_pointer})", "error")
         self.events.add(self.now, EventCode.PROGRAM_STOPPED, "Program stopped",
                         f"program pointer at {self.program_pointer}", "error")

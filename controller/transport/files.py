@@ -284,9 +284,8 @@ class Producer(_End):
         n, sd = self.names, self.sd
         text = format_frame(v, self.digits or None)
         yield from self.wait_steps(n.semaphore_b)
-        for name in (n.buffer, n.semaphore_a):
-            sd.check_regular(name)  # a hostile entry is refused before the handshake is touched
         if sd.exists(n.semaphore_a):
+            sd.check_regular(n.semaphore_a)  # a hostile entry is named as what it is
             raise LinkError(f"{n.semaphore_a} and {n.semaphore_b} both exist: the consumer has not taken the last "
                             f"frame, or another producer writes into {self.dir}; this frame is not sent")
         try:  # the frame is on disk before the turn is taken: a full disk leaves semaphoreB in place
@@ -357,13 +356,7 @@ class Consumer(_End):
         Copy.txt: a new directory), "resumed" (semaphoreB there: the last consumer stopped between frames),
         or a sentence for a state a stop mid-handshake leaves (the caller makes it an event)."""
         n, sd = self.names, self.sd
-        self.hold_lock()
-        for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
-            sd.check_regular(name)  # a hostile entry stops the consumer before it starts
-        fresh = not sd.exists(n.copy)
-        if fresh:
-            sd.create(n.copy)
-            log.info("created %s", n.copy)
+        fresh = self._take_directory()
         a, b = sd.exists(n.semaphore_a), sd.exists(n.semaphore_b)
         if a and b:
             log.warning("both %s and %s exist at start: removing %s, the pending frame is kept",
@@ -375,16 +368,34 @@ class Consumer(_End):
             return f"{n.semaphore_a} at start: the frame written before this consumer started is taken first"
         if b:
             return "resumed"
-        if not fresh:  # neither: a producer may be between its two steps; give it the grace time
-            t0 = self.clock.now()
-            while not sd.exists(n.semaphore_a) and self.clock.now() - t0 < self.grace_s:
-                self.clock.sleep(self.poll_s)
-            if sd.exists(n.semaphore_a):
-                return f"{n.semaphore_a} came within {self.grace_s:g} s of the start: a producer was writing"
+        if not fresh and self._producer_was_writing():
+            return f"{n.semaphore_a} came within {self.grace_s:g} s of the start: a producer was writing"
         self.copy_semaphore_b()
         log.info("created the first %s", n.semaphore_b)
         return "fresh" if fresh else (f"neither semaphore at start (a side stopped mid-handshake): {n.semaphore_b} "
                                       "created; a frame the last consumer had taken and not acted on is lost")
+
+    def _take_directory(self) -> bool:
+        """The start-up steps of every consumer: the lock, no hostile protocol file, a Copy.txt; whether the
+        directory was fresh (no Copy.txt yet)."""
+        n, sd = self.names, self.sd
+        self.hold_lock()
+        for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
+            sd.check_regular(name)  # a hostile entry stops the consumer before it starts
+        fresh = not sd.exists(n.copy)
+        if fresh:
+            sd.create(n.copy)
+            log.info("created %s", n.copy)
+        return fresh
+
+    def _producer_was_writing(self) -> bool:
+        """With neither semaphore, a producer may be between its two steps: wait ``grace_s`` for semaphoreA."""
+        t0 = self.clock.now()
+        while not self.sd.exists(self.names.semaphore_a):
+            if self.clock.now() - t0 >= self.grace_s:
+                return False
+            self.clock.sleep(self.poll_s)
+        return True
 
     def copy_semaphore_b(self) -> None:
         """RAPID's ``CopyFile Copy.txt, semaphoreB.txt``: refuses to overwrite (ERR_FILEEXIST)."""
@@ -493,11 +504,7 @@ class JournaledConsumer(Consumer):
             return super().start()
         log.warning("restart after frame %d (%s): finishing its handshake, delivering it again",
                     self.number, self._state)
-        self.hold_lock()
-        for name in (n.semaphore_a, n.semaphore_b, n.buffer, n.copy):
-            sd.check_regular(name)
-        if not sd.exists(n.copy):
-            sd.create(n.copy)
+        self._take_directory()
         if self._state == "taken":
             if sd.exists(n.semaphore_a):
                 sd.remove(n.semaphore_a)  # still ours: the producer had no semaphoreB
@@ -505,10 +512,7 @@ class JournaledConsumer(Consumer):
                 self.copy_semaphore_b()
         elif not any(sd.exists(x) for x in (n.semaphore_a, n.semaphore_b)):
             # semaphoreB was created, or was about to be: with neither present a producer may be writing
-            start = self.clock.now()
-            while not sd.exists(n.semaphore_a) and self.clock.now() - start < self.grace_s:
-                self.clock.sleep(self.poll_s)
-            if not sd.exists(n.semaphore_a):
+            if not self._producer_was_writing():
                 self.copy_semaphore_b()
         self._pending = self._text
         state, self._state = self._state, "done"

@@ -171,7 +171,7 @@ class SafeDir:
         return raw
 
     # ------------------------------------------------------------------ writing
-    def _write_all(self, fd: int, data: bytes, name: str, durable: bool = False) -> None:
+    def _write_all(self, fd: int, data: bytes, durable: bool = False) -> None:
         view = memoryview(data)
         while view:
             n = os.write(fd, view)
@@ -190,7 +190,7 @@ class SafeDir:
                 raise self._write_error(name, exc) from None
             raise
         try:
-            self._write_all(fd, data, name, durable)
+            self._write_all(fd, data, durable)
         except OSError as exc:
             os.close(fd)
             self._unlink_quietly(name)
@@ -233,7 +233,7 @@ class SafeDir:
         """Append to a regular file, creating it if missing."""
         fd = self.open_append(name)
         try:
-            self._write_all(fd, data, name)
+            self._write_all(fd, data)
         except OSError as exc:
             raise self._write_error(name, exc) from None
         finally:

@@ -11,6 +11,7 @@ waits silently.
 from __future__ import annotations
 
 import logging
+import math
 
 from controller.irc5.events import EventCode
 from controller.transport.files import LOST_S, LinkError, LostSemaphoreRule
@@ -22,8 +23,6 @@ IDLE_S = 10.0
 
 class LinkWatch:
     def __init__(self, link, idle_s: float | None = IDLE_S, lost_s: float | None = LOST_S, period_s: float = 0.1):
-        import math
-
         if idle_s is not None and not (isinstance(idle_s, (int, float)) and math.isfinite(idle_s) and idle_s > 0):
             raise LinkError(f"idle time must be a finite number of seconds > 0, got {idle_s!r}")
         self.link = link
@@ -36,6 +35,7 @@ class LinkWatch:
         self._frames = -1
         self._last_frame = 0.0
         self._next_idle = idle_s
+        self._refusal_said = False
 
     def state(self) -> str:
         n = self.names
@@ -65,6 +65,6 @@ class LinkWatch:
                              f"no frame for {now - self._last_frame:.0f} s; {self.state()}", "warning")
                 self._next_idle *= 2
         except (LinkError, OSError) as exc:
-            if not getattr(self, "_said", False):
-                self._said = True
+            if not self._refusal_said:
+                self._refusal_said = True
                 c.events.add(now, EventCode.LINK_REFUSED, "Handshake directory refused", str(exc), "warning")

@@ -114,9 +114,8 @@ def num(lo=None, hi=None, kind=float, lo_open: bool = False):
     """An argparse type: a finite number of ``kind`` (an int is written without a point) within [lo, hi]
     (``lo_open``: lo itself excluded). The message says what is accepted."""
     what = "an integer" if kind is int else "a number"
-    rng = ("" if lo is None and hi is None else
-           f" {'>' if lo_open else '>='} {lo:g}" + ("" if hi is None else f" and <= {hi:g}") if lo is not None else
-           f" <= {hi:g}")
+    bounds = ([f"{'>' if lo_open else '>='} {lo:g}"] if lo is not None else []) + ([f"<= {hi:g}"] if hi is not None else [])
+    rng = "".join(" " + b for b in [" and ".join(bounds)] if b)
 
     def parse(text: str):
         try:

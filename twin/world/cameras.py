@@ -104,9 +104,15 @@ class C270Camera:
 
     def render_gray(self, dtype=np.uint8) -> np.ndarray:
         """The distorted grayscale image (uint8, or float32 for averaging) before gain, offset and noise."""
+        gray = self._gray(dtype)
+        return gray.copy() if self.region is not None and dtype == np.uint8 else gray
+
+    def _gray(self, dtype=np.uint8) -> np.ndarray:
+        """`render_gray` without the copy: in the region mode, a view of the camera's cache, valid until the
+        next frame (the capture path forms a new image from it at once)."""
         if self.region is not None:
             gray = self.region.image()
-            return gray.copy() if dtype == np.uint8 else gray.astype(dtype)
+            return gray if dtype == np.uint8 else gray.astype(dtype)
         sw, sh = self.src_size
         rgb = self.backend.rgb(self.name, sw, sh, self.bouguet.fc[0])
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
@@ -188,11 +194,11 @@ class C270Rig:
             acc = np.zeros((cam.height, cam.width), np.float32)
             for k in range(s.blur_samples):
                 state_at(t + (k + 0.5) / s.blur_samples * s.exposure_s - s.exposure_s / 2.0)
-                acc += cam.render_gray(np.float32)
+                acc += cam._gray(np.float32)
             return self._form(acc / s.blur_samples)
         if state_at is not None:
             state_at(t)
-        return self._form(cam.render_gray())
+        return self._form(cam._gray())
 
     def capture(self, t: float, state_at: Callable[[float], None], target_at: Callable[[float], np.ndarray]) -> StereoFrame:
         """Left at t, right at t + skew, as the thesis's `Acquisition` does; refuses more than max_fps."""

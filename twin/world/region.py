@@ -230,10 +230,6 @@ class RegionCache:
             self._win.close()
             self._win = None
 
-    def invalidate(self) -> None:
-        """Something static changed (the scene, the lighting, the intrinsics): the next frame is full."""
-        self._ideal = None
-        self._last_box = None
 
 
 def _bounding_spheres(m: mujoco.MjModel, d: mujoco.MjData, geoms: np.ndarray):
