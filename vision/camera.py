@@ -192,6 +192,13 @@ def comp_distortion_oulu(xd, k, iterations: int = THESIS_ITERATIONS, tol: float 
     if not isinstance(iterations, int) or iterations < 1:
         raise CalibrationError(f"iterations must be a whole number >= 1, got {iterations!r}")
     k1, k2, p1, p2, k3 = k
+    few = _oulu_few(xd, float(k1), float(k2), float(p1), float(p2), float(k3), iterations, tol) \
+        if xd.shape[1] <= FEW_POINTS else None
+    if few is not None:
+        x, n, step = few
+        if report:
+            return x, ConvergenceReport(n, step, bool(step <= (tol if tol > 0 else CONVERGED_STEP)))
+        return x
     x = xd.copy()
     step = math.inf
     n = 0
@@ -208,6 +215,43 @@ def comp_distortion_oulu(xd, k, iterations: int = THESIS_ITERATIONS, tol: float 
     if report:
         return x, ConvergenceReport(n, step, bool(step <= (tol if tol > 0 else CONVERGED_STEP)))
     return x
+
+
+#: Up to this many points, `comp_distortion_oulu` iterates on Python floats (a pair's two centroids cost 20 x
+#: 30 array operations otherwise, 0.6 ms each call on this 2-core machine).
+FEW_POINTS = 4
+
+
+def _oulu_few(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: float, iterations: int, tol: float):
+    """`comp_distortion_oulu`'s iteration on a few points, operation for operation the array form's (same
+    order, same roundings: ``a ** 2`` of an array is ``a * a``; the cube goes through numpy's power, whose
+    vectorised form may differ from libm's ``pow`` in the last bit). Returns (x, iterations, last step), or
+    None when a division by zero needs the array form's inf and nan."""
+    cube = (lambda r2: float(np.power(np.array([r2]), 3)[0])) if k3 != 0.0 else (lambda r2: r2 * r2 * r2)  # noqa: E731
+    pts = [(float(a), float(b)) for a, b in zip(xd[0], xd[1])]
+    cur = list(pts)
+    step, n = math.inf, 0
+    try:
+        for n in range(1, iterations + 1):
+            new, step = [], 0.0
+            for (xd0, xd1), (x0, x1) in zip(pts, cur):
+                r2 = x0 * x0 + x1 * x1
+                radial = 1.0 + k1 * r2 + k2 * (r2 * r2) + k3 * cube(r2)
+                dx = 2.0 * p1 * x0 * x1 + p2 * (r2 + 2.0 * (x0 * x0))
+                dy = p1 * (r2 + 2.0 * (x1 * x1)) + 2.0 * p2 * x0 * x1
+                q = ((xd0 - dx) / radial, (xd1 - dy) / radial)
+                for d in (abs(q[0] - x0), abs(q[1] - x1)):
+                    if d != d or step != step:
+                        step = math.nan  # np.max propagates a NaN
+                    elif d > step:
+                        step = d
+                new.append(q)
+            cur = new
+            if tol > 0 and step < tol:
+                break
+    except ZeroDivisionError:
+        return None
+    return np.array(cur, dtype=float).T.reshape(2, len(pts)), n, step if pts else 0.0
 
 
 def normalize_pixel(x_kk, fc, cc, kc=None, alpha_c: float = 0.0, iterations: int = THESIS_ITERATIONS):

@@ -51,13 +51,18 @@ def test_region_render_equals_the_full_render(rng, case):
             scene.set_target(p / 1000.0)
             a = [full.cameras[c].render_gray() for c in full.cameras]
             b = [region.cameras[c].render_gray() for c in region.cameras]
-            for x, y in zip(a, b):
+            # the images the vision sees: gain and offset applied to the whole frame, and by region to what changed
+            formed_a = [full._form(x) for x in a]
+            formed_b = [region._form_changed(c, y, region.cameras[c].region.changed) for c, y in zip(region.cameras, b)]
+            for x, y, fx, fy in zip(a, b, formed_a, formed_b):
+                assert np.array_equal(fy, region._form(y)), "the image formed by region is not the one formed whole"
+                assert np.array_equal(fx > THRESHOLD, fy > THRESHOLD), f"formed images binarise differently at {p}"
                 d = np.abs(x.astype(int) - y.astype(int))
                 off_pixels += int(np.count_nonzero(d))
                 flipped += int(np.count_nonzero(d > 1))
                 total += d.size
                 assert np.array_equal(x > THRESHOLD, y > THRESHOLD), f"binarised images differ at target {p}"
-            da, db = det_full.detect(*a), det_region.detect(*b)
+            da, db = det_full.detect(*formed_a), det_region.detect(*formed_b)
             assert (da.outcome, da.xL, da.xR, da.left_area, da.right_area) == \
                 (db.outcome, db.xL, db.xR, db.left_area, db.right_area), f"detection differs at target {p}"
         counts = region.render_counts()

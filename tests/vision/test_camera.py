@@ -91,6 +91,30 @@ def test_convergence_report_and_iteration_count():
         comp_distortion_oulu(xd, [0.1], iterations=0)
 
 
+def test_the_few_points_iteration_is_the_array_iteration_bit_for_bit(rng, monkeypatch):
+    """A pair's centroids are undistorted on Python floats (`_oulu_few`): the same operations in the same
+    order as the array form, so every bit, the iteration count and the last step are the array form's,
+    with k3 (numpy's power) and without, with and without a tolerance, and through a division by zero."""
+    import vision.camera as vc
+
+    cases = []
+    for i in range(scaled(400)):
+        k = rng.normal(0, 0.3, 5) * np.array([1, 1, 0.02, 0.02, 1])
+        k[4] = 0.0 if i % 3 == 0 else k[4]
+        cases.append((rng.uniform(-0.7, 0.7, (2, int(rng.integers(1, vc.FEW_POINTS + 1)))), k,
+                      int(rng.integers(1, 40)), (0.0, 1e-12, 1e-6)[i % 3]))
+    cases.append((np.array([[1.0], [0.0]]), np.array([-1.0, 0, 0, 0, 0]), 3, 0.0))  # radial 0: inf, then nan
+    for xd, k, iterations, tol_ in cases:
+        with np.errstate(all="ignore"):  # the array form's division by zero warns (the few points fall back to it)
+            a, ra = comp_distortion_oulu(xd, k, iterations, tol_, report=True)
+            monkeypatch.setattr(vc, "FEW_POINTS", 0)
+            b, rb = comp_distortion_oulu(xd, k, iterations, tol_, report=True)
+        monkeypatch.setattr(vc, "FEW_POINTS", 4)
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True), (xd, k)
+        assert ra.iterations == rb.iterations and ra.converged == rb.converged
+        assert ra.last_step == rb.last_step or (np.isnan(ra.last_step) and np.isnan(rb.last_step))
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [

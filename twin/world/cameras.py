@@ -54,7 +54,7 @@ RENDER_MODES = ("full", "region")
 class C270Camera:
     """One rendered C270: true intrinsics, distortion map, grayscale formation."""
 
-    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full"):
+    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full", pool=None):
         self.scene, self.name, self.lens, self.backend = scene, name, lens, backend
         o = scene.cfg.optics
         self.width, self.height = o.width_px, o.height_px
@@ -69,7 +69,7 @@ class C270Camera:
 
             mx, my = self._mxy if self._mxy is not None else (None, None)
             self.region = RegionCache(backend, scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
-                                      (self.width, self.height))
+                                      (self.width, self.height), pool)
         self._mxy = None
 
     @property
@@ -137,11 +137,17 @@ class C270Rig:
         missing = set(CAMERA_NAMES) - set(lenses)
         if missing:
             raise ConfigError(f"lenses must be given for {', '.join(CAMERA_NAMES)}; missing {', '.join(sorted(missing))}")
-        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render) for n in CAMERA_NAMES}
+        self._pool = None
+        if render == "region" and getattr(self.backend, "name", "") == "mujoco":
+            from twin.world.region import WindowPool
+
+            self._pool = WindowPool(scene.model)  # the window buffers, shared by both cameras
+        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render, self._pool) for n in CAMERA_NAMES}
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._last_capture: float | None = None
         g, b = self.settings.gain, self.settings.beta
         self._lut = np.clip(np.rint(np.arange(256) * g + b), 0, 255).astype(np.uint8)
+        self._formed: dict[str, np.ndarray] = {}  # per camera, the last formed image (region rendering)
 
     def render_counts(self) -> dict:
         """Frames rendered by region, as full frames (a window too large) and as fallbacks (first frame, a
@@ -198,7 +204,21 @@ class C270Rig:
             return self._form(acc / s.blur_samples)
         if state_at is not None:
             state_at(t)
-        return self._form(cam._gray())
+        gray = cam._gray()
+        if cam.region is not None and s.noise_sigma == 0:
+            return self._form_changed(camera, gray, cam.region.changed)
+        return self._form(gray)
+
+    def _form_changed(self, camera: str, gray: np.ndarray, changed) -> np.ndarray:
+        """`_form` of a region-rendered image: the camera's last formed image, re-formed only where the region
+        cache changed it (the gain is per pixel, so the result is `_form`'s), and copied out."""
+        formed = self._formed.get(camera)
+        if formed is None or changed is None:
+            formed = self._formed[camera] = cv2.LUT(gray, self._lut)
+        elif changed:
+            u0, v0, u1, v1 = changed
+            formed[v0:v1, u0:u1] = cv2.LUT(gray[v0:v1, u0:u1], self._lut)
+        return formed.copy()
 
     def capture(self, t: float, state_at: Callable[[float], None], target_at: Callable[[float], np.ndarray]) -> StereoFrame:
         """Left at t, right at t + skew, as the thesis's `Acquisition` does; refuses more than max_fps."""
@@ -221,6 +241,8 @@ class C270Rig:
         for cam in self.cameras.values():
             if cam.region is not None:
                 cam.region.close()
+        if self._pool is not None:
+            self._pool.close()
         self.backend.close()
 
     def __enter__(self):

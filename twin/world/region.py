@@ -55,13 +55,14 @@ def moving_geoms(model: mujoco.MjModel) -> np.ndarray:
 
 
 class WindowRenderer:
-    """A small offscreen buffer (``bw`` x ``bh``) for one camera, into which any window of the full frame is
-    rendered with the full frame's projection: the viewport is the full frame moved so that the window lands
-    on the buffer, and only the buffer's pixels are rasterised. The projection is the full frame's, so the
-    window's pixels are the full render's (tested; at most one grey level apart where shading is
-    interpolated)."""
+    """A small offscreen buffer (``bw`` x ``bh``) into which any window of a camera's full frame is rendered
+    with the full frame's projection: the viewport is the full frame moved so that the window lands on the
+    buffer, and only the buffer's pixels are rasterised. The projection is the full frame's, so the window's
+    pixels are the full render's (tested; at most one grey level apart where shading is interpolated). The
+    software rasteriser shades every pixel of the buffer, so its cost grows with the buffer: `WindowPool`
+    keeps a few sizes and picks the smallest that holds the window."""
 
-    def __init__(self, model: mujoco.MjModel, camera_id: int, bw: int, bh: int):
+    def __init__(self, model: mujoco.MjModel, bw: int, bh: int):
         from mujoco import gl_context
 
         m = model
@@ -74,19 +75,20 @@ class WindowRenderer:
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
         finally:
             m.vis.global_.offwidth, m.vis.global_.offheight = keep
-        self.model, self.cid, self.bw, self.bh = m, camera_id, bw, bh
+        self.model, self.bw, self.bh = m, bw, bh
         self._scene = mujoco.MjvScene(m, maxgeom=10000)
         self._opt = mujoco.MjvOption()
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._cam.fixedcamid = camera_id
 
-    def render(self, data: mujoco.MjData, sw: int, sh: int, f_px: float, x0: int, y0: int, w: int, h: int) -> np.ndarray:
-        """The RGB window (x0, y0, w, h) of the full sw x sh frame (focal length f_px, centred)."""
-        m, cid = self.model, self.cid
+    def render(self, data: mujoco.MjData, cid: int, sw: int, sh: int, f_px: float, x0: int, y0: int, w: int,
+               h: int) -> np.ndarray:
+        """The RGB window (x0, y0, w, h) of camera ``cid``'s full sw x sh frame (focal length f_px, centred)."""
+        m = self.model
         m.cam_resolution[cid] = (sw, sh)
         m.cam_sensorsize[cid] = (float(sw), float(sh))
         m.cam_intrinsic[cid] = (f_px, f_px, 0.0, 0.0)
+        self._cam.fixedcamid = cid
         self._gl.make_current()
         mujoco.mjv_updateScene(m, data, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
         # OpenGL counts rows from the bottom: the window's rows y0..y0+h-1 are the frame's sh-y0-h..sh-y0-1. The
@@ -107,11 +109,36 @@ class WindowRenderer:
             self._gl = None
 
 
+#: The window buffers' widths and heights (each plus the alignment): the smallest that holds a window renders it.
+POOL_PX = (128, 256, 384, 512, WINDOW_MAX_PX)
+
+
+class WindowPool:
+    """Window renderers of a few buffer sizes, made when first needed and shared by the cameras of a rig
+    (measured on this 2-core machine: a 112 px window costs 1.2 ms in a 272 px buffer, 3.1 ms in a 656 px one).
+    Width and height are chosen apart: the operator's hand makes wide, low windows."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+        self._by_size: dict[tuple[int, int], WindowRenderer] = {}
+
+    def get(self, w: int, h: int) -> WindowRenderer:
+        key = (next(p for p in POOL_PX if p >= w), next(p for p in POOL_PX if p >= h))
+        if key not in self._by_size:
+            self._by_size[key] = WindowRenderer(self.model, key[0] + ALIGN_PX, key[1] + ALIGN_PX)
+        return self._by_size[key]
+
+    def close(self) -> None:
+        for r in self._by_size.values():
+            r.close()
+        self._by_size.clear()
+
+
 class RegionCache:
     """The region renderer of one camera (see the module docstring); `image` gives the distorted gray."""
 
     def __init__(self, backend, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
-                 out_size: tuple[int, int] | None = None):
+                 out_size: tuple[int, int] | None = None, pool: WindowPool | None = None):
         self.backend, self.scene, self.camera = backend, scene, camera
         self.sw, self.sh = src_size
         self.f = float(f_px)
@@ -123,8 +150,11 @@ class RegionCache:
         self._out: np.ndarray | None = None
         self._last_box: tuple[int, int, int, int] | None = None
         self.counts = {"region": 0, "full": 0, "fallback": 0}
+        #: what the last `image` changed in the distorted image: (u0, v0, u1, v1), () for nothing, None for all
+        self.changed: tuple[int, int, int, int] | tuple[()] | None = None
         self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
-        self._win: WindowRenderer | None = None
+        self._own_pool = pool is None
+        self._pool = pool if pool is not None else WindowPool(scene.model)
 
     # ------------------------------------------------------------------ geometry
     def _box_now(self) -> tuple[int, int, int, int] | None | str:
@@ -184,20 +214,20 @@ class RegionCache:
             self._ideal, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
     def _render_window(self, x0: int, y0: int, w: int, h: int) -> None:
-        if self._win is None:
-            self._win = WindowRenderer(self.scene.model, self.cid, min(WINDOW_MAX_PX, self.sw) + ALIGN_PX,
-                                       min(WINDOW_MAX_PX, self.sh) + ALIGN_PX)
-        rgb = self._win.render(self.scene.data, self.sw, self.sh, self.f, x0, y0, w, h)
+        rgb = self._pool.get(w, h).render(self.scene.data, self.cid, self.sw, self.sh, self.f, x0, y0, w, h)
         self._ideal[y0:y0 + h, x0:x0 + w] = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if self.maps is None:
+            self.changed = (x0, y0, x0 + w, y0 + h)
             return
         tx0, ty0, tx1, ty1 = self._tiles
         hit = (tx0 < x0 + w) & (tx1 >= x0) & (ty0 < y0 + h) & (ty1 >= y0)  # sources touch the window
         rows, cols = np.nonzero(hit)
         if len(rows) == 0:
+            self.changed = ()
             return
         v0, v1 = rows.min() * TILE_PX, min((rows.max() + 1) * TILE_PX, self.out_h)
         u0, u1 = cols.min() * TILE_PX, min((cols.max() + 1) * TILE_PX, self.out_w)
+        self.changed = (u0, v0, u1, v1)
         self._out[v0:v1, u0:u1] = cv2.remap(self._ideal, self.maps[0][v0:v1, u0:u1], self.maps[1][v0:v1, u0:u1],
                                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
@@ -205,6 +235,7 @@ class RegionCache:
         """The distorted grayscale image at the scene's current state (uint8; a view of the cache: copy it to
         keep it past the next call)."""
         box = self._box_now()
+        self.changed = None
         if self._ideal is None or box is None:
             self.counts["fallback"] += 1
             self._render_full()
@@ -212,6 +243,7 @@ class RegionCache:
             return self._out
         if box == "none" and self._last_box is None:
             self.counts["region"] += 1  # nothing moving in view, now or before: the cached frame is the frame
+            self.changed = ()
             return self._out
         boxes = [b for b in (box, self._last_box) if isinstance(b, tuple)]
         union = (min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes), max(b[3] for b in boxes))
@@ -226,9 +258,8 @@ class RegionCache:
         return self._out
 
     def close(self) -> None:
-        if self._win is not None:
-            self._win.close()
-            self._win = None
+        if self._own_pool:
+            self._pool.close()
 
 
 
