@@ -243,25 +243,37 @@ class Detector:
         rows, cols = np.nonzero(strip)
         return (float(cols.mean()), float(rows.mean() + r0)), n, clipped
 
-    def _opened_band(self, img: np.ndarray, r0: int, r1: int, slab: int = 64) -> np.ndarray:
-        """Rows r0..r1 of the opened right image. Only a slab of rows around the band is labelled; when a blob
-        crossing the band reaches the slab's edge (it may be larger than the slab shows), the whole image is."""
+    def _opened_band(self, img: np.ndarray, r0: int, r1: int, margin: int = 64) -> np.ndarray:
+        """Rows r0..r1 of the opened right image, labelling only a window around the band's white pixels: the
+        band's rows and its white columns, grown by ``margin``. A component that meets the band and reaches the
+        window's edge (inside the image) may be larger than the window shows, so the margin is doubled until
+        none does (at worst the whole image): the areas, and so the opening, are the whole image's."""
         s = self.settings
         band = img[r0:r1] > s.level
         if not band.any() or s.min_blob_px <= 1:
             return band
-        H = img.shape[0]
-        y0, y1 = max(0, r0 - slab), min(H, r1 + slab)
-        _, mask = cv2.threshold(img[y0:y1], s.level, 1, cv2.THRESH_BINARY)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
-        in_band = np.unique(labels[r0 - y0:r1 - y0])
-        in_band = in_band[in_band > 0]
-        top, height = stats[in_band, cv2.CC_STAT_TOP], stats[in_band, cv2.CC_STAT_HEIGHT]
-        if np.any((top == 0) & (y0 > 0)) or np.any((top + height >= y1 - y0) & (y1 < H)):
-            return self.opened(img)[r0:r1].astype(bool)
+        H, W = img.shape
+        cols = np.nonzero(band.any(axis=0))[0]
+        c0, c1 = int(cols[0]), int(cols[-1]) + 1
+        while True:
+            y0, y1, x0, x1 = max(0, r0 - margin), min(H, r1 + margin), max(0, c0 - margin), min(W, c1 + margin)
+            _, mask = cv2.threshold(img[y0:y1, x0:x1], s.level, 1, cv2.THRESH_BINARY)
+            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+            in_band = np.unique(labels[r0 - y0:r1 - y0])
+            in_band = in_band[in_band > 0]
+            st = stats[in_band]
+            left, top = st[:, cv2.CC_STAT_LEFT], st[:, cv2.CC_STAT_TOP]
+            right, bottom = left + st[:, cv2.CC_STAT_WIDTH], top + st[:, cv2.CC_STAT_HEIGHT]
+            cut = (np.any((top == 0) & (y0 > 0)) or np.any((bottom >= y1 - y0) & (y1 < H))
+                   or np.any((left == 0) & (x0 > 0)) or np.any((right >= x1 - x0) & (x1 < W)))
+            if not cut:
+                break
+            margin *= 2
         keep = np.zeros(n, bool)
         keep[in_band] = stats[in_band, cv2.CC_STAT_AREA] >= s.min_blob_px
-        return keep[labels[r0 - y0:r1 - y0]]
+        out = np.zeros_like(band)
+        out[:, x0:x1] = keep[labels[r0 - y0:r1 - y0]]
+        return out
 
     def right_blobs(self, img: np.ndarray, left: Blob) -> list[Blob]:
         """Blobs of at least ``min_blob_px`` in the right image that can match ``left`` (rows near its rows)."""

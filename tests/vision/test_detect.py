@@ -7,6 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tests.conftest import scaled
+
 from tests import tolerances as tol
 from tests.vision.synthetic import disc_image, radius_for_area
 from vision.detect import DetectionSettings, Detector, Outcome
@@ -134,14 +136,20 @@ def test_bad_settings_are_named():
 
 
 def test_the_banded_opening_equals_the_whole_image_opening(rng):
-    """The right image's opening is computed on a slab around the band; it equals bwareaopen of the whole image."""
+    """The right image's opening is computed on a window around the band's white pixels, grown while a
+    component meeting the band reaches its edge; it equals bwareaopen of the whole image (circles, long bars
+    across the window's edges, snakes that leave and come back, blobs at the image's borders)."""
     import cv2
 
     d = Detector(DetectionSettings())
-    for trial in range(120):
+    for trial in range(scaled(200)):
         img = np.zeros((480, 640), np.uint8)
         for _ in range(int(rng.integers(1, 6))):
             cv2.circle(img, (int(rng.integers(0, 640)), int(rng.integers(0, 480))), int(rng.integers(3, 120)), 255, -1)
-        row = int(rng.integers(4, 470))
-        fast = d._opened_band(img, row - 4, row + 5, slab=int(rng.integers(2, 80)))
-        assert np.array_equal(fast, d.opened(img)[row - 4:row + 5].astype(bool)), trial
+        for _ in range(int(rng.integers(0, 3))):
+            pts = rng.integers(0, (640, 480), (int(rng.integers(2, 6)), 2)).astype(np.int32)
+            cv2.polylines(img, [pts], False, 255, int(rng.integers(1, 12)))
+        row = int(rng.integers(0, 480))
+        r0, r1 = max(0, row - 4), min(480, row + 5)
+        fast = d._opened_band(img, r0, r1, margin=int(rng.integers(1, 80)))
+        assert np.array_equal(fast, d.opened(img)[r0:r1].astype(bool)), trial

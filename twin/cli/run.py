@@ -121,7 +121,8 @@ def cmd_run(args) -> int:
     print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
           f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
     if sc.vision.calibration == "rendered":
-        from twin.studies.calibration import cache_dir, station_calibration, station_key
+        from twin.cache import cache_dir
+        from twin.studies.calibration import station_calibration, station_key
 
         key = station_key(sc.scene, sc.cameras.lens, sc.cameras.capture)
         if not (cache_dir() / "calibration" / key / "stereo.yaml").is_file():

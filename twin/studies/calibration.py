@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
+from twin.cache import cache_dir  # re-exported: the calibration cache lives there
 from twin.world.cameras import C270Rig
 from twin.station.lens import CaptureSettings, LensModel
 from twin.errors import ConfigError
@@ -81,17 +82,6 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
 #: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
 CACHE_VERSION = 2  # 2: the camera response (uvc) in the key and in the images
 STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
-
-
-def cache_dir() -> Path:
-    """Where station calibrations are kept: ``$TWIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/irb120-twin`` (or
-    ``~/.cache/irb120-twin``)."""
-    import os
-
-    if os.environ.get("TWIN_CACHE_DIR"):
-        return Path(os.environ["TWIN_CACHE_DIR"])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "irb120-twin"
 
 
 def station_key(cfg: SceneConfig, lens: str, capture: CaptureSettings) -> str:

@@ -46,6 +46,9 @@ class StereoFrame:
     right: Frame
 
 
+#: Bump when the inverse distortion map's recipe changes: cached maps of another recipe are not reused.
+MAP_VERSION = 1
+
 #: How a camera's image is made: "full" renders every frame whole; "region" re-renders only the window
 #: where something moved (`twin.world.region`, exact).
 RENDER_MODES = ("full", "region")
@@ -54,7 +57,7 @@ RENDER_MODES = ("full", "region")
 class C270Camera:
     """One rendered C270: true intrinsics, distortion map, grayscale formation."""
 
-    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full", pool=None):
+    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full", window=None):
         self.scene, self.name, self.lens, self.backend = scene, name, lens, backend
         o = scene.cfg.optics
         self.width, self.height = o.width_px, o.height_px
@@ -69,7 +72,7 @@ class C270Camera:
 
             mx, my = self._mxy if self._mxy is not None else (None, None)
             self.region = RegionCache(backend, scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
-                                      (self.width, self.height), pool)
+                                      (self.width, self.height), window)
         self._mxy = None
 
     @property
@@ -78,11 +81,39 @@ class C270Camera:
 
     def _build_map(self) -> None:
         W, H = self.width, self.height
-        cam = self.bouguet
-        f = cam.fc[0]
         if not self.distorted:
             self.src_size, self._maps, self.map_report = (W, H), None, None
             return
+        mx, my, src, report = self._cached_map(W, H)
+        self.map_report = report
+        self.src_size = src
+        self._maps = cv2.convertMaps(mx, my, cv2.CV_16SC2)
+        self._mxy = (mx, my)
+
+    def _cached_map(self, W: int, H: int):
+        """The inverse distortion map (float32 source columns and rows per output pixel), the pinhole image's
+        size and the convergence report: read from the user's cache (`twin.cache`) when this lens at this size
+        was mapped before (1.6 s for both cameras at 1280 x 960 on this 2-core machine), else computed and kept."""
+        from twin.cache import cache_dir, key_of, load_arrays, save_arrays
+        from vision.camera import ConvergenceReport
+
+        cam = self.bouguet
+        key = key_of({"v": MAP_VERSION, "size": [W, H], "fc": list(cam.fc), "cc": list(cam.cc), "kc": list(cam.kc),
+                      "alpha_c": cam.alpha_c, "iterations": MAP_MAX_ITERATIONS, "tol": MAP_TOLERANCE})
+        path = cache_dir() / "maps" / f"{key}.npz"
+        got = load_arrays(path, {"mx": ((H, W), "float32"), "my": ((H, W), "float32"), "src": ((2,), "int64"),
+                                 "report": ((2,), "float64")})
+        if got is not None and got["src"].min() > 0 and 0 < got["report"][0] <= MAP_MAX_ITERATIONS:
+            rep = ConvergenceReport(int(got["report"][0]), float(got["report"][1]), True)
+            return got["mx"], got["my"], (int(got["src"][0]), int(got["src"][1])), rep
+        mx, my, src, report = self._compute_map(W, H)
+        save_arrays(path, {"mx": mx, "my": my, "src": np.array(src, np.int64),
+                           "report": np.array([report.iterations, report.last_step], np.float64)})
+        return mx, my, src, report
+
+    def _compute_map(self, W: int, H: int):
+        cam = self.bouguet
+        f = cam.fc[0]
         u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
         yd = (v - cam.cc[1]) / cam.fc[1]
         xd = (u - cam.cc[0]) / cam.fc[0] - cam.alpha_c * yd
@@ -91,16 +122,13 @@ class C270Camera:
         if not report.converged:
             raise RenderError(f"{self.name}: the inverse distortion map did not converge "
                               f"(last step {report.last_step:.2e} after {report.iterations} iterations)")
-        self.map_report = report
         # the pinhole image: same focal length, centred, wide enough for every source point (+2 px margin)
         half_w = int(math.ceil(np.max(np.abs(xn[0])) * f)) + 2
         half_h = int(math.ceil(np.max(np.abs(xn[1])) * f)) + 2
         sw, sh = 2 * half_w, 2 * half_h
-        self.src_size = (sw, sh)
         mx = (xn[0] * f + (sw - 1) / 2.0).reshape(H, W).astype(np.float32)
         my = (xn[1] * f + (sh - 1) / 2.0).reshape(H, W).astype(np.float32)
-        self._maps = cv2.convertMaps(mx, my, cv2.CV_16SC2)
-        self._mxy = (mx, my)
+        return mx, my, (sw, sh), report
 
     def render_gray(self, dtype=np.uint8) -> np.ndarray:
         """The distorted grayscale image (uint8, or float32 for averaging) before gain, offset and noise."""
@@ -137,12 +165,12 @@ class C270Rig:
         missing = set(CAMERA_NAMES) - set(lenses)
         if missing:
             raise ConfigError(f"lenses must be given for {', '.join(CAMERA_NAMES)}; missing {', '.join(sorted(missing))}")
-        self._pool = None
+        self._window = None
         if render == "region" and getattr(self.backend, "name", "") == "mujoco":
-            from twin.world.region import WindowPool
+            from twin.world.region import WindowRenderer
 
-            self._pool = WindowPool(scene.model)  # the window buffers, shared by both cameras
-        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render, self._pool) for n in CAMERA_NAMES}
+            self._window = WindowRenderer(scene.model, 160, 160)  # the window buffer, shared by both cameras
+        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render, self._window) for n in CAMERA_NAMES}
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._last_capture: float | None = None
         g, b = self.settings.gain, self.settings.beta
@@ -241,8 +269,8 @@ class C270Rig:
         for cam in self.cameras.values():
             if cam.region is not None:
                 cam.region.close()
-        if self._pool is not None:
-            self._pool.close()
+        if self._window is not None:
+            self._window.close()
         self.backend.close()
 
     def __enter__(self):

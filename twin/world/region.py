@@ -41,6 +41,8 @@ FULL_ABOVE = 0.35
 WINDOW_MAX_PX = 640
 #: The window keeps the frame's pixel grid modulo this many pixels (see `WindowRenderer.render`).
 ALIGN_PX = 16
+#: The window buffer's sides are multiples of this (fewer resizes).
+BUFFER_STEP_PX = 32
 TILE_PX = 16
 NEAR_M = 0.02
 
@@ -59,8 +61,10 @@ class WindowRenderer:
     with the full frame's projection: the viewport is the full frame moved so that the window lands on the
     buffer, and only the buffer's pixels are rasterised. The projection is the full frame's, so the window's
     pixels are the full render's (tested; at most one grey level apart where shading is interpolated). The
-    software rasteriser shades every pixel of the buffer, so its cost grows with the buffer: `WindowPool`
-    keeps a few sizes and picks the smallest that holds the window."""
+    software rasteriser shades every pixel of the buffer, so its cost grows with the buffer's area: `fit`
+    resizes it to the window (measured on this 2-core machine: a 128 px window costs 0.9 ms in a 144 px
+    buffer, 4.8 ms in a 656 px one; a resize costs 0.05-2 ms, a new context 70 ms). One renderer serves both
+    cameras of a rig."""
 
     def __init__(self, model: mujoco.MjModel, bw: int, bh: int):
         from mujoco import gl_context
@@ -76,10 +80,24 @@ class WindowRenderer:
         finally:
             m.vis.global_.offwidth, m.vis.global_.offheight = keep
         self.model, self.bw, self.bh = m, bw, bh
+        self.resizes = 0
         self._scene = mujoco.MjvScene(m, maxgeom=10000)
         self._opt = mujoco.MjvOption()
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+
+    def fit(self, w: int, h: int) -> "WindowRenderer":
+        """Resize the buffer, when needed, to hold a w x h window (plus the alignment, rounded up to
+        `BUFFER_STEP_PX`); a buffer more than twice the area it needs is shrunk."""
+        bw = BUFFER_STEP_PX * math.ceil((w + ALIGN_PX) / BUFFER_STEP_PX)
+        bh = BUFFER_STEP_PX * math.ceil((h + ALIGN_PX) / BUFFER_STEP_PX)
+        if bw > self.bw or bh > self.bh or self.bw * self.bh > 2 * bw * bh:
+            self._gl.make_current()
+            mujoco.mjr_resizeOffscreen(bw, bh, self._ctx)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
+            self.bw, self.bh = bw, bh
+            self.resizes += 1
+        return self
 
     def render(self, data: mujoco.MjData, cid: int, sw: int, sh: int, f_px: float, x0: int, y0: int, w: int,
                h: int) -> np.ndarray:
@@ -109,36 +127,11 @@ class WindowRenderer:
             self._gl = None
 
 
-#: The window buffers' widths and heights (each plus the alignment): the smallest that holds a window renders it.
-POOL_PX = (128, 256, 384, 512, WINDOW_MAX_PX)
-
-
-class WindowPool:
-    """Window renderers of a few buffer sizes, made when first needed and shared by the cameras of a rig
-    (measured on this 2-core machine: a 112 px window costs 1.2 ms in a 272 px buffer, 3.1 ms in a 656 px one).
-    Width and height are chosen apart: the operator's hand makes wide, low windows."""
-
-    def __init__(self, model: mujoco.MjModel):
-        self.model = model
-        self._by_size: dict[tuple[int, int], WindowRenderer] = {}
-
-    def get(self, w: int, h: int) -> WindowRenderer:
-        key = (next(p for p in POOL_PX if p >= w), next(p for p in POOL_PX if p >= h))
-        if key not in self._by_size:
-            self._by_size[key] = WindowRenderer(self.model, key[0] + ALIGN_PX, key[1] + ALIGN_PX)
-        return self._by_size[key]
-
-    def close(self) -> None:
-        for r in self._by_size.values():
-            r.close()
-        self._by_size.clear()
-
-
 class RegionCache:
     """The region renderer of one camera (see the module docstring); `image` gives the distorted gray."""
 
     def __init__(self, backend, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
-                 out_size: tuple[int, int] | None = None, pool: WindowPool | None = None):
+                 out_size: tuple[int, int] | None = None, window: WindowRenderer | None = None):
         self.backend, self.scene, self.camera = backend, scene, camera
         self.sw, self.sh = src_size
         self.f = float(f_px)
@@ -153,9 +146,8 @@ class RegionCache:
         #: what the last `image` changed in the distorted image: (u0, v0, u1, v1), () for nothing, None for all
         self.changed: tuple[int, int, int, int] | tuple[()] | None = None
         self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
-        self._own_pool = pool is None
-        self._pool = pool if pool is not None else WindowPool(scene.model)
-
+        self._own_window = window is None
+        self._window_renderer = window
     # ------------------------------------------------------------------ geometry
     def _box_now(self) -> tuple[int, int, int, int] | None | str:
         """The ideal-image box (x0, y0, x1, y1) holding every moving geom's image, "none" when none is in
@@ -214,7 +206,9 @@ class RegionCache:
             self._ideal, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
     def _render_window(self, x0: int, y0: int, w: int, h: int) -> None:
-        rgb = self._pool.get(w, h).render(self.scene.data, self.cid, self.sw, self.sh, self.f, x0, y0, w, h)
+        if self._window_renderer is None:
+            self._window_renderer = WindowRenderer(self.scene.model, w + ALIGN_PX, h + ALIGN_PX)
+        rgb = self._window_renderer.fit(w, h).render(self.scene.data, self.cid, self.sw, self.sh, self.f, x0, y0, w, h)
         self._ideal[y0:y0 + h, x0:x0 + w] = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if self.maps is None:
             self.changed = (x0, y0, x0 + w, y0 + h)
@@ -258,8 +252,9 @@ class RegionCache:
         return self._out
 
     def close(self) -> None:
-        if self._own_pool:
-            self._pool.close()
+        if self._own_window and self._window_renderer is not None:
+            self._window_renderer.close()
+            self._window_renderer = None
 
 
 
