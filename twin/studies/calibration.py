@@ -5,7 +5,6 @@ compared with the ground truth."""
 from __future__ import annotations
 import logging
 import math
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
