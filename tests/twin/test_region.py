@@ -75,15 +75,23 @@ def test_region_render_equals_the_full_render(rng, case):
     assert counts["fallback"] == 2  # the first frame of each camera
 
 
-@pytest.mark.parametrize("name", ["thesis-demo", "grey-objects"])
+def _registered():
+    from twin.experiment.scenario import REGISTRY
+
+    return sorted(REGISTRY)
+
+
+@pytest.mark.parametrize("name", _registered())
 def test_a_run_with_region_rendering_has_the_full_renders_metrics(tmp_path, name):
+    """Every registered scenario (the operator's hand, distractors, grey objects, tremor, a fast operator):
+    the whole run's metrics.json by region equals the full render's."""
     from dataclasses import replace
 
     from twin.experiment.loop import run
     from twin.experiment.scenario import VisionSettings, scenario
 
     sc = scenario(name)
-    sc = sc.with_(duration_s=6.0, scene=replace(sc.scene, optics=sc.scene.optics.at_width(480)),
+    sc = sc.with_(duration_s=8.0, scene=replace(sc.scene, optics=sc.scene.optics.at_width(480)),
                   vision=VisionSettings(sc.vision.preset, "truth"))
     metrics = {}
     for mode in ("full", "region"):

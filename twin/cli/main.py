@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=SEED, default=None, help="seed (default: the scenario's, 0)")
     p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
     p.add_argument("--render", choices=("full", "region"), default=None,
-                   help="render every frame whole, or only where something moved (exact; default: the scenario's, full)")
+                   help="render every frame whole, or only where something moved (exact; default: the scenario's, region)")
     p.add_argument("--width", type=WIDTH, default=None, help="image width in px, field of view kept (default 1280)")
     p.add_argument("--vision-preset", default=None, help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML "
                    "written by `twin tune` (default: the scenario's, thesis)")
@@ -81,7 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=num(1, 1000, int), default=1, help="seeds per scenario (default 1)")
     p.add_argument("--space", default=None, help="search space TOML (default: the presets thesis, kalman, kalman-absolute)")
     p.add_argument("--seconds", type=SECONDS, default=20.0, help="simulated seconds per evaluation (default 20)")
-    p.add_argument("--width", type=WIDTH, default=640, help="image width per evaluation, px (default 640)")
+    p.add_argument("--width", type=WIDTH, default=1280, help="image width per evaluation, px (default 1280, the "
+                   "C270's; 640 is faster and differs from the full rendering by up to 14 %% in tracking error)")
+    p.add_argument("--render", choices=("full", "region"), default="region",
+                   help="render every frame whole, or only where something moved (exact; default region)")
     p.add_argument("--workers", type=num(1, 256, int), default=2, help="local processes (default 2)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786) instead of the local pool")
     p.add_argument("--out", default="out/tune", help="output folder (default out/tune); an interrupted sweep resumes from it")

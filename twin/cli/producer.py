@@ -139,7 +139,7 @@ def add_parser(sub) -> None:
     p.add_argument("--buffer", default="Coordinates.txt", help="buffer file name (default Coordinates.txt)")
     p.add_argument("--width", type=WIDTH, default=None, help="rendered image width in px (default 1280)")
     p.add_argument("--render", choices=("full", "region"), default=None,
-                   help="render every frame whole, or only where something moved (default: the scenario's, full)")
+                   help="render every frame whole, or only where something moved (exact; default: the scenario's, region)")
     p.add_argument("--images", default=None, help="recorded stereo pairs DIR/left/*, DIR/right/* instead of rendering")
     p.add_argument("--webcams", nargs=2, default=None, metavar=("LEFT", "RIGHT"),
                    help="two webcams (OpenCV device numbers or paths) instead of rendering")

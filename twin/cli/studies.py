@@ -31,12 +31,12 @@ def cmd_tune(args) -> int:
     out = Path(args.out)
     space = load_space(args.space)
     rows = sweep(space, args.scenarios, args.seeds, out, seconds=args.seconds, width=args.width,
-                 scheduler=args.scheduler, workers=args.workers, progress=True)
+                 scheduler=args.scheduler, workers=args.workers, progress=True, render=args.render)
     ranked = rank(rows)
     pareto_plot(out / "pareto.png", ranked)
     best = write_best(out, ranked, rows)
     print(f"{len(rows)} evaluation(s) of {len(ranked)} configuration(s) on {', '.join(args.scenarios)} "
-          f"x {args.seeds} seed(s), {args.seconds:g} s at {args.width} px")
+          f"x {args.seeds} seed(s), {args.seconds:g} s at {args.width} px, rendered by {args.render}")
     print(f"  {'rank':>4}  {'tracking mm':>11}  {'lag s':>5}  {'jitter':>8}  {'drift mm':>8}  {'rejects':>7}  "
           f"{'Hz':>4}  {'faults':>6}  configuration")
     for i, t in enumerate(ranked[:15], start=1):

@@ -115,9 +115,9 @@ class CameraSettings:
     lens: str = "webcam"
     renderer: str = "mujoco"
     capture: CaptureSettings = field(default_factory=CaptureSettings)
-    # "full": every frame rendered whole; "region": only the window where something moved (twin.world.region,
-    # MuJoCo renderer only; equal to the full render, tested)
-    render: str = "full"
+    # "region": only the window where something moved (twin.world.region, MuJoCo renderer only; equal to the
+    # full render, tested); "full": every frame rendered whole
+    render: str = "region"
 
     def __post_init__(self):
         if self.lens not in LENSES:

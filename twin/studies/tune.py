@@ -114,6 +114,7 @@ class Task:
     seed: int
     seconds: float
     width: int
+    render: str = "region"  # exact either way (twin.world.region); region is the faster
 
 
 def evaluate(task: Task) -> dict:
@@ -125,7 +126,8 @@ def evaluate(task: Task) -> dict:
     with tempfile.TemporaryDirectory(prefix="twin-tune-") as d:
         sc = scenario(task.scenario)
         sc = sc.with_(seed=task.seed, duration_s=task.seconds, vision=VisionSettings(settings, sc.vision.calibration),
-                      scene=replace(sc.scene, optics=sc.scene.optics.at_width(task.width)))
+                      scene=replace(sc.scene, optics=sc.scene.optics.at_width(task.width)),
+                      cameras=replace(sc.cameras, render=task.render))
         m = run(sc, Path(d) / "run", record=False, make_plots=False)
     tr = m.get("tracking_mm") or {}
     states = m["vision"]["states"]
@@ -150,7 +152,8 @@ def _read_csv(path: Path) -> list[dict]:
 
 
 def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, seconds: float = 20.0,
-          width: int = 640, scheduler: str | None = None, workers: int = 2, progress: bool = False) -> list[dict]:
+          width: int = 1280, scheduler: str | None = None, workers: int = 2, progress: bool = False,
+          render: str = "region") -> list[dict]:
     """Evaluate every configuration on every scenario and seed; returns all rows (old and new)."""
     from tqdm import tqdm
 
@@ -158,7 +161,7 @@ def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, s
     path = out / "evaluations.csv"
     done = _read_csv(path)
     have = {(r["config_id"], r["scenario"], int(r["seed"])) for r in done}
-    tasks = [Task(c, s, k, seconds, width) for c in configurations(space) for s in scenarios for k in range(seeds)
+    tasks = [Task(c, s, k, seconds, width, render) for c in configurations(space) for s in scenarios for k in range(seeds)
              if (config_id(c), s, k) not in have]
     for t in tasks:
         build_settings(t.config)  # refuse a bad space before any run starts
