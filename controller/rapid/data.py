@@ -6,6 +6,7 @@ in metres. The conversion happens here and nowhere else.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -54,8 +55,7 @@ class Pose:
         object.__setattr__(self, "rot", q if abs(norm - 1.0) < 1e-12 else tuple(v / norm for v in q))
 
     def to_se3(self) -> pin.SE3:
-        R = Rotation.from_quat(self.rot, scalar_first=True).as_matrix()
-        return pin.SE3(R, np.array(self.trans) / 1000.0)
+        return pin.SE3(_quat_matrix(self.rot), np.array(self.trans) / 1000.0)
 
     @classmethod
     def from_se3(cls, T: pin.SE3) -> "Pose":
@@ -64,6 +64,15 @@ class Pose:
 
     def __mul__(self, other: "Pose") -> "Pose":
         return Pose.from_se3(self.to_se3() * other.to_se3())
+
+
+@functools.lru_cache(maxsize=4096)
+def _quat_matrix(rot: tuple[float, float, float, float]) -> np.ndarray:
+    """A unit quaternion's rotation matrix (the same few orientations come back every cycle: cached; pinocchio
+    copies it into each SE3, so the cached array is never changed)."""
+    R = Rotation.from_quat(rot, scalar_first=True).as_matrix()
+    R.setflags(write=False)
+    return R
 
 
 @dataclass(frozen=True)

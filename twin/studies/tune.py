@@ -138,10 +138,13 @@ def evaluate(task: Task) -> dict:
         "tracking_rms_mm": tr.get("rms"), "lag_s": tr.get("lag_s"), "jitter_mm_s2": m.get("tcp_jitter_mm_s2"),
         "final_drift_mm": m.get("final_drift_norm_mm"), "false_rejections": rejections,
         "handshake_hz": m["frames"]["rate_hz"], "fault": (m["controller_fault"] or {}).get("name", ""),
+        "render": task.render,
+        # frames rendered whole although the mode is region (first frames, fallbacks, large windows)
+        "full_frames": sum(v for k, v in m["timing"]["capture"].items() if k in ("full", "fallback")),
     }
 
 
-FIELDS = ["config_id", "config", "scenario", "seed", "seconds", "width", *SCORES]
+FIELDS = ["config_id", "config", "scenario", "seed", "seconds", "width", *SCORES, "render", "full_frames"]
 
 
 def _read_csv(path: Path) -> list[dict]:
@@ -149,6 +152,11 @@ def _read_csv(path: Path) -> list[dict]:
         return []
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def _header(path: Path) -> list[str]:
+    with open(path, newline="") as fh:
+        return next(csv.reader(fh), [])
 
 
 def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, seconds: float = 20.0,
@@ -168,8 +176,10 @@ def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, s
     if done:
         log.info("resuming: %d evaluation(s) in %s, %d to go", len(done), path, len(tasks))
     new_file = not path.exists()
+    # a sweep resumed from an older file goes on in that file's columns
+    fields = FIELDS if new_file else (_header(path) or FIELDS)
     with open(path, "a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FIELDS)
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         if new_file:
             w.writeheader()
         bar = tqdm(total=len(tasks), desc="evaluations", unit="run", disable=not progress)
@@ -200,8 +210,21 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
         return
     import multiprocessing
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_one_thread_each) as pool:
         yield from pool.map(evaluate, tasks)
+
+
+def _one_thread_each() -> None:
+    """A pool's worker renders and thresholds on one thread: the workers are as many as the cores, and Mesa's
+    rasteriser and OpenCV would otherwise each start a thread per core in every worker. A user's own
+    ``LP_NUM_THREADS`` is kept."""
+    import os
+
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    import cv2
+
+    cv2.setNumThreads(1)
 
 
 def rank(rows: list[dict]) -> list[dict]:

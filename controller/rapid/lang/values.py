@@ -103,9 +103,23 @@ def default_value(type_name: str, records: dict | None = None):
 
 
 def copy_value(v):
-    if isinstance(v, (Rec, Arr)):
-        return copy.deepcopy(v)
+    """A value as an assignment copies it: records and arrays anew, all the way down (an object value, a
+    number, a string or a bool is shared: it is never changed in place)."""
+    if isinstance(v, Rec):
+        return Rec(v.type, [_copy_item(x) for x in v.values])
+    if isinstance(v, Arr):
+        return Arr(v.type, [_copy_item(x) for x in v.values])
     return v
+
+
+def _copy_item(x):
+    if isinstance(x, (Rec, Arr)):
+        return copy_value(x)
+    if isinstance(x, list):  # an array's further dimensions
+        return [_copy_item(y) for y in x]
+    if isinstance(x, ObjectValue):
+        return x
+    return copy.deepcopy(x) if not isinstance(x, (int, float, str, bool, type(None))) else x
 
 
 def format_num(x: float) -> str:
