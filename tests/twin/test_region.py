@@ -1,9 +1,9 @@
-"""Issue 16, first part: region rendering (`twin.world.region`) against the full render, frame by frame.
+"""Issue 16: region rendering (`twin.world.region`) against the full render, frame by frame.
 
 Seeded random target paths (with the operator's hand, near and far depths, to the image borders) and a scene
-with distractors: the thesis's binarised image is identical, grey levels differ by at most 1 on at most
-0.1 % of the pixels but for edge pixels covered in one render and not the other (at most 1 in 100,000), and
-the vision's detection (centroids, areas, outcome) is identical on every frame.
+with distractors: every grey level of every image is the full render's, the images the vision sees (gain and
+offset) are the full frame's, and the detection (centroids, areas, outcome; binary and grey-level weighted)
+is identical on every frame. Every registered scenario's run by region has the full render's metrics.json.
 """
 
 from __future__ import annotations
@@ -42,10 +42,9 @@ def test_region_render_equals_the_full_render(rng, case):
     scene = Scene.build(cfg)
     full = C270Rig(scene, render="full")
     region = C270Rig(scene, render="region")
-    det_full = Detector(DetectionSettings(roi_margin_px=0))
-    det_region = Detector(DetectionSettings(roi_margin_px=0))
-    n = scaled(40)
-    off_pixels, flipped, total = 0, 0, 0
+    detectors = {(mode, centroid): Detector(DetectionSettings(roi_margin_px=0, centroid=centroid))
+                 for mode in ("full", "region") for centroid in ("binary", "weighted")}
+    n = scaled(60)
     try:
         for p in _paths(rng, n, cfg.target_start_mm):
             scene.set_target(p / 1000.0)
@@ -55,24 +54,47 @@ def test_region_render_equals_the_full_render(rng, case):
             formed_a = [full._form(x) for x in a]
             formed_b = [region._form_changed(c, y, region.cameras[c].region.changed) for c, y in zip(region.cameras, b)]
             for x, y, fx, fy in zip(a, b, formed_a, formed_b):
-                assert np.array_equal(fy, region._form(y)), "the image formed by region is not the one formed whole"
-                assert np.array_equal(fx > THRESHOLD, fy > THRESHOLD), f"formed images binarise differently at {p}"
-                d = np.abs(x.astype(int) - y.astype(int))
-                off_pixels += int(np.count_nonzero(d))
-                flipped += int(np.count_nonzero(d > 1))
-                total += d.size
-                assert np.array_equal(x > THRESHOLD, y > THRESHOLD), f"binarised images differ at target {p}"
-            da, db = det_full.detect(*formed_a), det_region.detect(*formed_b)
-            assert (da.outcome, da.xL, da.xR, da.left_area, da.right_area) == \
-                (db.outcome, db.xL, db.xR, db.left_area, db.right_area), f"detection differs at target {p}"
+                assert np.array_equal(x, y), f"{np.count_nonzero(x != y)} grey levels differ at target {p}"
+                assert np.array_equal(fx, fy), f"the formed images differ at target {p}"
+            for centroid in ("binary", "weighted"):
+                da = detectors["full", centroid].detect(*formed_a)
+                db = detectors["region", centroid].detect(*formed_b)
+                assert (da.outcome, da.xL, da.xR, da.left_area, da.right_area) == \
+                    (db.outcome, db.xL, db.xR, db.left_area, db.right_area), f"detection differs at target {p}"
         counts = region.render_counts()
     finally:
         full.close()
         region.close()
-    assert off_pixels <= 0.001 * total
-    assert flipped <= 1e-5 * total, f"{flipped} edge pixels of {total}"
     assert counts["region"] >= 0.25 * 2 * n, counts  # windows did part of the work (jumps need full frames)
     assert counts["fallback"] == 2  # the first frame of each camera
+
+
+def test_a_moving_geom_at_the_static_depth_is_rendered_whole(rng):
+    """The composite decides by depth; a tie would be decided by the draw order, so that frame is whole."""
+    from twin.world.region import RegionCache
+
+    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
+    with C270Rig(scene, render="region") as rig:
+        cache: RegionCache = rig.left.region
+        rig.left.render_gray()
+        bg_gray, bg_depth = cache._bg
+        cache._bg = (bg_gray, np.zeros_like(bg_depth))  # everything static "in front": not a tie, static wins
+        scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + 0.01)
+        img = rig.left.render_gray()
+        assert cache.counts["region"] == 1
+        cache._bg = (bg_gray, bg_depth)
+        truth = bg_depth.copy()
+        scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + 0.02)
+        x0, y0, x1, y1 = cache._box_now()
+        _, depth = cache._renderer().render(scene.data, cache.cid, cache.sw, cache.sh, cache.f, cache.static,
+                                            x0, y0, x1 - x0, y1 - y0)
+        covered = np.nonzero(depth < 1.0)
+        truth[y0 + covered[0][0], x0 + covered[1][0]] = depth[covered[0][0], covered[1][0]]
+        cache._bg = (bg_gray, truth)
+        before = cache.counts["fallback"]
+        rig.left.render_gray()
+        assert cache.counts["fallback"] == before + 1
+    assert img is not None
 
 
 def _registered():

@@ -1,27 +1,34 @@
-"""Twin room: region rendering — a camera's image re-rendered only where something moved, equal to the full
-render but for rare pixels on a moving geom's edge (step 2).
+"""Twin room: region rendering — a camera's image re-rendered only where something moved, pixel for pixel the
+full render.
 
-In the thesis's station nothing but the target (and the operator's hand) moves in the cameras' view, so a
-frame differs from the one before only inside the image of what moved. `RegionCache` keeps, per camera, the
-last ideal (pinhole) grayscale image and the last distorted one; per frame it
+In the thesis's station nothing but the target (and the operator's hand) moves in the cameras' view, and the
+lamp casts no shadow and no material reflects: a pixel shows the static scene unless a moving geom is in
+front of it there, and a moving geom's colour does not depend on the static scene. `RegionCache` keeps, per
+camera, the static scene's image and depth (rendered once, without the moving geoms, and again when the
+lighting or a static geom changes), and per frame
 
 1. projects spheres that hold every geom that can move (a geom of a body with a joint, or a mocap body:
-   `_bounding_spheres`) into the ideal image — the corners of each sphere's camera-aligned bounding cube, so
-   the box contains the geom's whole image — and takes the union of these boxes now and at the last frame
-   (what appears and what disappears), plus a margin;
-2. renders only that window (`WindowRenderer`: the full frame's projection, its viewport moved so that the
-   window lands on a small buffer, aligned to the frame's pixel grid; an off-axis camera with a moved
-   principal point gives other rounding and flips more edge pixels), and pastes it into the cached ideal
-   image. The window's translation is applied by the rasteriser in floating point, so now and then one pixel
-   on a moving geom's edge is covered in one render and not in the other (measured: a few pixels in a
-   thousand frames; `tests/twin/test_region.py` bounds them);
-3. re-applies the inverse distortion map only on the tiles of the distorted image whose sources touch the
+   `_bounding_spheres`) into the ideal (pinhole) image — the corners of each sphere's camera-aligned bounding
+   cube, so the box contains the geom's whole image — and takes the union of these boxes now and at the last
+   frame (what appears and what disappears), plus a margin;
+2. renders the moving geoms alone (`WindowRenderer`) with the full frame's viewport — the same vertex
+   positions, so the same fragments, colours and depths as in the full render; a moved viewport or an
+   off-axis camera changes the rasteriser's rounding and grey levels by one here and there — and reads back
+   the window's colour and depth only;
+3. composites: where a moving fragment is nearer than the static depth, its grey; elsewhere the static
+   scene's (a moving fragment at exactly the static depth would be decided by the draw order: the frame is
+   rendered whole instead, and counted);
+4. re-applies the inverse distortion map only on the tiles of the distorted image whose sources touch the
    window (each 16 x 16 tile's source box is precomputed), reading the full cached ideal image, so every
    remapped pixel is the one the full frame would give.
 
-A full frame is rendered instead (and counted) for the first frame, when a moving geom comes near the
-camera's plane (its box is not bounded), and when the window would cover more than `FULL_ABOVE` of the
-frame (then the full render is as cheap). ``tests/twin/test_region.py`` checks it against the full render.
+The software rasteriser clears and shades every pixel of its buffer, and the viewport must be the full
+frame's, so the buffer spans from the frame's bottom-left corner to the window: a window near the top right
+costs more than one near the bottom left (measured on this 2-core machine, 1280 x 960: 1-3 ms a window, 9 ms
+the full frame). A full frame is rendered instead (and counted) for the first frame, when a moving geom
+crosses the camera's near or far plane, at a depth tie, and when the window would cover more than
+`FULL_ABOVE` of the frame. A scene with a transparent or reflecting material, or a light that casts shadows,
+is rendered whole every frame. ``tests/twin/test_region.py`` checks every image against the full render.
 """
 
 from __future__ import annotations
@@ -36,15 +43,13 @@ import numpy as np
 MARGIN_PX = 3
 #: Window sizes are rounded up to a multiple of this.
 QUANTUM_PX = 16
-#: A window larger than this fraction of the frame, or than the window buffer, is rendered as the full frame.
+#: A window larger than this fraction of the frame is rendered as the full frame (then it costs as much).
 FULL_ABOVE = 0.35
-WINDOW_MAX_PX = 640
-#: The window keeps the frame's pixel grid modulo this many pixels (see `WindowRenderer.render`).
-ALIGN_PX = 16
 #: The window buffer's sides are multiples of this (fewer resizes).
-BUFFER_STEP_PX = 32
+BUFFER_STEP_PX = 64
 TILE_PX = 16
-NEAR_M = 0.02
+#: The geom group a hidden geom is moved to while a scene is updated (MjvOption draws groups 0-2 only).
+HIDDEN_GROUP = 5
 
 
 def moving_geoms(model: mujoco.MjModel) -> np.ndarray:
@@ -57,14 +62,10 @@ def moving_geoms(model: mujoco.MjModel) -> np.ndarray:
 
 
 class WindowRenderer:
-    """A small offscreen buffer (``bw`` x ``bh``) into which any window of a camera's full frame is rendered
-    with the full frame's projection: the viewport is the full frame moved so that the window lands on the
-    buffer, and only the buffer's pixels are rasterised. The projection is the full frame's, so the window's
-    pixels are the full render's (tested; at most one grey level apart where shading is interpolated). The
-    software rasteriser shades every pixel of the buffer, so its cost grows with the buffer's area: `fit`
-    resizes it to the window (measured on this 2-core machine: a 128 px window costs 0.9 ms in a 144 px
-    buffer, 4.8 ms in a 656 px one; a resize costs 0.05-2 ms, a new context 70 ms). One renderer serves both
-    cameras of a rig."""
+    """An offscreen buffer in which a camera's full frame is rendered with some geoms hidden, and a window of
+    it read back (colour and depth). The viewport is the full frame's, so that every fragment is the full
+    render's; the buffer only needs to reach the window (`fit`), and a smaller buffer is cheaper to clear.
+    One renderer serves both cameras of a rig."""
 
     def __init__(self, model: mujoco.MjModel, bw: int, bh: int):
         from mujoco import gl_context
@@ -86,39 +87,41 @@ class WindowRenderer:
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
 
-    def fit(self, w: int, h: int) -> "WindowRenderer":
-        """Resize the buffer, when needed, to hold a w x h window (plus the alignment, rounded up to
-        `BUFFER_STEP_PX`); a buffer more than twice the area it needs is shrunk."""
-        bw = BUFFER_STEP_PX * math.ceil((w + ALIGN_PX) / BUFFER_STEP_PX)
-        bh = BUFFER_STEP_PX * math.ceil((h + ALIGN_PX) / BUFFER_STEP_PX)
+    def fit(self, w: int, h: int) -> None:
+        """A buffer of at least w x h px (rounded up to `BUFFER_STEP_PX`); one more than twice the area it needs
+        is shrunk (a resize costs 0.05-2 ms, a new context 70 ms)."""
+        bw = BUFFER_STEP_PX * math.ceil(w / BUFFER_STEP_PX)
+        bh = BUFFER_STEP_PX * math.ceil(h / BUFFER_STEP_PX)
         if bw > self.bw or bh > self.bh or self.bw * self.bh > 2 * bw * bh:
             self._gl.make_current()
             mujoco.mjr_resizeOffscreen(bw, bh, self._ctx)
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
             self.bw, self.bh = bw, bh
             self.resizes += 1
-        return self
 
-    def render(self, data: mujoco.MjData, cid: int, sw: int, sh: int, f_px: float, x0: int, y0: int, w: int,
-               h: int) -> np.ndarray:
-        """The RGB window (x0, y0, w, h) of camera ``cid``'s full sw x sh frame (focal length f_px, centred)."""
+    def render(self, data: mujoco.MjData, cid: int, sw: int, sh: int, f_px: float, hide: np.ndarray,
+               x0: int, y0: int, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+        """The RGB and depth of the window (x0, y0, w, h) (image rows, from the top) of camera ``cid``'s
+        sw x sh frame (focal length f_px, centred), rendered without the geoms ``hide``."""
         m = self.model
+        b = sh - y0 - h  # OpenGL counts rows from the bottom
+        self.fit(x0 + w, b + h)
         m.cam_resolution[cid] = (sw, sh)
         m.cam_sensorsize[cid] = (float(sw), float(sh))
         m.cam_intrinsic[cid] = (f_px, f_px, 0.0, 0.0)
         self._cam.fixedcamid = cid
         self._gl.make_current()
-        mujoco.mjv_updateScene(m, data, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
-        # OpenGL counts rows from the bottom: the window's rows y0..y0+h-1 are the frame's sh-y0-h..sh-y0-1. The
-        # window lands at (ax, ay) in the buffer so that every pixel keeps its column and row modulo ALIGN_PX:
-        # the rasteriser shades in 2 x 2 quads and tiles, and texture lookups take derivatives within a quad
-        b = sh - y0 - h
-        ax, ay = x0 % ALIGN_PX, b % ALIGN_PX
-        viewport, window = mujoco.MjrRect(ax - x0, ay - b, sw, sh), mujoco.MjrRect(ax, ay, w, h)
-        mujoco.mjr_render(viewport, self._scene, self._ctx)
-        out = np.empty((h, w, 3), np.uint8)
-        mujoco.mjr_readPixels(out, None, window, self._ctx)
-        return out[::-1]
+        groups = m.geom_group[hide].copy()
+        m.geom_group[hide] = HIDDEN_GROUP  # a group MjvOption does not draw by default
+        try:
+            mujoco.mjv_updateScene(m, data, self._opt, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
+        finally:
+            m.geom_group[hide] = groups
+        mujoco.mjr_render(mujoco.MjrRect(0, 0, sw, sh), self._scene, self._ctx)
+        rgb = np.empty((h, w, 3), np.uint8)
+        depth = np.empty((h, w), np.float32)
+        mujoco.mjr_readPixels(rgb, depth, mujoco.MjrRect(x0, b, w, h), self._ctx)
+        return rgb[::-1], depth[::-1]
 
     def close(self) -> None:
         if self._gl is not None:
@@ -127,20 +130,42 @@ class WindowRenderer:
             self._gl = None
 
 
+def region_blockers(m: mujoco.MjModel) -> list[str]:
+    """What makes a pixel depend on more than the nearest surface (then every frame is rendered whole)."""
+    out = []
+    rgba = np.where((m.geom_matid >= 0)[:, None], m.mat_rgba[np.maximum(m.geom_matid, 0)], m.geom_rgba)
+    if np.any(rgba[:, 3] < 1.0) or np.any(m.geom_rgba[:, 3] < 1.0):
+        out.append("a transparent geom")
+    if m.nmat and np.any(m.mat_reflectance > 0):
+        out.append("a reflecting material")
+    if m.nlight and np.any(m.light_castshadow):
+        out.append("a light that casts shadows")
+    if m.nlight and np.any(m.light_bodyid > 0):
+        out.append("a light on a body")
+    return out
+
+
 class RegionCache:
     """The region renderer of one camera (see the module docstring); `image` gives the distorted gray."""
 
     def __init__(self, backend, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
                  out_size: tuple[int, int] | None = None, window: WindowRenderer | None = None):
         self.backend, self.scene, self.camera = backend, scene, camera
+        m = scene.model
         self.sw, self.sh = src_size
         self.f = float(f_px)
         self.maps = maps  # the camera's fixed-point remap maps (None: no distortion)
         self.out_w, self.out_h = out_size or src_size
-        self.cid = scene.model.camera(camera).id
-        self.geoms = moving_geoms(scene.model)
+        self.cid = m.camera(camera).id
+        self.geoms = moving_geoms(m)
+        self.static = np.setdiff1d(np.arange(m.ngeom), self.geoms)
+        self.near_m = float(m.vis.map.znear * m.stat.extent)
+        self.far_m = float(m.vis.map.zfar * m.stat.extent)
+        self.blockers = region_blockers(m)
         self._ideal: np.ndarray | None = None
         self._out: np.ndarray | None = None
+        self._bg: tuple[np.ndarray, np.ndarray] | None = None  # the static scene's ideal gray and depth
+        self._bg_key: bytes | None = None
         self._last_box: tuple[int, int, int, int] | None = None
         self.counts = {"region": 0, "full": 0, "fallback": 0}
         #: what the last `image` changed in the distorted image: (u0, v0, u1, v1), () for nothing, None for all
@@ -148,10 +173,11 @@ class RegionCache:
         self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
         self._own_window = window is None
         self._window_renderer = window
+
     # ------------------------------------------------------------------ geometry
     def _box_now(self) -> tuple[int, int, int, int] | None | str:
         """The ideal-image box (x0, y0, x1, y1) holding every moving geom's image, "none" when none is in
-        front of the camera, or None when a geom is too close to the camera's plane to bound."""
+        front of the camera, or None when a geom crosses the camera's near or far plane."""
         m, d = self.scene.model, self.scene.data
         if len(self.geoms) == 0:
             return "none"
@@ -160,11 +186,12 @@ class RegionCache:
         centres, r, owner = _bounding_spheres(m, d, self.geoms)
         p = (centres - c) @ R  # camera frame: x right, y up, looking along -z
         depth = -p[:, 2]
-        if np.all(depth + r <= NEAR_M):
+        near = self.near_m
+        if np.all(depth + r <= near):
             return "none"
-        if np.any((depth - r <= NEAR_M) & (depth + r > NEAR_M)):
-            return None  # a sphere across the camera's plane: no bounded image
-        front = depth - r > NEAR_M
+        if np.any((depth - r <= near) & (depth + r > near)) or np.any(depth + r >= self.far_m):
+            return None  # a sphere across the near plane (no bounded image) or reaching the far one
+        front = depth - r > near
         p, r, depth, owner = p[front], r[front], depth[front], owner[front]
         # each sphere's bounding cube: its x and y extremes at the nearest and farthest depth (4 per axis)
         zs = np.stack([depth - r, depth + r], axis=1)  # (n, 2)
@@ -198,41 +225,80 @@ class RegionCache:
         y0 = min(y0, self.sh - h)
         return x0, y0, w, h
 
+    def _scene_key(self) -> bytes:
+        """What the static image depends on besides the static geoms' poses: lights, materials, the static
+        geoms' looks and poses, the camera (compared every frame: a change re-renders the static scene)."""
+        m, d = self.scene.model, self.scene.data
+        st = self.static
+        parts = [m.light_pos, m.light_dir, m.light_diffuse, m.light_ambient, m.light_specular, m.light_active,
+                 m.mat_rgba, m.mat_emission, m.mat_specular, m.mat_shininess, m.geom_rgba[st], m.geom_size[st],
+                 m.geom_matid[st], m.geom_group[st], d.geom_xpos[st], d.geom_xmat[st], d.cam_xpos[self.cid],
+                 d.cam_xmat[self.cid], m.vis.headlight.ambient, m.vis.headlight.diffuse, m.vis.headlight.specular,
+                 np.array([m.vis.headlight.active])]
+        return b"".join(np.ascontiguousarray(a).tobytes() for a in parts)
+
     # ------------------------------------------------------------------ rendering
+    def _renderer(self) -> WindowRenderer:
+        if self._window_renderer is None:
+            self._window_renderer = WindowRenderer(self.scene.model, self.sw, self.sh)
+        return self._window_renderer
+
     def _render_full(self) -> None:
         rgb = self.backend.rgb(self.camera, self.sw, self.sh, self.f)
         self._ideal = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         self._out = self._ideal if self.maps is None else cv2.remap(
             self._ideal, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
-    def _render_window(self, x0: int, y0: int, w: int, h: int) -> None:
-        if self._window_renderer is None:
-            self._window_renderer = WindowRenderer(self.scene.model, w + ALIGN_PX, h + ALIGN_PX)
-        rgb = self._window_renderer.fit(w, h).render(self.scene.data, self.cid, self.sw, self.sh, self.f, x0, y0, w, h)
-        self._ideal[y0:y0 + h, x0:x0 + w] = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    def _render_background(self) -> None:
+        rgb, depth = self._renderer().render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.geoms,
+                                             0, 0, self.sw, self.sh)
+        self._bg = (cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), depth)
+
+    def _render_window(self, x0: int, y0: int, w: int, h: int) -> bool:
+        """Composite the moving geoms over the static scene in the window; False at a depth tie."""
+        rgb, depth = self._renderer().render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.static,
+                                             x0, y0, w, h)
+        bg_gray, bg_depth = self._bg
+        win = (slice(y0, y0 + h), slice(x0, x0 + w))
+        static_depth = bg_depth[win]
+        covered = depth < 1.0  # the cleared depth: no moving fragment
+        nearer = covered & (depth < static_depth)
+        if np.any(covered & (depth == static_depth)):
+            return False  # which one the full render shows depends on the draw order
+        gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        self._ideal[win] = np.where(nearer, gray, bg_gray[win])
         if self.maps is None:
             self.changed = (x0, y0, x0 + w, y0 + h)
-            return
+            return True
         tx0, ty0, tx1, ty1 = self._tiles
         hit = (tx0 < x0 + w) & (tx1 >= x0) & (ty0 < y0 + h) & (ty1 >= y0)  # sources touch the window
         rows, cols = np.nonzero(hit)
         if len(rows) == 0:
             self.changed = ()
-            return
+            return True
         v0, v1 = rows.min() * TILE_PX, min((rows.max() + 1) * TILE_PX, self.out_h)
         u0, u1 = cols.min() * TILE_PX, min((cols.max() + 1) * TILE_PX, self.out_w)
         self.changed = (u0, v0, u1, v1)
         self._out[v0:v1, u0:u1] = cv2.remap(self._ideal, self.maps[0][v0:v1, u0:u1], self.maps[1][v0:v1, u0:u1],
                                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return True
 
     def image(self) -> np.ndarray:
         """The distorted grayscale image at the scene's current state (uint8; a view of the cache: copy it to
         keep it past the next call)."""
-        box = self._box_now()
         self.changed = None
-        if self._ideal is None or box is None:
+        if self.blockers:
+            self.counts["full"] += 1
+            self._render_full()
+            return self._out
+        box = self._box_now()
+        key = self._scene_key()
+        if self._ideal is None or box is None or key != self._bg_key:
             self.counts["fallback"] += 1
             self._render_full()
+            if key != self._bg_key:
+                self._render_background()
+                self._bg_key = key
             self._last_box = box if isinstance(box, tuple) else None
             return self._out
         if box == "none" and self._last_box is None:
@@ -242,12 +308,15 @@ class RegionCache:
         boxes = [b for b in (box, self._last_box) if isinstance(b, tuple)]
         union = (min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes), max(b[3] for b in boxes))
         x0, y0, w, h = self._window(union)
-        if w * h > FULL_ABOVE * self.sw * self.sh or w > WINDOW_MAX_PX or h > WINDOW_MAX_PX:
+        if w * h > FULL_ABOVE * self.sw * self.sh:
             self.counts["full"] += 1
             self._render_full()
-        else:
+        elif self._render_window(x0, y0, w, h):
             self.counts["region"] += 1
-            self._render_window(x0, y0, w, h)
+        else:
+            self.counts["fallback"] += 1
+            self.changed = None
+            self._render_full()
         self._last_box = box if isinstance(box, tuple) else None
         return self._out
 
@@ -255,7 +324,6 @@ class RegionCache:
         if self._own_window and self._window_renderer is not None:
             self._window_renderer.close()
             self._window_renderer = None
-
 
 
 def _bounding_spheres(m: mujoco.MjModel, d: mujoco.MjData, geoms: np.ndarray):
