@@ -123,3 +123,28 @@ def test_a_run_with_region_rendering_has_the_full_renders_metrics(tmp_path, name
     metrics["full"].pop("timing")
     assert metrics["region"] == metrics["full"]
     assert timing["capture"]["render"] == "region" and timing["capture"]["region"] > 0
+
+
+def test_a_light_changed_mid_run_re_renders_the_static_scene():
+    """The static scene's image is rendered again when the lighting changes: the next frame is the full
+    render's with the new light."""
+    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
+    start = np.array(SceneConfig().target_start_mm) / 1000.0
+    with C270Rig(scene, render="full") as full, C270Rig(scene, render="region") as region:
+        for k, step in enumerate((0.0, 0.01, 0.02)):
+            if k == 2:
+                scene.model.light_diffuse[0] *= 0.5
+            scene.set_target(start + step)
+            assert np.array_equal(full.left.render_gray(), region.left.render_gray()), k
+        assert region.left.region.counts["fallback"] == 2  # the first frame and the one after the light changed
+
+
+def test_a_transparent_geom_renders_every_frame_whole():
+    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
+    scene.model.geom_rgba[scene.model.geom("arc_beam").id, 3] = 0.5
+    with C270Rig(scene, render="region") as rig:
+        assert rig.left.region.blockers == ["a transparent geom"]
+        for step in (0.0, 0.01):
+            scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + step)
+            rig.left.render_gray()
+        assert rig.left.region.counts == {"region": 0, "full": 2, "fallback": 0}
