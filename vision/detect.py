@@ -138,8 +138,14 @@ def _saturation_guard(mask_count: int, img: np.ndarray, name: str) -> None:
         raise ImageError(f"{name} image is saturated: {share:.0%} of its pixels are at 255 (check exposure and lighting)")
 
 
+def _label_type(mask: np.ndarray) -> int:
+    """16-bit labels (half the time of 32-bit ones) where no more than 65535 components can fit: 8-connected
+    components need a background pixel between them, so at most a quarter of the pixels start one."""
+    return cv2.CV_16U if mask.size <= 2 * 65535 else cv2.CV_32S
+
+
 def _label(mask: np.ndarray, dx: int = 0, dy: int = 0):
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=_label_type(mask))
     blobs = []
     for i in range(1, n):
         x, y, w, h, a = (int(v) for v in stats[i])
@@ -225,7 +231,7 @@ class Detector:
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= s.min_blob_px
         return keep[labels]
 
-    def right_strip(self, img: np.ndarray, row: int) -> tuple[tuple[float, float] | None, int, bool]:
+    def right_strip(self, img: np.ndarray, row: int, margin: int = 64) -> tuple[tuple[float, float] | None, int, bool]:
         """Thesis mode: centroid (0-based) and count of the white pixels in rows ``row +- band`` (0-based) of the
         right image (opened first when ``open_right``), and whether the band ran past the image (MATLAB would
         stop with an index error; the twin clips the band and logs it)."""
@@ -236,7 +242,7 @@ class Detector:
         if clipped:
             log.warning("the right band rows %d..%d (1-based) leave the %d-row image: MATLAB's CofG stops here with an "
                         "index error; the twin clips the band", lo + 1, hi, img.shape[0])
-        strip = self._opened_band(img, r0, r1) if s.open_right else img[r0:r1] > s.level
+        strip = self._opened_band(img, r0, r1, margin) if s.open_right else img[r0:r1] > s.level
         n = int(np.count_nonzero(strip))
         if n == 0:
             return None, 0, clipped
@@ -258,7 +264,7 @@ class Detector:
         while True:
             y0, y1, x0, x1 = max(0, r0 - margin), min(H, r1 + margin), max(0, c0 - margin), min(W, c1 + margin)
             _, mask = cv2.threshold(img[y0:y1, x0:x1], s.level, 1, cv2.THRESH_BINARY)
-            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=_label_type(mask))
             in_band = np.unique(labels[r0 - y0:r1 - y0])
             in_band = in_band[in_band > 0]
             st = stats[in_band]
@@ -305,7 +311,9 @@ class Detector:
         cL = self.in_convention(target.centroid)
         row0 = int(np.floor(target.centroid[1] + 0.5))  # band centre: the left row rounded (CofG's Xmatching)
         if s.right_mode == "strip":
-            c, n, clipped = self.right_strip(right, row0)
+            # the window labelled around the band starts half the left blob's height (+16) around it: the right
+            # blob is much alike and the band is at its centre row
+            c, n, clipped = self.right_strip(right, row0, max(32, target.bbox[3] // 2 + 16))
             if c is None:
                 if s.empty_band == "reject":
                     return Detection(Outcome.NOT_IN_RIGHT_BAND, tuple(blobs), area, xL=cL, used_roi=used_roi,
