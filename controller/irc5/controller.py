@@ -107,6 +107,10 @@ class IRC5:
         self.motors_on = False
         self.fault: RapidError | None = None
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
+        #: when set to a list, the controller's side of each frame's latency is appended to it as (stage, t, what):
+        #: "semaphore seen" (IsFile found semaphoreA), "buffer read" (the frame's Close), "move planned" (the
+        #: planner's segment: its start, zone entry and end are read when the run is over)
+        self.latency: list | None = None
         # what CRobT's "where the robot is now" dropped of the previous move: the previous target minus the
         # position CRobT read, summed (mm, work object); the relative-vector design loses this
         self.crobt_shortfall_mm = np.zeros(3)
@@ -224,7 +228,13 @@ class IRC5:
         except MotionError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc), EventCode.CORNER_PATH) from exc
         self.counters["moves"] += 1
+        self.stamp("move planned", self.planner.segments[-1] if self.planner.segments else None)
         yield Wait(release)
+
+    def stamp(self, stage: str, what=None) -> None:
+        """One stage of a frame's latency at the controller's clock (when `latency` is a list)."""
+        if self.latency is not None:
+            self.latency.append((stage, self.now, what))
 
     # ------------------------------------------------------------------ faults
     def handle_fault(self, err: RapidError) -> None:

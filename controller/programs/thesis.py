@@ -88,6 +88,7 @@ def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
             ok2, Y = c.str_to_val(s2, Y)
             ok3, Z = c.str_to_val(s3, Z)
             ok = (ok1, ok2, ok3)
+            c.stamp("buffer read")  # the module's Close file
             link.release(c)
             c.counters["frames"] += 1
             update = 1

@@ -130,7 +130,7 @@ def test_twin_run_writes_its_files(tmp_path):
     r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "3", "--width", "320", "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    for name in ("metrics.json", "timing.json", "events.log", "samples.csv", "run.rrd", "plots/tracking_error.png",
+    for name in ("metrics.json", "timing.json", "events.log", "samples.csv", "latency.csv", "run.rrd", "plots/tracking_error.png",
                  "plots/paths.png"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert "tracking error" in r.stdout and "frames" in r.stdout and "real-time factor" in r.stdout

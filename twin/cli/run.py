@@ -100,6 +100,12 @@ def print_summary(m: dict) -> None:
         ("path length", f"robot {m['path_length_mm']['robot']:.0f} mm, target {m['path_length_mm']['target']:.0f} mm"),
         ("events", ", ".join(f"{k}: {v}" for k, v in m["events"].items())),
     ]
+    lat = m.get("latency")
+    if lat:
+        longest = max(lat["intervals_ms"].items(), key=lambda kv: kv[1]["median"])
+        rows.append(("latency", f"left exposure to move end {lat['total_ms']['median']:.0f} ms median, p95 "
+                                f"{lat['total_ms']['p95']:.0f} ms, over {lat['frames']} frames; longest stage "
+                                f"{longest[0]} ({longest[1]['median']:.0f} ms)"))
     if m.get("controller_fault"):
         rows.append(("controller stopped", f"{m['controller_fault']['name']} at {m['controller_fault']['program_pointer']}"))
     if "timing" in m:
@@ -131,7 +137,7 @@ def cmd_run(args) -> int:
         station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
     m = run(sc, out, record=not args.no_record, progress=True)
     print_summary(m)
-    print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, plots/*.png"
+    print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, latency.csv, plots/*.png"
           + ("" if args.no_record else ", run.rrd"))
     if args.view and not args.no_record:
         import shutil

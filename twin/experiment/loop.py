@@ -61,6 +61,7 @@ class RunLog:
     received_texts: list = field(default_factory=list)  # what the controller's program read, in order
     pending: bool = False  # a frame written and not taken when the run ended
     capture: dict = field(default_factory=dict)  # the render mode and, for region, its frame counts
+    latency: list = field(default_factory=list)  # the controller's stamps of each frame (IRC5.latency)
     wall: dict = field(default_factory=lambda: {"render": 0.0, "vision": 0.0, "protocol": 0.0, "motion": 0.0,
                                                "physics": 0.0, "recording": 0.0, "total": 0.0})
 
@@ -236,13 +237,14 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
     log_ = RunLog()
+    irc5.latency = log_.latency
     wall = log_.wall
     this_cycle: dict = {}
 
     def on_decision(c: Cycle) -> None:
         d = c.decision
         this_cycle["c"] = cycle = {
-            "k": c.k, "t_left": c.t_left, "t_right": c.t_right, "state": d.state.value,
+            "k": c.k, "t_left": c.t_left, "t_right": c.t_right, "t_decided": env.now, "state": d.state.value,
             "true_mm": (operator.p_m(c.t_left) * 1000.0).tolist(),
             "raw_mm": None if d.raw_mm is None else d.raw_mm.tolist(),
             "sent": None if d.send is None else [float(v) for v in d.send],
@@ -317,7 +319,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
 
 def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False) -> dict:
     """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
-    ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing")."""
+    ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing")."""
     import json
 
     from tqdm import tqdm
@@ -348,6 +350,11 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
               "physics_steps": world.steps}
     write_atomic(out / "timing.json", json.dumps(timing, indent=2, sort_keys=True))
     metrics = {**metrics, "timing": timing}
+    from twin.experiment.metrics import STAGES, latency_rows
+
+    write_atomic(out / "latency.csv", ",".join(["frame", *(f"{st.replace(' ', '_')}_s" for st in STAGES)]) + "\n" + "".join(
+        ",".join([str(r["frame"]), *(f"{r[st]:.6f}" for st in STAGES)]) + "\n"
+        for r in latency_rows(log_.cycles, log_.latency, scenario.duration_s)))
     write_atomic(out / "samples.csv", "t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n" + "".join(
         f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n"
         for t, a, b in zip(log_.t, log_.tcp_wobj_mm, log_.target_mm)))

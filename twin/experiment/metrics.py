@@ -53,6 +53,52 @@ def frame_accounting(sent: list[str], received: list[str], pending: bool) -> dic
             "read_twice": max(0, len(received) - len(sent)), "out_of_order": mismatch}
 
 
+#: A frame's stages in the order they happen: the vision's side from the producer's cycle, the controller's
+#: from its stamps (`controller.irc5.controller.IRC5.latency`), the motion's from the planner's segment.
+STAGES = ("left exposure", "right exposure", "vision done", "buffer written", "semaphore seen", "buffer read",
+          "move planned", "motion start", "zone entry", "move end")
+
+
+def latency_rows(cycles: list[dict], stamps: list, until_s: float) -> list[dict]:
+    """One row per frame that was sent, read and moved to before ``until_s``: the simulated time (s) of each of
+    `STAGES`. Frames are matched in order: the k-th frame written is the k-th semaphoreA the controller saw and
+    the k-th buffer it read, and it moves the robot with the first move planned after that read (a move into
+    a zone that the next one cuts ends where the next begins; a stop point's zone entry is its end)."""
+    sent = [c for c in cycles if c.get("t_sent") is not None]
+    seen = [t for st, t, _ in stamps if st == "semaphore seen"]
+    read = [t for st, t, _ in stamps if st == "buffer read"]
+    moves = [(t, seg) for st, t, seg in stamps if st == "move planned" and seg is not None]
+    rows = []
+    for k, c in enumerate(sent[:min(len(sent), len(seen), len(read))]):
+        nxt = read[k + 1] if k + 1 < len(read) else math.inf
+        move = next(((t, seg) for t, seg in moves if read[k] <= t < nxt), None)
+        if move is None:
+            continue
+        t_plan, seg = move
+        end = seg.t_end
+        zone = seg.t_zone if seg.t_zone is not None else end
+        row = {"frame": k, "left exposure": c["t_left"], "right exposure": c["t_right"], "vision done": c["t_decided"],
+               "buffer written": c["t_sent"], "semaphore seen": seen[k], "buffer read": read[k],
+               "move planned": t_plan, "motion start": seg.t0, "zone entry": min(zone, end), "move end": end}
+        if end <= until_s:
+            rows.append(row)
+    return rows
+
+
+def latency_summary(rows: list[dict]) -> dict | None:
+    """Median and 95th percentile (ms) of each interval between consecutive stages and of the whole, over the
+    frames; ``out_of_order`` counts frames whose stages are not in time order (0 unless something is wrong)."""
+    if not rows:
+        return None
+    t = np.array([[r[st] for st in STAGES] for r in rows])
+    d = np.diff(t, axis=1) * 1000.0
+    q = lambda x: {"median": float(np.median(x)), "p95": float(np.percentile(x, 95))}  # noqa: E731
+    return {"frames": len(rows), "out_of_order": int(np.sum(np.any(d < -1e-9, axis=1))),
+            "intervals_ms": {f"{a} -> {b}": q(d[:, i]) for i, (a, b) in enumerate(zip(STAGES, STAGES[1:]))},
+            "total_ms": q((t[:, -1] - t[:, 0]) * 1000.0),
+            "frame_period_ms": q(np.diff(t[:, 0]) * 1000.0) if len(rows) > 1 else None}
+
+
 def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     t = np.array(log.t)
     tcp = np.array(log.tcp_wobj_mm)
@@ -118,6 +164,7 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
         out["joints"] = {"peak_speed_rad_s": [float(v) for v in np.max(np.abs(qd), axis=0)],
                          "peak_accel_rad_s2": [float(v) for v in (np.max(np.abs(qdd), axis=0) if len(qdd) else np.zeros(6))],
                          "range_rad": [float(v) for v in np.ptp(q, axis=0)]}
+    out["latency"] = latency_summary(latency_rows(cycles, getattr(log, "latency", []), scenario.duration_s))
     out["motion"] = {"moves": irc5.counters["moves"], "corner_paths": irc5.planner.corner_paths,
                      "stop_points": irc5.planner.stop_points,
                      "crobt_shortfall_mm": [float(v) for v in irc5.crobt_shortfall_mm]}

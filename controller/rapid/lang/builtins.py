@@ -339,7 +339,9 @@ def _stop(task, a):
                             P("RegFile", "switch", optional=True, switch=True)], "bool")
 def _is_file(task, a):
     files, name = task.resolve(a["path"])
-    return files.is_file(name)
+    found = files.is_file(name)
+    task.on_is_file(name, found)
+    return found
 
 
 @builtin("RemoveFile", "proc", [P("Path", "string")])

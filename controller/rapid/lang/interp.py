@@ -294,6 +294,12 @@ class Task:
     def on_close(self, dev) -> None:
         if getattr(dev, "is_frame", False):
             self.c.counters["frames"] += 1
+            self.c.stamp("buffer read")
+
+    def on_is_file(self, name: str, found: bool) -> None:
+        link = self.link
+        if found and link is not None and getattr(link, "names", None) is not None and name == link.names.semaphore_a:
+            self.c.stamp("semaphore seen")
 
     def link_expects(self, what: str) -> float:
         """How long (real s) a socket poll may block because the link knows data is on its way (a frame the
