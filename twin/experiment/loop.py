@@ -302,7 +302,12 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
         world.advance_to(scenario.duration_s)
     finally:
         if recorder is not None:
-            recorder.close()
+            from twin.experiment.metrics import latency_rows
+
+            try:
+                recorder.latency(latency_rows(log_.cycles, log_.latency, scenario.duration_s))
+            finally:
+                recorder.close()
         log_.capture = {"render": scenario.cameras.render, **cams.render_counts()}
         cams.close()
     wall["total"] = time.perf_counter() - w_start

@@ -2,12 +2,17 @@
 
 Entities (world = robot base, metres; time line ``sim`` in seconds):
 
-- ``world/robot`` the links as a polyline through the joint origins and tool0; ``world/tcp_path``;
+- ``world/robot/<link>`` each link of the IRB 120 posed by the sampled joints, with its MJCF geoms
+  (``world/robot/<link>/<geom>``: boxes, cylinders, capsules, spheres as Rerun's primitives in their colours);
+  ``station/geoms/<geom>`` the arc's posts and beam and any other fixed geom; ``world/tcp_path``;
   ``world/wobj_camera`` the work object's axes; ``world/target_equivalent`` the target mapped into
   ``Wobj_camera`` (where the relative-vector design wants the robot), ``world/triangulated`` likewise;
 - ``station/cam_left|cam_right`` the cameras with their frustums, ``station/target`` the ball where it
   physically is; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids;
-- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, as time series.
+- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, as time series;
+  ``lanes/state/<state>`` one row per vision state (a point at each cycle in that state);
+  ``lanes/latency/<stage>`` the latency timeline: one row per stage of `twin.experiment.metrics.STAGES`, a point
+  at the simulated time each frame reached it (logged when the run ends).
 
 Images are logged at half size and JPEG-compressed: a 30 s run stays a few tens of MB.
 """
@@ -27,6 +32,39 @@ STATE_CODES = {State.WAITING_FOR_START: 0, State.INITIALISING: 1, State.TRIANGUL
                State.SEVERAL_OBJECTS: -2, State.OUT_OF_WORKSPACE: -3}
 
 
+STATE_COLOURS = {State.WAITING_FOR_START: [150, 150, 150], State.INITIALISING: [255, 200, 0],
+                 State.TRIANGULATING: [60, 200, 60], State.NOT_DETECTED: [230, 60, 60],
+                 State.SEVERAL_OBJECTS: [200, 60, 200], State.OUT_OF_WORKSPACE: [255, 120, 0]}
+
+
+def lane(state: State) -> str:
+    """A state's entity name (no spaces in entity paths)."""
+    return state.value.replace(" ", "_")
+
+
+def geom_archetype(rr, m, g: int):
+    """A MuJoCo geom as a Rerun primitive in its own frame (its colour from its material), or None for what is
+    not drawn so (a plane: the floor is drawn as a thin box; a mesh)."""
+    import mujoco
+
+    G = mujoco.mjtGeom
+    t, size = int(m.geom_type[g]), m.geom_size[g]
+    rgba = m.mat_rgba[m.geom_matid[g]] if m.geom_matid[g] >= 0 else m.geom_rgba[g]
+    colour = [np.clip(np.rint(np.asarray(rgba) * 255), 0, 255).astype(np.uint8)]
+    if t == G.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size], colors=colour, fill_mode="solid")
+    if t == G.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=colour, fill_mode="solid")
+    if t == G.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size], colors=colour, fill_mode="solid")
+    if t == G.mjGEOM_CYLINDER:  # MuJoCo: radius, half-length along z, centred
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=colour, fill_mode="solid")
+    if t == G.mjGEOM_CAPSULE:  # Rerun's capsule runs from 0 to its length along z
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=colour,
+                             fill_mode="solid")
+    return None
+
+
 class Recorder:
     """Streams a run into a Rerun file; `frame` per vision cycle, `sample` per metrics sample."""
 
@@ -43,6 +81,8 @@ class Recorder:
                     rrb.Spatial2DView(origin="station/cam_left/image", name="left image"),
                     rrb.Spatial2DView(origin="station/cam_right/image", name="right image"),
                     rrb.TimeSeriesView(origin="plots", name="errors and state"),
+                    rrb.TimeSeriesView(origin="lanes/state", name="vision state (one row per state)"),
+                    rrb.TimeSeriesView(origin="lanes/latency", name="latency (one row per stage)"),
                 ),
                 column_shares=[3, 2],
             ),
@@ -76,6 +116,27 @@ class Recorder:
                     static=True)
         rec.log("world/floor", rr.Boxes3D(centers=[[0, 0, -0.001]], half_sizes=[[3.0, 3.0, 0.001]], colors=[[90, 90, 90]]),
                 static=True)
+        m, d = self.scene.model, self.scene.data
+        links = {m.body(n).id: n for n in self.scene.robot.link_names}
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            shape = geom_archetype(rr, m, g)
+            if shape is None:
+                continue
+            name = m.geom(g).name or f"geom_{g}"
+            if b in links:  # in its link's frame: the link is posed per sample
+                pose = rr.Transform3D(translation=m.geom_pos[g], quaternion=rr.Quaternion(xyzw=np.roll(m.geom_quat[g], -1)))
+                path = f"world/robot/{links[b]}/{name}"
+            elif b == 0:  # fixed in the world
+                pose = rr.Transform3D(translation=d.geom_xpos[g], mat3x3=d.geom_xmat[g].reshape(3, 3))
+                path = f"station/geoms/{name}"
+            else:  # the target and the operator's hand are drawn as the ball where it is
+                continue
+            rec.log(path, pose, static=True)
+            rec.log(path, shape, static=True)
+        for state in STATE_CODES:
+            rec.log(f"lanes/state/{lane(state)}", rr.SeriesPoints(colors=[STATE_COLOURS[state]], names=state.value,
+                                                                  marker_sizes=[4.0]), static=True)
 
     def frame(self, t: float, left, right, decision, cycle) -> None:
         import cv2
@@ -91,6 +152,7 @@ class Recorder:
             else:
                 rec.log(f"station/{name}/image/centroid", rr.Clear(recursive=False))
         rec.log("plots/state", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
+        rec.log(f"lanes/state/{lane(decision.state)}", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
         rec.log("log/vision", rr.TextLog(f"{cycle['state']}; sent {cycle['sent']}"))
         if cycle["raw_mm"] is not None:
             p = np.asarray(cycle["raw_mm"]) / 1000.0
@@ -104,9 +166,9 @@ class Recorder:
         rr, rec = self.rr, self.rec
         rec.set_time("sim", duration=t)
         d, m = world.data, world.model
-        pts = [d.xpos[m.body(n).id] for n in world.robot.link_names]
-        pts.append(d.site_xpos[world.tool0])
-        rec.log("world/robot", rr.LineStrips3D([np.array(pts)], radii=0.02, colors=[[235, 235, 230]]))
+        for n in world.robot.link_names:
+            b = m.body(n).id
+            rec.log(f"world/robot/{n}", rr.Transform3D(translation=d.xpos[b], mat3x3=d.xmat[b].reshape(3, 3)))
         tcp = d.site_xpos[world.tool0].copy()
         self._tcp_path.append(tcp)
         rec.log("world/tcp_path", rr.LineStrips3D([np.array(self._tcp_path)], radii=0.002, colors=[[60, 160, 255]]))
@@ -116,6 +178,19 @@ class Recorder:
         e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
         for axis, v in zip("xyz", e):
             rec.log(f"plots/error/{axis}_mm", rr.Scalars([float(v)]))
+
+    def latency(self, rows: list[dict]) -> None:
+        """The latency timeline: for each stage a row (its index, first at the top) with a point at the time
+        every frame reached it."""
+        from twin.experiment.metrics import STAGES
+
+        rr, rec = self.rr, self.rec
+        for i, stage in enumerate(STAGES):
+            path = f"lanes/latency/{i:02d}_{stage.replace(' ', '_')}"
+            rec.log(path, rr.SeriesPoints(names=stage, marker_sizes=[3.0]), static=True)
+            for r in rows:
+                rec.set_time("sim", duration=r[stage])
+                rec.log(path, rr.Scalars([float(len(STAGES) - i)]))
 
     def close(self) -> None:
         self.rec.flush()
