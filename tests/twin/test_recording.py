@@ -1,8 +1,9 @@
 """Issue 17, second part: what the recording holds, read back by Rerun's own reader (`rerun rrd print`).
 
 The robot drawn per link from its MJCF geoms and posed per sample; the arc's fixed geoms; both cameras'
-pinholes at their poses; the images; the vision state as one lane per state; the latency timeline, one lane
-per stage with a point for every frame of latency.csv.
+pinholes at their poses; the images with the blob, the band of rows searched, the centroid and the true
+target through the calibration; the thesis's printed states; trails; joint speeds with their limits; the
+vision state as one lane per state; the latency timeline, one lane per stage with a point for every frame.
 """
 
 from __future__ import annotations
@@ -67,6 +68,15 @@ def test_cameras_images_and_lanes(recording):
     for cam in ("cam_left", "cam_right"):
         assert "Transform3D" in entities[f"/station/{cam}"]
         assert {"Pinhole", "EncodedImage"} <= entities[f"/station/{cam}/image"]
+    assert "Boxes2D" in entities["/station/cam_left/image/blob"]  # the detected blob
+    assert "Boxes2D" in entities["/station/cam_right/image/band"]  # the +-4 rows searched
+    for cam in ("cam_left", "cam_right"):  # the centroid, and the true target through the calibration
+        assert "Points2D" in entities[f"/station/{cam}/image/centroid"]
+        assert "Points2D" in entities[f"/station/{cam}/image/true_target"]
+    assert "TextLog" in entities["/log/thesis"]  # what the MATLAB prints
+    assert "LineStrips3D" in entities["/world/target_path"] and "LineStrips3D" in entities["/world/tcp_path"]
+    for j in range(1, 7):
+        assert "Scalars" in entities[f"/plots/joints/speed_{j}_rad_s"] and "SeriesLines" in entities[f"/plots/joints/limit_{j}_rad_s"]
     for state in State:
         assert "SeriesPoints" in entities[f"/lanes/state/{state.value.replace(' ', '_')}"], state
     n_frames = m["latency"]["frames"]

@@ -236,6 +236,8 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     wobj = irc5.wobj.T_base_obj
     recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
+    if recorder is not None:
+        recorder.vision = vs
     log_ = RunLog()
     irc5.latency = log_.latency
     wall = log_.wall

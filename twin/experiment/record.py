@@ -4,12 +4,17 @@ Entities (world = robot base, metres; time line ``sim`` in seconds):
 
 - ``world/robot/<link>`` each link of the IRB 120 posed by the sampled joints, with its MJCF geoms
   (``world/robot/<link>/<geom>``: boxes, cylinders, capsules, spheres as Rerun's primitives in their colours);
-  ``station/geoms/<geom>`` the arc's posts and beam and any other fixed geom; ``world/tcp_path``;
+  ``station/geoms/<geom>`` the arc's posts and beam and any other fixed geom; ``world/tcp_path`` and
+  ``world/target_path`` the trails;
   ``world/wobj_camera`` the work object's axes; ``world/target_equivalent`` the target mapped into
   ``Wobj_camera`` (where the relative-vector design wants the robot), ``world/triangulated`` likewise;
 - ``station/cam_left|cam_right`` the cameras with their frustums, ``station/target`` the ball where it
-  physically is; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids;
-- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, as time series;
+  physically is; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids, the left
+  blob's box, the right image's band of rows searched and the true target through the vision's calibration
+  (``true_target``: a calibration error shows as the two markers apart); ``log/thesis`` the MATLAB's printed
+  states; the triangulated points coloured by the vision state;
+- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, ``plots/joints/*`` the
+  joint speeds with their limits, as time series;
   ``lanes/state/<state>`` one row per vision state (a point at each cycle in that state);
   ``lanes/latency/<stage>`` the latency timeline: one row per stage of `twin.experiment.metrics.STAGES`, a point
   at the simulated time each frame reached it (logged when the run ends).
@@ -94,6 +99,8 @@ class Recorder:
         self.every = every_nth_sample
         self._n = 0
         self._tcp_path: list[np.ndarray] = []
+        self._target_path: list[np.ndarray] = []
+        self.vision = None  # the VisualServoing, when the loop gives it: the calibration's reprojection
         self._static(scenario)
 
     def _static(self, scenario) -> None:
@@ -134,6 +141,13 @@ class Recorder:
                 continue
             rec.log(path, pose, static=True)
             rec.log(path, shape, static=True)
+        try:
+            limits = m.numeric(self.scene.robot.max_speed_numeric).data
+        except KeyError:
+            limits = ()
+        for j, v in enumerate(limits, start=1):
+            rec.log(f"plots/joints/limit_{j}_rad_s", rr.SeriesLines(names=f"joint {j} limit", widths=[1.0]), static=True)
+            rec.log(f"plots/joints/limit_{j}_rad_s", rr.Scalars([float(v)]), static=True)
         for state in STATE_CODES:
             rec.log(f"lanes/state/{lane(state)}", rr.SeriesPoints(colors=[STATE_COLOURS[state]], names=state.value,
                                                                   marker_sizes=[4.0]), static=True)
@@ -141,8 +155,30 @@ class Recorder:
     def frame(self, t: float, left, right, decision, cycle) -> None:
         import cv2
 
+        from vision.pipeline import THESIS_STATE_TEXT
+
         rr, rec = self.rr, self.rec
         rec.set_time("sim", duration=t)
+        k = self.scale
+        det = decision.detection
+        if det.left_blobs:
+            x, y, w, h = det.left_blobs[0].bbox
+            rec.log("station/cam_left/image/blob", rr.Boxes2D(mins=[[x * k, y * k]], sizes=[[w * k, h * k]],
+                                                             colors=[[255, 160, 0]]))
+        else:
+            rec.log("station/cam_left/image/blob", rr.Clear(recursive=False))
+        if det.xL is not None and self.vision is not None:
+            d = self.vision.settings.detection
+            row = int(np.floor(det.xL[1] - d.pixel_origin + 0.5))  # the band's centre row, 0-based
+            W = left.shape[1]
+            rec.log("station/cam_right/image/band", rr.Boxes2D(mins=[[0, (row - d.band_rows) * k]],
+                                                              sizes=[[W * k, (2 * d.band_rows + 1) * k]],
+                                                              colors=[[80, 160, 255]]))
+        else:
+            rec.log("station/cam_right/image/band", rr.Clear(recursive=False))
+        if self.vision is not None:
+            self._reprojection(cycle)
+        rec.log("log/thesis", rr.TextLog(THESIS_STATE_TEXT[decision.state]))
         for name, img, c in (("cam_left", left, decision.detection.xL), ("cam_right", right, decision.detection.xR)):
             small = cv2.resize(img, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
             rec.log(f"station/{name}/image", rr.Image(small).compress(jpeg_quality=80))
@@ -154,10 +190,26 @@ class Recorder:
         rec.log("plots/state", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
         rec.log(f"lanes/state/{lane(decision.state)}", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
         rec.log("log/vision", rr.TextLog(f"{cycle['state']}; sent {cycle['sent']}"))
-        if cycle["raw_mm"] is not None:
+        if cycle["raw_mm"] is not None and np.all(np.isfinite(cycle["raw_mm"])):
             p = np.asarray(cycle["raw_mm"]) / 1000.0
-            rec.log("world/triangulated", rr.Points3D([self.wobj_T.act(p)], radii=0.008, colors=[[255, 200, 0]]))
-            rec.log("station/triangulated", rr.Points3D([self.scene.cfg.camL_to_world(p)], radii=0.008, colors=[[255, 200, 0]]))
+            colour = [STATE_COLOURS.get(decision.state, [255, 200, 0])]  # coloured by the vision's state
+            rec.log("world/triangulated", rr.Points3D([self.wobj_T.act(p)], radii=0.008, colors=colour))
+            rec.log("station/triangulated", rr.Points3D([self.scene.cfg.camL_to_world(p)], radii=0.008, colors=colour))
+
+    def _reprojection(self, cycle) -> None:
+        """The true target through the vision's calibration: a second marker beside the detected centroid, so
+        that a calibration error shows as the two apart."""
+        rr, rec, k = self.rr, self.rec, self.scale
+        rig = self.vision.rig
+        o = self.vision.settings.detection.pixel_origin
+        X = np.asarray(cycle["true_mm"], dtype=float).reshape(3, 1)
+        XR = np.asarray(rig.R) @ X + np.asarray(rig.T, dtype=float).reshape(3, 1)
+        for name, cam, P in (("cam_left", rig.left, X), ("cam_right", rig.right, XR)):
+            if P[2, 0] <= 0:
+                continue
+            u = cam.project(P)[:, 0] + o
+            rec.log(f"station/{name}/image/true_target", rr.Points2D([[u[0] * k, u[1] * k]], radii=3,
+                                                                       colors=[[60, 255, 120]]))
 
     def sample(self, t: float, world, log_) -> None:
         self._n += 1
@@ -174,6 +226,11 @@ class Recorder:
         rec.log("world/tcp_path", rr.LineStrips3D([np.array(self._tcp_path)], radii=0.002, colors=[[60, 160, 255]]))
         target = np.asarray(log_.target_mm[-1]) / 1000.0
         rec.log("world/target_equivalent", rr.Points3D([self.wobj_T.act(target)], radii=0.06, colors=[[255, 255, 255]]))
+        self._target_path.append(self.wobj_T.act(target))
+        rec.log("world/target_path", rr.LineStrips3D([np.array(self._target_path)], radii=0.002, colors=[[255, 255, 255]]))
+        qd = np.abs(np.asarray(log_.qd[-1]))
+        for j, v in enumerate(qd, start=1):
+            rec.log(f"plots/joints/speed_{j}_rad_s", rr.Scalars([float(v)]))
         rec.log("station/target", rr.Points3D([self.scene.cfg.camL_to_world(target)], radii=0.06, colors=[[255, 255, 255]]))
         e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
         for axis, v in zip("xyz", e):
