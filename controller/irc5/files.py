@@ -169,7 +169,6 @@ class RapidFileSource:
         while True:
             c.at(f"IsFile {n.semaphore_a}")
             if self.files.is_file(n.semaphore_a):
-                c.stamp("semaphore seen")
                 break
             c.at(f"WaitTime {self.poll_s:g}")
             yield from c.wait_time(self.poll_s)

@@ -56,6 +56,7 @@ def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
         while update == 0:
             try:
                 dev = yield from link.take(c)
+                c.stamp("semaphore seen")  # the frame is there (the files: IsFile found semaphoreA), whatever carries it
             except RapidError as err:
                 if not strict or err.name != "ERR_FILEOPEN":
                     raise
