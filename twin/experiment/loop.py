@@ -306,10 +306,12 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
         if recorder is not None:
             from twin.experiment.metrics import latency_rows
 
+            wr = time.perf_counter()
             try:
                 recorder.latency(latency_rows(log_.cycles, log_.latency, scenario.duration_s))
             finally:
-                recorder.close()
+                recorder.close()  # the columns kept during the run are sent here
+                wall["recording"] += time.perf_counter() - wr
         log_.capture = {"render": scenario.cameras.render, **cams.render_counts()}
         cams.close()
     wall["total"] = time.perf_counter() - w_start

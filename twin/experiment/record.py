@@ -100,6 +100,7 @@ class Recorder:
         self._n = 0
         self._tcp_path: list[np.ndarray] = []
         self._target_path: list[np.ndarray] = []
+        self._columns: dict = {"t": [], "links": {}, "series": {}}
         self.vision = None  # the VisualServoing, when the loop gives it: the calibration's reprojection
         self._static(scenario)
 
@@ -181,7 +182,9 @@ class Recorder:
         rec.log("log/thesis", rr.TextLog(THESIS_STATE_TEXT[decision.state]))
         for name, img, c in (("cam_left", left, decision.detection.xL), ("cam_right", right, decision.detection.xR)):
             small = cv2.resize(img, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
-            rec.log(f"station/{name}/image", rr.Image(small).compress(jpeg_quality=80))
+            ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 80])  # libjpeg-turbo: half the time
+            rec.log(f"station/{name}/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg") if ok
+                    else rr.Image(small))
             if c is not None:
                 rec.log(f"station/{name}/image/centroid", rr.Points2D([[c[0] * self.scale, c[1] * self.scale]], radii=4,
                                                                       colors=[[255, 60, 60]]))
@@ -212,15 +215,21 @@ class Recorder:
                                                                        colors=[[60, 255, 120]]))
 
     def sample(self, t: float, world, log_) -> None:
+        """Every ``every``-th metrics sample: the trails and the target now; the links' poses and the plotted
+        series are kept and sent as columns when the recording closes (one call per entity, not per sample)."""
         self._n += 1
         if self._n % self.every:
             return
         rr, rec = self.rr, self.rec
         rec.set_time("sim", duration=t)
         d, m = world.data, world.model
+        cols = self._columns
+        cols["t"].append(t)
         for n in world.robot.link_names:
             b = m.body(n).id
-            rec.log(f"world/robot/{n}", rr.Transform3D(translation=d.xpos[b], mat3x3=d.xmat[b].reshape(3, 3)))
+            cols["links"].setdefault(n, ([], []))
+            cols["links"][n][0].append(d.xpos[b].copy())
+            cols["links"][n][1].append(d.xmat[b].reshape(3, 3).copy())
         tcp = d.site_xpos[world.tool0].copy()
         self._tcp_path.append(tcp)
         rec.log("world/tcp_path", rr.LineStrips3D([np.array(self._tcp_path)], radii=0.002, colors=[[60, 160, 255]]))
@@ -228,13 +237,24 @@ class Recorder:
         rec.log("world/target_equivalent", rr.Points3D([self.wobj_T.act(target)], radii=0.06, colors=[[255, 255, 255]]))
         self._target_path.append(self.wobj_T.act(target))
         rec.log("world/target_path", rr.LineStrips3D([np.array(self._target_path)], radii=0.002, colors=[[255, 255, 255]]))
-        qd = np.abs(np.asarray(log_.qd[-1]))
-        for j, v in enumerate(qd, start=1):
-            rec.log(f"plots/joints/speed_{j}_rad_s", rr.Scalars([float(v)]))
         rec.log("station/target", rr.Points3D([self.scene.cfg.camL_to_world(target)], radii=0.06, colors=[[255, 255, 255]]))
         e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
         for axis, v in zip("xyz", e):
-            rec.log(f"plots/error/{axis}_mm", rr.Scalars([float(v)]))
+            cols["series"].setdefault(f"plots/error/{axis}_mm", []).append(float(v))
+        for j, v in enumerate(np.abs(np.asarray(log_.qd[-1])), start=1):
+            cols["series"].setdefault(f"plots/joints/speed_{j}_rad_s", []).append(float(v))
+
+    def _send_columns(self) -> None:
+        rr, rec = self.rr, self.rec
+        cols = self._columns
+        if not cols["t"]:
+            return
+        times = [rr.TimeColumn("sim", duration=np.asarray(cols["t"]))]
+        for n, (pos, mat) in cols["links"].items():
+            rec.send_columns(f"world/robot/{n}", indexes=times,
+                             columns=rr.Transform3D.columns(translation=np.asarray(pos), mat3x3=np.asarray(mat)))
+        for path, values in cols["series"].items():
+            rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=np.asarray(values)))
 
     def latency(self, rows: list[dict]) -> None:
         """The latency timeline: for each stage a row (its index, first at the top) with a point at the time
@@ -250,6 +270,7 @@ class Recorder:
                 rec.log(path, rr.Scalars([float(len(STAGES) - i)]))
 
     def close(self) -> None:
+        self._send_columns()
         self.rec.flush()
         self.rec.disconnect()
 
