@@ -7,7 +7,7 @@ import logging
 import sys
 from twin.cli.common import EXIT_ERROR, OneLineParser, add_scene_options, parse_board, SECONDS, SEED, WIDTH, floats_in, num
 from twin.cli.station import cmd_calibrate, cmd_scene
-from twin.cli import producer, rapid, vision_replay
+from twin.cli import producer, rapid, view, vision_replay
 from twin.cli.run import cmd_consumer, cmd_run
 from twin.cli.studies import cmd_geometry, cmd_tune
 
@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     producer.add_parser(sub)
     rapid.add_parser(sub)
     vision_replay.add_parser(sub)
+    view.add_parser(sub)
 
     p = sub.add_parser("geometry", help="the geometry study: coverage, depth resolution, predicted errors, target "
                        "area and capture skew over a grid of baselines, arc heights and toe-in angles")

@@ -1,0 +1,95 @@
+"""Issue 17, serving (first part): `twin view RUN_DIR` serves a finished run's recording in Rerun's web viewer
+on 127.0.0.1 — a real HTTP server for the page and the recording's gRPC port beside it —, stops cleanly on
+Ctrl-C (SIGINT) with both ports free again, and refuses a port in use or a folder without a recording in one
+line. (A browser loading the page is the next part.)"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from twin.cli.view import port_free, rerun_binary
+from twin.errors import TwinError
+
+
+def _free_pair() -> int:
+    for _ in range(50):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            p = s.getsockname()[1]
+        if p < 65534 and port_free(p) and port_free(p + 1):
+            return p
+    raise RuntimeError("no two free ports side by side")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    from twin.experiment.loop import run
+    from twin.experiment.scenario import VisionSettings, scenario
+
+    try:
+        rerun_binary()
+    except TwinError:
+        pytest.skip("the rerun command is not installed")
+    sc = scenario("thesis-demo")
+    sc = sc.with_(duration_s=2.0, scene=replace(sc.scene, optics=sc.scene.optics.at_width(160)),
+                  vision=VisionSettings(sc.vision.preset, "truth"))
+    out = tmp_path_factory.mktemp("view")
+    run(sc, out, record=True, make_plots=False)
+    return out
+
+
+def _twin(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "twin.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **kw)
+
+
+def test_view_serves_the_page_and_stops_on_ctrl_c(run_dir):
+    port = _free_pair()
+    p = _twin("view", str(run_dir), "--port", str(port), start_new_session=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("serving ") and f"http://127.0.0.1:{port}/?url=" in line, line + p.stderr.read()
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            page = r.read().decode("utf-8", "replace")
+        assert r.status == 200 and "<html" in page.lower()
+        with socket.create_connection(("127.0.0.1", port + 1), timeout=5):
+            pass  # the recording's gRPC port answers
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=15)
+        assert p.returncode == 0, err
+        assert "stopped" in out and "Traceback" not in err
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    deadline = time.monotonic() + 10
+    while not (port_free(port) and port_free(port + 1)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert port_free(port) and port_free(port + 1), "the server was left running"
+
+
+def test_a_port_in_use_and_a_folder_without_a_recording_are_one_line(run_dir, tmp_path):
+    port = _free_pair()
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", port))
+        busy.listen()
+        p = _twin("view", str(run_dir), "--port", str(port))
+        out, err = p.communicate(timeout=30)
+    assert p.returncode == 2 and err.strip().count("\n") == 0 and f"port {port} on 127.0.0.1" in err and "in use" in err
+    p = _twin("view", str(tmp_path), "--port", str(port))
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 2 and err.strip().count("\n") == 0 and "run.rrd does not exist" in err
+    (tmp_path / "run.rrd").symlink_to(Path(run_dir) / "run.rrd")
+    p = _twin("view", str(tmp_path), "--port", str(port))
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 2 and "not a regular file" in err
