@@ -86,7 +86,7 @@ def test_a_moving_geom_at_the_static_depth_is_rendered_whole(rng):
         truth = bg_depth.copy()
         scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + 0.02)
         x0, y0, x1, y1 = cache._box_now()
-        _, depth = cache._renderer().render(scene.data, cache.cid, cache.sw, cache.sh, cache.f, cache.static,
+        _, depth = cache.window.render(scene.data, cache.cid, cache.sw, cache.sh, cache.f, cache.static,
                                             x0, y0, x1 - x0, y1 - y0)
         covered = np.nonzero(depth < 1.0)
         truth[y0 + covered[0][0], x0 + covered[1][0]] = depth[covered[0][0], covered[1][0]]

@@ -62,6 +62,7 @@ class RunLog:
     pending: bool = False  # a frame written and not taken when the run ended
     capture: dict = field(default_factory=dict)  # the render mode and, for region, its frame counts
     latency: list = field(default_factory=list)  # the controller's stamps of each frame (IRC5.latency)
+    latency_rows: list = field(default_factory=list)  # each frame's stages, made from them once the run is over
     wall: dict = field(default_factory=lambda: {"render": 0.0, "vision": 0.0, "protocol": 0.0, "motion": 0.0,
                                                "physics": 0.0, "recording": 0.0, "total": 0.0})
 
@@ -197,7 +198,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
              transport=None) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``.
 
-    ``recorder_factory(scene, T_base_wobj, cameras)`` makes a recorder (`twin.experiment.record.Recorder`)
+    ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
     once the world exists; it is closed before this returns. ``progress(t)`` is called with the simulated time.
     ``transport(directory, names, feedback, scenario)`` gives the producer's `FrameSink` and the program's
     `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``:
@@ -235,9 +236,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
                        vision_settings.triangulation, vision_settings.iterations, scenario.scene.T_drawnL_camL)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     wobj = irc5.wobj.T_base_obj
-    recorder = recorder_factory(scene, wobj, cams) if recorder_factory is not None else None
-    if recorder is not None:
-        recorder.vision = vs
+    recorder = recorder_factory(scene, wobj, cams, vs) if recorder_factory is not None else None
     log_ = RunLog()
     irc5.latency = log_.latency
     wall = log_.wall
@@ -303,12 +302,13 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
         env.run(until=scenario.duration_s)
         world.advance_to(scenario.duration_s)
     finally:
-        if recorder is not None:
-            from twin.experiment.metrics import latency_rows
+        from twin.experiment.metrics import latency_rows
 
+        log_.latency_rows = latency_rows(log_.cycles, log_.latency, scenario.duration_s)
+        if recorder is not None:
             wr = time.perf_counter()
             try:
-                recorder.latency(latency_rows(log_.cycles, log_.latency, scenario.duration_s))
+                recorder.latency(log_.latency_rows)
             finally:
                 recorder.close()  # the columns kept during the run are sent here
                 wall["recording"] += time.perf_counter() - wr
@@ -346,7 +346,8 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
             bar.update(round(t - last[0], 3))
             last[0] = t
 
-    factory = (lambda scene, wobj_T, cams: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams)) if record else None
+    factory = (lambda scene, wobj_T, cams, vision: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams, vision)
+               if record else None)
     try:
         log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)
     finally:
@@ -359,11 +360,11 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
               "physics_steps": world.steps}
     write_atomic(out / "timing.json", json.dumps(timing, indent=2, sort_keys=True))
     metrics = {**metrics, "timing": timing}
-    from twin.experiment.metrics import STAGES, latency_rows
+    from twin.experiment.metrics import STAGES
 
     write_atomic(out / "latency.csv", ",".join(["frame", *(f"{st.replace(' ', '_')}_s" for st in STAGES)]) + "\n" + "".join(
         ",".join([str(r["frame"]), *(f"{r[st]:.6f}" for st in STAGES)]) + "\n"
-        for r in latency_rows(log_.cycles, log_.latency, scenario.duration_s)))
+        for r in log_.latency_rows))
     write_atomic(out / "samples.csv", "t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n" + "".join(
         f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n"
         for t, a, b in zip(log_.t, log_.tcp_wobj_mm, log_.target_mm)))

@@ -164,7 +164,7 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
         out["joints"] = {"peak_speed_rad_s": [float(v) for v in np.max(np.abs(qd), axis=0)],
                          "peak_accel_rad_s2": [float(v) for v in (np.max(np.abs(qdd), axis=0) if len(qdd) else np.zeros(6))],
                          "range_rad": [float(v) for v in np.ptp(q, axis=0)]}
-    out["latency"] = latency_summary(latency_rows(cycles, getattr(log, "latency", []), scenario.duration_s))
+    out["latency"] = latency_summary(getattr(log, "latency_rows", []))
     out["motion"] = {"moves": irc5.counters["moves"], "corner_paths": irc5.planner.corner_paths,
                      "stop_points": irc5.planner.stop_points,
                      "crobt_shortfall_mm": [float(v) for v in irc5.crobt_shortfall_mm]}

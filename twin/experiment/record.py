@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from vision.filters import State
+from vision.pipeline import THESIS_STATE_TEXT
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,10 @@ def geom_archetype(rr, m, g: int):
 class Recorder:
     """Streams a run into a Rerun file; `frame` per vision cycle, `sample` per metrics sample."""
 
-    def __init__(self, path: Path, scenario, scene, wobj_T, cams, image_scale: float = 0.5, every_nth_sample: int = 5):
+    def __init__(self, path: Path, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
+                 every_nth_sample: int = 5):
+        """``vision``: the run's `VisualServoing` (its calibration reprojects the true target; its detection
+        settings give the band of rows searched), or None."""
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -101,7 +105,7 @@ class Recorder:
         self._tcp_path: list[np.ndarray] = []
         self._target_path: list[np.ndarray] = []
         self._columns: dict = {"t": [], "links": {}, "series": {}}
-        self.vision = None  # the VisualServoing, when the loop gives it: the calibration's reprojection
+        self.vision = vision
         self._static(scenario)
 
     def _static(self, scenario) -> None:
@@ -155,8 +159,6 @@ class Recorder:
 
     def frame(self, t: float, left, right, decision, cycle) -> None:
         import cv2
-
-        from vision.pipeline import THESIS_STATE_TEXT
 
         rr, rec = self.rr, self.rec
         rec.set_time("sim", duration=t)

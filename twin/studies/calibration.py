@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
-from twin.cache import cache_dir  # re-exported: the calibration cache lives there
+from twin.cache import cache_dir, key_of  # cache_dir re-exported: the calibration cache lives there
 from twin.world.cameras import C270Rig
 from twin.station.lens import CaptureSettings, LensModel
 from twin.errors import ConfigError
@@ -87,8 +87,6 @@ def station_key(cfg: SceneConfig, lens: str, capture: CaptureSettings) -> str:
     """What a station calibration depends on: the cameras, their mounting and the image formation (not the
     target, the distractors or the operator)."""
     import dataclasses
-    import hashlib
-    import json
 
     cams = {k: v for k, v in dataclasses.asdict(cfg).items()
             if k in ("arc_height_mm", "baseline_mm", "toe_in_deg", "station_offset_mm", "optics", "lamp_above_arc_mm",
@@ -96,7 +94,7 @@ def station_key(cfg: SceneConfig, lens: str, capture: CaptureSettings) -> str:
     cap = {k: v for k, v in dataclasses.asdict(capture).items() if k in ("brightness", "contrast", "noise_sigma", "response")}
     doc = {"v": CACHE_VERSION, "station": cams, "lens": lens, "capture": cap, "views": STATION_VIEWS,
            "seed": STATION_SEED, "model": STATION_MODEL}
-    return hashlib.sha1(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return key_of(doc)
 
 
 def station_calibration(cfg: SceneConfig, lens: str = "webcam", capture: CaptureSettings | None = None,

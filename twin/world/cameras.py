@@ -57,38 +57,36 @@ RENDER_MODES = ("full", "region")
 class C270Camera:
     """One rendered C270: true intrinsics, distortion map, grayscale formation."""
 
-    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, render: str = "full", window=None):
+    def __init__(self, scene: Scene, name: str, lens: LensModel, backend, window=None):
+        """``window``: the rig's `twin.world.region.WindowRenderer` to render by region, or None (whole frames)."""
         self.scene, self.name, self.lens, self.backend = scene, name, lens, backend
         o = scene.cfg.optics
         self.width, self.height = o.width_px, o.height_px
         self.bouguet = lens_camera(o, lens)
-        self._mxy = None
-        self._build_map()
-        if render not in RENDER_MODES:
-            raise ConfigError(f"unknown render mode {render!r}: valid are {', '.join(RENDER_MODES)}")
+        mx, my = self._build_map()
         self.region = None
-        if render == "region" and getattr(backend, "name", "") == "mujoco":
+        if window is not None:
             from twin.world.region import RegionCache
 
-            mx, my = self._mxy if self._mxy is not None else (None, None)
             self.region = RegionCache(backend, scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
                                       (self.width, self.height), window)
-        self._mxy = None
 
     @property
     def distorted(self) -> bool:
         return any(self.lens.kc) or self.lens.alpha_c != 0.0 or any(self.lens.cc_offset_px)
 
-    def _build_map(self) -> None:
+    def _build_map(self):
+        """Set the remap maps, the pinhole image's size and the map's report; return the float maps (None, None
+        without distortion), which the region renderer needs once."""
         W, H = self.width, self.height
         if not self.distorted:
             self.src_size, self._maps, self.map_report = (W, H), None, None
-            return
+            return None, None
         mx, my, src, report = self._cached_map(W, H)
         self.map_report = report
         self.src_size = src
         self._maps = cv2.convertMaps(mx, my, cv2.CV_16SC2)
-        self._mxy = (mx, my)
+        return mx, my
 
     def _cached_map(self, W: int, H: int):
         """The inverse distortion map (float32 source columns and rows per output pixel), the pinhole image's
@@ -165,12 +163,14 @@ class C270Rig:
         missing = set(CAMERA_NAMES) - set(lenses)
         if missing:
             raise ConfigError(f"lenses must be given for {', '.join(CAMERA_NAMES)}; missing {', '.join(sorted(missing))}")
+        if render not in RENDER_MODES:
+            raise ConfigError(f"unknown render mode {render!r}: valid are {', '.join(RENDER_MODES)}")
         self._window = None
-        if render == "region" and getattr(self.backend, "name", "") == "mujoco":
+        if render == "region" and getattr(self.backend, "name", "") == "mujoco":  # MuJoCo only; else whole frames
             from twin.world.region import WindowRenderer
 
             self._window = WindowRenderer(scene.model, 160, 160)  # the window buffer, shared by both cameras
-        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, render, self._window) for n in CAMERA_NAMES}
+        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, self._window) for n in CAMERA_NAMES}
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._last_capture: float | None = None
         g, b = self.settings.gain, self.settings.beta
@@ -178,8 +178,9 @@ class C270Rig:
         self._formed: dict[str, np.ndarray] = {}  # per camera, the last formed image (region rendering)
 
     def render_counts(self) -> dict:
-        """Frames rendered by region, as full frames (a window too large) and as fallbacks (first frame, a
-        moving geom at the camera's plane), summed over the cameras; empty in the full mode."""
+        """Frames rendered by region, as full frames (a window too large, a scene the region renderer refuses)
+        and as fallbacks (first frame, a geom across the near or far plane, a depth tie, a scene change), summed
+        over the cameras; empty in the full mode."""
         out: dict[str, int] = {}
         for cam in self.cameras.values():
             for k, v in (cam.region.counts.items() if cam.region is not None else ()):

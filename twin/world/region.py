@@ -150,6 +150,7 @@ class RegionCache:
 
     def __init__(self, backend, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
                  out_size: tuple[int, int] | None = None, window: WindowRenderer | None = None):
+        """``window``: the renderer of moving geoms (the rig's, shared by its cameras); None makes one."""
         self.backend, self.scene, self.camera = backend, scene, camera
         m = scene.model
         self.sw, self.sh = src_size
@@ -172,7 +173,7 @@ class RegionCache:
         self.changed: tuple[int, int, int, int] | tuple[()] | None = None
         self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
         self._own_window = window is None
-        self._window_renderer = window
+        self.window = window if window is not None else WindowRenderer(m, 160, 160)
 
     # ------------------------------------------------------------------ geometry
     def _box_now(self) -> tuple[int, int, int, int] | None | str:
@@ -238,11 +239,6 @@ class RegionCache:
         return b"".join(np.ascontiguousarray(a).tobytes() for a in parts)
 
     # ------------------------------------------------------------------ rendering
-    def _renderer(self) -> WindowRenderer:
-        if self._window_renderer is None:
-            self._window_renderer = WindowRenderer(self.scene.model, self.sw, self.sh)
-        return self._window_renderer
-
     def _render_full(self) -> None:
         rgb = self.backend.rgb(self.camera, self.sw, self.sh, self.f)
         self._ideal = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
@@ -250,13 +246,13 @@ class RegionCache:
             self._ideal, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
     def _render_background(self) -> None:
-        rgb, depth = self._renderer().render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.geoms,
+        rgb, depth = self.window.render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.geoms,
                                              0, 0, self.sw, self.sh)
         self._bg = (cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), depth)
 
     def _render_window(self, x0: int, y0: int, w: int, h: int) -> bool:
         """Composite the moving geoms over the static scene in the window; False at a depth tie."""
-        rgb, depth = self._renderer().render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.static,
+        rgb, depth = self.window.render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.static,
                                              x0, y0, w, h)
         bg_gray, bg_depth = self._bg
         win = (slice(y0, y0 + h), slice(x0, x0 + w))
@@ -321,9 +317,8 @@ class RegionCache:
         return self._out
 
     def close(self) -> None:
-        if self._own_window and self._window_renderer is not None:
-            self._window_renderer.close()
-            self._window_renderer = None
+        if self._own_window:
+            self.window.close()
 
 
 def _bounding_spheres(m: mujoco.MjModel, d: mujoco.MjData, geoms: np.ndarray):
