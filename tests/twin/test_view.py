@@ -1,7 +1,9 @@
 """Issue 17, serving (first part): `twin view RUN_DIR` serves a finished run's recording in Rerun's web viewer
 on 127.0.0.1 — a real HTTP server for the page and the recording's gRPC port beside it —, stops cleanly on
 Ctrl-C (SIGINT) with both ports free again, and refuses a port in use or a folder without a recording in one
-line. (A browser loading the page is the next part.)"""
+line; and a real browser (headless Chromium, through the DevTools protocol) loads the page, whose viewer then
+holds every entity of the recording with every row (asked of the viewer itself: its own encoding of the
+recording it shows)."""
 
 from __future__ import annotations
 
@@ -17,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.twin.browser import KEEP_HANDLE, SAVED_RECORDING, Chromium, chromium_or_skip
+from tests.twin.rrd import rows_by_archetype
 from twin.cli.view import port_free, rerun_binary
 from twin.errors import TwinError
 
@@ -93,3 +97,50 @@ def test_a_port_in_use_and_a_folder_without_a_recording_are_one_line(run_dir, tm
     p = _twin("view", str(tmp_path), "--port", str(port))
     out, err = p.communicate(timeout=30)
     assert p.returncode == 2 and "not a regular file" in err
+
+
+def viewer_holds(browser: Chromium, url: str, expected: dict, tmp_path: Path, timeout_s: float = 120.0) -> dict:
+    """Open ``url`` in the browser and wait until the Rerun viewer there holds ``expected`` (rows per entity and
+    archetype, as `rows_by_archetype` reads them); the viewer's last answer is returned either way."""
+    browser.open(url, before=KEEP_HANDLE)
+    held: dict = {}
+    deadline = time.monotonic() + timeout_s
+    k = 0
+    while time.monotonic() < deadline:
+        browser.pump(2.0)
+        data = browser.evaluate(SAVED_RECORDING)
+        if not data:
+            continue
+        k += 1
+        f = tmp_path / f"viewer-{k}.rrd"
+        f.write_bytes(__import__("base64").b64decode(data))
+        held = rows_by_archetype(f)
+        if held == expected:
+            break
+    return held
+
+
+def test_a_browser_loads_the_served_recording(run_dir, tmp_path):
+    chromium = chromium_or_skip()
+    expected = rows_by_archetype(Path(run_dir) / "run.rrd")
+    assert len(expected) > 50  # robot links and geoms, cameras, images, overlays, plots, lanes
+    port = _free_pair()
+    p = _twin("view", str(run_dir), "--port", str(port), start_new_session=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("serving "), line + p.stderr.read()
+        url = line.split(" at ", 1)[1].strip()
+        with Chromium(chromium) as browser:
+            held = viewer_holds(browser, url, expected, tmp_path)
+            (tmp_path / "viewer.png").write_bytes(browser.screenshot())  # for a person looking at a failure
+            assert any("Streaming messages from gRPC endpoint" in c for c in browser.console)  # it read the server
+        missing = {k: v for k, v in expected.items() if held.get(k) != v}
+        assert not missing, f"the viewer lacks {len(missing)} of {len(expected)} (entity, archetype): {sorted(missing)[:5]}"
+        assert set(held) == set(expected)
+        p.send_signal(signal.SIGINT)
+        p.communicate(timeout=15)
+        assert p.returncode == 0
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
