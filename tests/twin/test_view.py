@@ -99,10 +99,12 @@ def test_a_port_in_use_and_a_folder_without_a_recording_are_one_line(run_dir, tm
     assert p.returncode == 2 and "not a regular file" in err
 
 
-def viewer_holds(browser: Chromium, url: str, expected: dict, tmp_path: Path, timeout_s: float = 120.0) -> dict:
-    """Open ``url`` in the browser and wait until the Rerun viewer there holds ``expected`` (rows per entity and
-    archetype, as `rows_by_archetype` reads them); the viewer's last answer is returned either way."""
-    browser.open(url, before=KEEP_HANDLE)
+def viewer_holds(browser: Chromium, url: str | None, expected: dict, tmp_path: Path, timeout_s: float = 120.0) -> dict:
+    """Open ``url`` in the browser (None: the page already open) and wait until the Rerun viewer there holds
+    ``expected`` (rows per entity and archetype, as `rows_by_archetype` reads them); the viewer's last answer is
+    returned either way."""
+    if url is not None:
+        browser.open(url, before=KEEP_HANDLE)
     held: dict = {}
     deadline = time.monotonic() + timeout_s
     k = 0
@@ -144,3 +146,54 @@ def test_a_browser_loads_the_served_recording(run_dir, tmp_path):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
+
+
+def test_run_serve_streams_the_run_to_a_browser(tmp_path):
+    """`twin run --serve`: the link printed before the run, the run streamed through the server to the browser's
+    viewer (which never reads the file) and equal there to the run.rrd written beside it, serving on after the
+    run until Ctrl-C, then both ports free."""
+    chromium = chromium_or_skip()
+    port = _free_pair()
+    out = tmp_path / "run"
+    p = _twin("run", "--serve", "--port", str(port), "--seconds", "3", "--width", "160", "--calibration", "truth",
+              "--out", str(out), start_new_session=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("streaming live to http://127.0.0.1:"), line + p.stderr.read()
+        url = line.split(" to ", 1)[1].strip()
+        with Chromium(chromium) as browser:
+            browser.open(url, before=KEEP_HANDLE)  # while the run goes on
+            lines = []
+            for line in p.stdout:  # the run's summary, until it says it serves on
+                lines.append(line)
+                if line.startswith("the run is over"):
+                    break
+            assert lines and lines[-1].startswith("the run is over"), "".join(lines) + p.stderr.read()
+            expected = rows_by_archetype(out / "run.rrd")
+            held = viewer_holds(browser, None, expected, tmp_path)
+        assert held == expected, sorted(k for k in expected if held.get(k) != expected[k])[:5]
+        p.send_signal(signal.SIGINT)
+        rest, err = p.communicate(timeout=15)
+        assert p.returncode == 0 and "stopped" in rest and "Traceback" not in err, err
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    deadline = time.monotonic() + 10
+    while not (port_free(port) and port_free(port + 1)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert port_free(port) and port_free(port + 1), "the server was left running"
+
+
+def test_run_serve_refuses_a_busy_port_and_no_record_in_one_line(tmp_path):
+    port = _free_pair()
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", port + 1))
+        busy.listen()
+        p = _twin("run", "--serve", "--port", str(port), "--seconds", "1", "--out", str(tmp_path / "a"))
+        out, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and err.strip().count("\n") == 0 and f"port {port + 1}" in err and "in use" in err, err
+    assert not (tmp_path / "a" / "metrics.json").exists()  # nothing ran
+    p = _twin("run", "--serve", "--no-record", "--seconds", "1", "--out", str(tmp_path / "b"))
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and err.strip().count("\n") == 0 and "--no-record" in err, err

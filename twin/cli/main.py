@@ -52,6 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/run", help="output folder (default out/run)")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
     p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    p.add_argument("--serve", action="store_true", help="stream the run live to Rerun's web viewer on 127.0.0.1 (the "
+                   "link is printed at the start; after the run it serves on until Ctrl-C)")
+    p.add_argument("--port", type=num(1, 65534, int), default=9090,
+                   help="with --serve: the viewer page's port; the recording's gRPC takes the next (default 9090)")
     p.set_defaults(func=cmd_run)
 
     producer.add_parser(sub)
@@ -178,6 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # the operating system's errors, once: the file and what went wrong
         print(f"twin {args.command}: {os_error_line(exc)}", file=sys.stderr)
         return EXIT_ERROR
+    except KeyboardInterrupt:  # Ctrl-C where a command has no stop of its own: one line, the shell's code
+        print(f"twin {args.command}: interrupted (Ctrl-C); what was being written may be incomplete", file=sys.stderr)
+        return 130
 
 
 def os_error_line(exc: OSError) -> str:

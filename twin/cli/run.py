@@ -120,25 +120,42 @@ def print_summary(m: dict) -> None:
 
 
 def cmd_run(args) -> int:
+    import contextlib
+
+    from twin.errors import TwinError
     from twin.experiment.loop import run
 
+    if args.serve and args.no_record:
+        raise TwinError("--serve streams the recording, which --no-record turns off: give one of them")
     sc = scenario_from_args(args)
     out = Path(args.out)
-    print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
-          f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
-    if sc.vision.calibration == "rendered":
-        from twin.cache import cache_dir
-        from twin.studies.calibration import station_calibration, station_key
+    with contextlib.ExitStack() as stack:
+        server = None
+        if args.serve:
+            from twin.cli.view import ViewerServer
 
-        key = station_key(sc.scene, sc.cameras.lens, sc.cameras.capture)
-        if not (cache_dir() / "calibration" / key / "stereo.yaml").is_file():
-            print("calibrating this station first (rendered board, the thesis's model; once per station, cached in "
-                  f"{cache_dir()})", flush=True)
-        station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
-    m = run(sc, out, record=not args.no_record, progress=True)
-    print_summary(m)
-    print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, latency.csv, plots/*.png"
-          + ("" if args.no_record else ", run.rrd"))
+            server = stack.enter_context(ViewerServer(args.port))
+            print(f"streaming live to {server.url}", flush=True)
+        print(f"running {sc.name}: {sc.duration_s:g} s simulated, {sc.scene.optics.width_px}x{sc.scene.optics.height_px}, "
+              f"renderer {sc.cameras.renderer}, vision preset {sc.vision.preset}, seed {sc.seed}", flush=True)
+        if sc.vision.calibration == "rendered":
+            from twin.cache import cache_dir
+            from twin.studies.calibration import station_calibration, station_key
+
+            key = station_key(sc.scene, sc.cameras.lens, sc.cameras.capture)
+            if not (cache_dir() / "calibration" / key / "stereo.yaml").is_file():
+                print("calibrating this station first (rendered board, the thesis's model; once per station, cached "
+                      f"in {cache_dir()})", flush=True)
+            station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
+        m = run(sc, out, record=not args.no_record, progress=True, stream_to=server.grpc_url if server else None)
+        print_summary(m)
+        print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, latency.csv, plots/*.png"
+              + ("" if args.no_record else ", run.rrd"))
+        if server is not None:
+            print(f"the run is over; still serving it at {server.url}", flush=True)
+            print("  Ctrl-C stops the server", flush=True)
+            server.wait()
+            print("stopped", flush=True)
     if args.view and not args.no_record:
         import shutil
         import subprocess

@@ -108,28 +108,85 @@ def stop(proc: subprocess.Popen) -> None:
             time.sleep(0.05)
 
 
+class _Terminated(Exception):
+    pass
+
+
+class ViewerServer:
+    """Rerun's web viewer and gRPC server (`rerun --serve-web`) on 127.0.0.1, as a context manager: the page on
+    ``port``, the gRPC server on ``port + 1`` — serving ``rrd`` if given, else a proxy to which a run streams
+    (`grpc_url`). Both ports are checked free first; on leaving (Ctrl-C, SIGTERM, an error) the server's whole
+    process group is stopped. SIGTERM to this process becomes a clean stop too, not an orphaned server."""
+
+    def __init__(self, port: int, rrd: Path | None = None, memory_limit: str = "25%"):
+        self.web, self.grpc = check_ports(port)
+        self.rrd = rrd
+        self.memory_limit = memory_limit
+        self.proc: subprocess.Popen | None = None
+        self._old_term = None
+
+    @property
+    def url(self) -> str:
+        return viewer_url(self.web, self.grpc)
+
+    @property
+    def grpc_url(self) -> str:
+        return f"rerun+http://{HOST}:{self.grpc}/proxy"
+
+    def __enter__(self) -> "ViewerServer":
+        import signal
+
+        cmd = [rerun_binary(), "--serve-web", *([str(self.rrd)] if self.rrd else []), "--web-viewer-port",
+               str(self.web), "--port", str(self.grpc), "--bind", HOST, "--server-memory-limit", self.memory_limit]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)  # stopped whole (`stop`)
+        try:
+            self._old_term = signal.signal(signal.SIGTERM, self._on_term)
+        except ValueError:  # not the main thread: the caller stops it
+            self._old_term = None
+        try:
+            _wait_listening(self.web, self.proc)
+            _wait_listening(self.grpc, self.proc)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def _on_term(self, signum, frame):
+        raise _Terminated()
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def wait(self, seconds: float | None = None) -> None:
+        """Serve until Ctrl-C, SIGTERM or ``seconds`` (None: no bound); the server ending is an error."""
+        t0 = time.monotonic()
+        try:
+            while self.alive():
+                if seconds is not None and time.monotonic() - t0 >= seconds:
+                    return
+                time.sleep(0.2)
+        except (KeyboardInterrupt, _Terminated):
+            return
+        raise TwinError(f"the rerun server ended (exit {self.proc.returncode})")
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        import signal
+
+        if self.proc is not None:
+            stop(self.proc)
+        if self._old_term is not None:
+            signal.signal(signal.SIGTERM, self._old_term)
+            self._old_term = None
+        return exc_type is _Terminated  # a SIGTERM while serving ends the command cleanly
+
+
 def cmd_view(args) -> int:
     rrd = recording_in(Path(args.run_dir))
-    web, grpc = check_ports(args.port)
-    cmd = [rerun_binary(), "--serve-web", str(rrd), "--web-viewer-port", str(web), "--port", str(grpc),
-           "--bind", HOST]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
-                            start_new_session=True)  # its own process group: stopped whole (see `stop`)
-    try:
-        _wait_listening(web, proc)
-        print(f"serving {rrd} at {viewer_url(web, grpc)}", flush=True)
+    with ViewerServer(args.port, rrd) as server:
+        print(f"serving {rrd} at {server.url}", flush=True)
         print("  Ctrl-C stops the server", flush=True)
-        t0 = time.monotonic()
-        while proc.poll() is None:
-            if args.seconds is not None and time.monotonic() - t0 >= args.seconds:
-                break
-            time.sleep(0.2)
-        else:
-            raise TwinError(f"the rerun server ended (exit {proc.returncode})")
-    except KeyboardInterrupt:
-        pass
-    finally:
-        stop(proc)
+        server.wait(args.seconds)
     print("stopped", flush=True)
     return 0
 

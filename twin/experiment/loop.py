@@ -326,9 +326,11 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     return log_, irc5, world
 
 
-def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False) -> dict:
+def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False,
+        stream_to: str | None = None) -> dict:
     """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
-    ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing")."""
+    ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing").
+    ``stream_to``: a Rerun gRPC proxy (``rerun+http://HOST:PORT/proxy``) that receives the recording live too."""
     import json
 
     from tqdm import tqdm
@@ -346,7 +348,8 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
             bar.update(round(t - last[0], 3))
             last[0] = t
 
-    factory = (lambda scene, wobj_T, cams, vision: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams, vision)
+    factory = (lambda scene, wobj_T, cams, vision: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams, vision,
+                                                                 stream_to=stream_to)
                if record else None)
     try:
         log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)

@@ -75,9 +75,11 @@ class Recorder:
     """Streams a run into a Rerun file; `frame` per vision cycle, `sample` per metrics sample."""
 
     def __init__(self, path: Path, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
-                 every_nth_sample: int = 5):
+                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int = 20):
         """``vision``: the run's `VisualServoing` (its calibration reprojects the true target; its detection
-        settings give the band of rows searched), or None."""
+        settings give the band of rows searched), or None. ``stream_to``: a Rerun gRPC proxy URL that receives
+        the recording live beside the file. What is kept as columns is sent every ``flush_every`` kept samples
+        (a second of simulated time by default), so that a live viewer follows the run."""
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -97,7 +99,11 @@ class Recorder:
             ),
             collapse_panels=True,
         )
-        self.rec.save(str(path), default_blueprint=blueprint)
+        if stream_to:
+            self.rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink(stream_to), default_blueprint=blueprint)
+        else:
+            self.rec.save(str(path), default_blueprint=blueprint)
+        self.flush_every = flush_every
         self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
         self.scale = image_scale
         self.every = every_nth_sample
@@ -245,6 +251,8 @@ class Recorder:
             cols["series"].setdefault(f"plots/error/{axis}_mm", []).append(float(v))
         for j, v in enumerate(np.abs(np.asarray(log_.qd[-1])), start=1):
             cols["series"].setdefault(f"plots/joints/speed_{j}_rad_s", []).append(float(v))
+        if len(cols["t"]) >= self.flush_every:
+            self._send_columns()
 
     def _send_columns(self) -> None:
         rr, rec = self.rr, self.rec
@@ -257,6 +265,7 @@ class Recorder:
                              columns=rr.Transform3D.columns(translation=np.asarray(pos), mat3x3=np.asarray(mat)))
         for path, values in cols["series"].items():
             rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=np.asarray(values)))
+        self._columns = {"t": [], "links": {}, "series": {}}
 
     def latency(self, rows: list[dict]) -> None:
         """The latency timeline: for each stage a row (its index, first at the top) with a point at the time
