@@ -46,3 +46,29 @@ def print_text(rrd: Path) -> str:
     """The whole `rerun rrd print --verbose` text (values included)."""
     return subprocess.run([str(RERUN), "rrd", "print", "--verbose", str(rrd)], capture_output=True, text=True,
                           check=True, timeout=120).stdout
+
+
+def values(rrd: Path) -> dict[str, dict[str, list]]:
+    """Every entity's columns read back by Rerun's own Python reader (`rerun.chunk.RrdReader`):
+    ``{entity: {"Archetype:field": [(sim seconds or None for static, value), ...]}}`` in time order."""
+    import rerun.chunk as rc
+
+    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for chunk in rc.RrdReader(str(rrd)).stream():
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if "sim" in names:  # a duration in nanoseconds
+            import pyarrow as pa
+
+            times = [None if t is None else t / 1e9 for t in batch.column("sim").cast(pa.int64()).to_pylist()]
+        else:
+            times = [None] * batch.num_rows
+        for n in names:
+            if ":" not in n:
+                continue
+            for t, v in zip(times, batch.column(n).to_pylist()):
+                out[chunk.entity_path][n].append((t, v))
+    for cols in out.values():
+        for n in cols:
+            cols[n].sort(key=lambda tv: -1.0 if tv[0] is None else tv[0])
+    return out

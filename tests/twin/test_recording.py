@@ -1,26 +1,26 @@
-"""Issue 17, second part: what the recording holds, read back by Rerun's own reader (`rerun rrd print`).
+"""Issue 17: what the recording holds, read back by Rerun's own readers (`rerun rrd print` for the entities and
+their archetypes, `rerun.chunk.RrdReader` for the values), checked against independent sources: MuJoCo's model
+for the cameras' poses and intrinsics, the run's samples.csv and metrics.json for the trails, the frames and
+the states.
 
 The robot drawn per link from its MJCF geoms and posed per sample; the arc's fixed geoms; both cameras'
-pinholes at their poses; the images with the blob, the band of rows searched, the centroid and the true
-target through the calibration; the thesis's printed states; trails; joint speeds with their limits; the
-vision state as one lane per state; the latency timeline, one lane per stage with a point for every frame.
+pinholes at their true poses with the true intrinsics; the images with the blob, the band of rows searched,
+the centroid and the true target through the calibration; the thesis's printed states; trails in segments;
+joint speeds with their limits; the vision state as a categorical lane; frames sent, received and skipped;
+the latency timeline, one lane per stage with a point for every frame.
 """
 
 from __future__ import annotations
 
-import re
-import subprocess
-import sys
-from collections import defaultdict
+import csv
 from dataclasses import replace
-from pathlib import Path
 
+import numpy as np
 import pytest
 
+from tests.twin.rrd import RERUN, entities, rows_by_archetype, values
 from twin.experiment.metrics import STAGES
-from vision.filters import State
-
-RERUN = Path(sys.executable).parent / "rerun"
+from twin.experiment.record import TRAIL_SEGMENT
 
 
 @pytest.fixture(scope="module")
@@ -35,19 +35,17 @@ def recording(tmp_path_factory):
                   vision=VisionSettings(sc.vision.preset, "truth"))
     out = tmp_path_factory.mktemp("rec")
     m = run(sc, out, record=True, make_plots=False)
-    p = subprocess.run([str(RERUN), "rrd", "print", str(out / "run.rrd")], capture_output=True, text=True, check=True)
-    entities: dict[str, set[str]] = defaultdict(set)
-    rows: dict[tuple[str, str], int] = defaultdict(int)
-    for n, path, cols in re.findall(r"with (\d+) rows .*? - (/\S+) - data columns: \[([^\]]*)\]", p.stdout):
-        archetypes = {c.split(":")[0] for c in cols.split()}
-        entities[path].update(archetypes)
-        for a in archetypes:
-            rows[path, a] += int(n)
-    return sc, m, entities, rows, out
+    rows = rows_by_archetype(out / "run.rrd")
+    return sc, m, entities(rows), rows, out, values(out / "run.rrd")
+
+
+def _mat(flat) -> np.ndarray:
+    """Rerun's 3 x 3 matrices are stored column-major."""
+    return np.asarray(flat, dtype=float).reshape(3, 3).T
 
 
 def test_the_robot_is_drawn_per_link_from_its_geoms(recording):
-    sc, _, entities, rows, _ = recording
+    sc, _, entities, rows, _, _ = recording
     from twin.world.scene import Scene
 
     scene = Scene.build(sc.scene)
@@ -63,25 +61,111 @@ def test_the_robot_is_drawn_per_link_from_its_geoms(recording):
         assert "Boxes3D" in entities[f"/station/geoms/{g}"]
 
 
-def test_cameras_images_and_lanes(recording):
-    _, m, entities, rows, out = recording
+def test_the_cameras_are_at_their_true_poses_with_the_true_intrinsics(recording):
+    """Against MuJoCo's own cameras (the ones that rendered the images): pose from ``cam_xpos``/``cam_xmat``
+    (MuJoCo looks down -z with y up; the pinhole's camera frame looks down +z with y down), focal length from
+    ``cam_fovy`` and the image's height, principal point the image's centre plus the lens's offset."""
+    import mujoco
+
+    from twin.station.lens import LensModel
+    from twin.world.scene import Scene
+
+    sc, _, _, _, _, v = recording
+    scene = Scene.build(sc.scene)
+    m, d = scene.model, scene.data
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_camlight(m, d)
+    W, H = sc.scene.optics.width_px, sc.scene.optics.height_px
+    k = 0.5  # the recording's image scale
+    for name in ("cam_left", "cam_right"):
+        cid = m.camera(name).id
+        R_cv = d.cam_xmat[cid].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+        pose = v[f"/station/{name}"]
+        np.testing.assert_allclose(pose["Transform3D:translation"][0][1][0], d.cam_xpos[cid], atol=1e-6)
+        np.testing.assert_allclose(_mat(pose["Transform3D:mat3x3"][0][1][0]), R_cv, atol=1e-6)
+        f = (H / 2) / np.tan(np.radians(m.cam_fovy[cid]) / 2)
+        lens = LensModel.webcam(name)
+        cx, cy = (W - 1) / 2 + lens.cc_offset_px[0], (H - 1) / 2 + lens.cc_offset_px[1]
+        K = _mat(v[f"/station/{name}/image"]["Pinhole:image_from_camera"][0][1][0])
+        np.testing.assert_allclose(K, [[f * k, 0, (cx + 0.5) * k], [0, f * k, (cy + 0.5) * k], [0, 0, 1]], rtol=1e-6)
+        assert v[f"/station/{name}/image"]["Pinhole:resolution"][0][1][0] == [W * k, H * k]
+    # the mounting errors are in the poses: the two cameras are not the drawing's parallel pair
+    Rl = _mat(v["/station/cam_left"]["Transform3D:mat3x3"][0][1][0])
+    Rr = _mat(v["/station/cam_right"]["Transform3D:mat3x3"][0][1][0])
+    assert np.degrees(np.arccos(np.clip((np.trace(Rl.T @ Rr) - 1) / 2, -1, 1))) > 0.01
+
+
+def test_images_overlays_and_the_thesis_log(recording):
+    from twin.experiment.loop import _vision_settings
+
+    sc, m, entities, rows, _, v = recording
+    band_rows = _vision_settings(sc).detection.band_rows  # the thesis's +-4 at 1280 px, scaled with the width
+    n_cycles = m["vision"]["cycles"]
     for cam in ("cam_left", "cam_right"):
-        assert "Transform3D" in entities[f"/station/{cam}"]
         assert {"Pinhole", "EncodedImage"} <= entities[f"/station/{cam}/image"]
-    assert "Boxes2D" in entities["/station/cam_left/image/blob"]  # the detected blob
-    assert "Boxes2D" in entities["/station/cam_right/image/band"]  # the +-4 rows searched
-    for cam in ("cam_left", "cam_right"):  # the centroid, and the true target through the calibration
+        assert rows[f"/station/{cam}/image", "EncodedImage"] == n_cycles + 1  # a picture per cycle (+ the static type)
         assert "Points2D" in entities[f"/station/{cam}/image/centroid"]
         assert "Points2D" in entities[f"/station/{cam}/image/true_target"]
-    assert "TextLog" in entities["/log/thesis"]  # what the MATLAB prints
-    assert "LineStrips3D" in entities["/world/target_path"] and "LineStrips3D" in entities["/world/tcp_path"]
+    assert "Boxes2D" in entities["/station/cam_left/image/blob"]  # the detected blob
+    band = [b for _, b in v["/station/cam_right/image/band"]["Boxes2D:half_sizes"] if b]
+    assert band and all(abs(b[0][1] * 2 - (2 * band_rows + 1) * 0.5) < 1e-6 for b in band)  # at half scale
+    # with the true calibration, the true target's reprojection sits on the detected centroid (a pixel or so)
+    cen = {t: p[0] for t, p in v["/station/cam_left/image/centroid"]["Points2D:positions"] if p}
+    tru = {t: p[0] for t, p in v["/station/cam_left/image/true_target"]["Points2D:positions"] if p}
+    both = sorted(set(cen) & set(tru))
+    assert len(both) > 5
+    assert np.median([np.hypot(*np.subtract(cen[t], tru[t])) for t in both]) < 1.0
+    texts = [t[0] for _, t in v["/log/thesis"]["TextLog:text"]]
+    assert len(texts) == n_cycles and texts[0]  # what the MATLAB prints, every cycle
+
+
+def test_trails_in_segments_follow_the_samples(recording):
+    """The TCP's trail, in segments that join, is the TCP of samples.csv (there in Wobj_camera, mm) taken to the
+    robot's base through the recorded work object."""
+    _, _, _, _, out, v = recording
+    segs = sorted(p for p in v if p.startswith("/world/tcp_path/"))
+    assert len(segs) >= 2
+    strips = [[np.asarray(s[0]) for _, s in v[p]["LineStrips3D:strips"]] for p in segs]
+    for a, b in zip(strips, strips[1:]):
+        np.testing.assert_allclose(a[-1][-1], b[-1][0], atol=1e-6)  # no gap between segments
+        assert len(a[-1]) <= TRAIL_SEGMENT + 1
+    trail = np.concatenate([strips[0][-1]] + [s[-1][1:] for s in strips[1:]])
+    times = [t for p in segs for t, _ in v[p]["LineStrips3D:strips"]]
+    T = v["/world/wobj_camera"]
+    R, p0 = _mat(T["Transform3D:mat3x3"][0][1][0]), np.asarray(T["Transform3D:translation"][0][1][0])
+    with open(out / "samples.csv") as fh:
+        samples = {round(float(r["t_s"]), 3): [float(r[f"tcp_{a}_mm"]) for a in "xyz"] for r in csv.DictReader(fh)}
+    expected = np.array([R @ (np.asarray(samples[round(t, 3)]) / 1000.0) + p0 for t in times])
+    assert len(trail) == len(expected)
+    np.testing.assert_allclose(trail, expected, atol=1e-5)  # float32 in the recording
+
+
+def test_state_lane_frames_and_joint_speeds(recording):
+    _, m, entities, rows, _, v = recording
+    changes = [s[0] for _, s in v["/vision/state"]["StateChange:state"]]
+    assert changes[0] == "waiting for start"
+    assert all(a != b for a, b in zip(changes, changes[1:]))  # a span per state: changes only
+    assert set(changes) == {k for k, n in m["vision"]["states"].items() if n}
+    assert v["/vision/state"]["StateConfiguration:values"]  # the lane's colours
+    last = {name: v[f"/plots/frames/{name}"]["Scalars:scalars"][-1][1][0]
+            for name in ("sent", "received", "skipped_by_the_controller", "cycles_without_a_frame")}
+    assert last["sent"] == m["frames"]["sent"]
+    assert last["received"] == m["frames"]["received"]
+    assert last["skipped_by_the_controller"] == 0
+    assert last["sent"] + last["cycles_without_a_frame"] == m["vision"]["cycles"]
     for j in range(1, 7):
         assert "Scalars" in entities[f"/plots/joints/speed_{j}_rad_s"] and "SeriesLines" in entities[f"/plots/joints/limit_{j}_rad_s"]
-    for state in State:
-        assert "SeriesPoints" in entities[f"/lanes/state/{state.value.replace(' ', '_')}"], state
+
+
+def test_the_latency_timeline_has_a_point_per_frame_and_stage(recording):
+    _, m, entities, rows, out, v = recording
     n_frames = m["latency"]["frames"]
     assert (out / "latency.csv").read_text().count("\n") == n_frames + 1
+    with open(out / "latency.csv") as fh:
+        table = list(csv.DictReader(fh))
     for i, stage in enumerate(STAGES):
         path = f"/lanes/latency/{i:02d}_{stage.replace(' ', '_')}"
         assert "SeriesPoints" in entities[path]
         assert rows[path, "Scalars"] == n_frames, stage  # a point for every frame
+        times = [t for t, _ in v[path]["Scalars:scalars"]]
+        np.testing.assert_allclose(times, sorted(float(r[f"{stage.replace(' ', '_')}_s"]) for r in table), atol=1e-6)

@@ -236,8 +236,10 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
                        vision_settings.triangulation, vision_settings.iterations, scenario.scene.T_drawnL_camL)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     wobj = irc5.wobj.T_base_obj
-    recorder = recorder_factory(scene, wobj, cams, vs) if recorder_factory is not None else None
     log_ = RunLog()
+    w_rec = time.perf_counter()
+    recorder = recorder_factory(scene, wobj, cams, vs) if recorder_factory is not None else None
+    log_.wall["recording"] += time.perf_counter() - w_rec  # its set-up (Rerun's import, the static entities)
     irc5.latency = log_.latency
     wall = log_.wall
     this_cycle: dict = {}
@@ -309,6 +311,11 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             wr = time.perf_counter()
             try:
                 recorder.latency(log_.latency_rows)
+                from controller.irc5.events import EventCode
+
+                skipped = [e.t for e in irc5.events.events if e.code == EventCode.FRAME_SKIPPED
+                           or (e.code == EventCode.USER_WARNING and e.title == "Frame skipped")]
+                recorder.frames(log_.cycles, log_.latency, skipped)
             finally:
                 recorder.close()  # the columns kept during the run are sent here
                 wall["recording"] += time.perf_counter() - wr

@@ -4,18 +4,19 @@ Entities (world = robot base, metres; time line ``sim`` in seconds):
 
 - ``world/robot/<link>`` each link of the IRB 120 posed by the sampled joints, with its MJCF geoms
   (``world/robot/<link>/<geom>``: boxes, cylinders, capsules, spheres as Rerun's primitives in their colours);
-  ``station/geoms/<geom>`` the arc's posts and beam and any other fixed geom; ``world/tcp_path`` and
-  ``world/target_path`` the trails;
+  ``station/geoms/<geom>`` the arc's posts and beam and any other fixed geom;
   ``world/wobj_camera`` the work object's axes; ``world/target_equivalent`` the target mapped into
   ``Wobj_camera`` (where the relative-vector design wants the robot), ``world/triangulated`` likewise;
 - ``station/cam_left|cam_right`` the cameras with their frustums, ``station/target`` the ball where it
-  physically is; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids, the left
+  physically is; ``world/tcp_path/NNN``, ``world/target_path/NNN`` the trails in segments of `TRAIL_SEGMENT`
+  samples; ``station/cam_*/image`` the images (half size, JPEG) with the detected centroids, the left
   blob's box, the right image's band of rows searched and the true target through the vision's calibration
   (``true_target``: a calibration error shows as the two markers apart); ``log/thesis`` the MATLAB's printed
   states; the triangulated points coloured by the vision state;
-- ``plots/error/*`` tracking error per axis and norm, ``plots/state`` the vision state, ``plots/joints/*`` the
-  joint speeds with their limits, as time series;
-  ``lanes/state/<state>`` one row per vision state (a point at each cycle in that state);
+- ``plots/error/*`` tracking error per axis, ``plots/joints/*`` the
+  joint speeds with their limits, ``plots/frames/*`` frames sent, received, skipped by the controller and the
+  cycles without one (running counts), as time series; ``vision/state`` the state as a categorical lane
+  (StateChange, a span per state, in its colours);
   ``lanes/latency/<stage>`` the latency timeline: one row per stage of `twin.experiment.metrics.STAGES`, a point
   at the simulated time each frame reached it (logged when the run ends).
 
@@ -34,18 +35,11 @@ from vision.pipeline import THESIS_STATE_TEXT
 
 log = logging.getLogger(__name__)
 
-STATE_CODES = {State.WAITING_FOR_START: 0, State.INITIALISING: 1, State.TRIANGULATING: 2, State.NOT_DETECTED: -1,
-               State.SEVERAL_OBJECTS: -2, State.OUT_OF_WORKSPACE: -3}
 
 
 STATE_COLOURS = {State.WAITING_FOR_START: [150, 150, 150], State.INITIALISING: [255, 200, 0],
                  State.TRIANGULATING: [60, 200, 60], State.NOT_DETECTED: [230, 60, 60],
                  State.SEVERAL_OBJECTS: [200, 60, 200], State.OUT_OF_WORKSPACE: [255, 120, 0]}
-
-
-def lane(state: State) -> str:
-    """A state's entity name (no spaces in entity paths)."""
-    return state.value.replace(" ", "_")
 
 
 def geom_archetype(rr, m, g: int):
@@ -71,15 +65,74 @@ def geom_archetype(rr, m, g: int):
     return None
 
 
+#: Samples per trail segment: a trail is logged as segments (``world/tcp_path/000``, ...), each growing only
+#: while it is the newest and then left as it is, so that each log carries at most this many points (a whole
+#: trail re-sent at every sample grows with the square of the run's length) and a viewer scrubbing back still
+#: sees the trail as it was then (latest-at per segment).
+TRAIL_SEGMENT = 40
+
+
+class _Kept:
+    """Rows kept between flushes, per entity: the simulated times and one archetype's values, sent as columns
+    (one `send_columns` per entity and flush instead of one `log` per row)."""
+
+    def __init__(self):
+        self.rows: dict[str, tuple[str, list, list]] = {}
+
+    def add(self, path: str, kind: str, t: float, value) -> None:
+        row = self.rows.get(path)
+        if row is None:
+            row = self.rows[path] = (kind, [], [])
+        row[1].append(t)
+        row[2].append(value)
+
+    def columns(self, rr, kind: str, values: list):
+        def parted(archetype, **fields):
+            lengths = [len(v) for v in values]
+            return archetype.columns(**fields).partition(lengths)
+
+        if kind == "points2d":
+            return parted(rr.Points2D, positions=np.concatenate(values).reshape(-1, 2))
+        if kind == "boxes2d":  # rows of [x, y, w, h] (0 or 1 box)
+            b = np.concatenate(values).reshape(-1, 4)
+            return parted(rr.Boxes2D, centers=b[:, :2] + b[:, 2:] / 2, half_sizes=b[:, 2:] / 2)
+        if kind == "points3d":  # rows of [x, y, z, r, g, b]
+            p = np.concatenate(values).reshape(-1, 6)
+            return parted(rr.Points3D, positions=p[:, :3], colors=p[:, 3:].astype(np.uint8))
+        if kind == "image":
+            return rr.EncodedImage.columns(blob=values)
+        if kind == "text":
+            return rr.TextLog.columns(text=values)
+        if kind == "scalar":
+            return rr.Scalars.columns(scalars=np.asarray(values, dtype=float))
+        if kind == "state":
+            return rr.StateChange.columns(state=values)
+        if kind == "strip":
+            return rr.LineStrips3D.columns(strips=values)
+        if kind == "transform":
+            return rr.Transform3D.columns(translation=np.array([v[0] for v in values]),
+                                          mat3x3=np.array([v[1] for v in values]))
+        raise ValueError(kind)
+
+    def send(self, rr, rec) -> None:
+        for path, (kind, times, values) in self.rows.items():
+            rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=np.asarray(times))],
+                             columns=self.columns(rr, kind, values))
+        self.rows = {}
+
+
 class Recorder:
-    """Streams a run into a Rerun file; `frame` per vision cycle, `sample` per metrics sample."""
+    """Streams a run into a Rerun file (and, with ``stream_to``, to a live viewer); `frame` per vision cycle,
+    `sample` per metrics sample. What they log is kept and sent as columns every ``flush_every`` kept samples."""
 
     def __init__(self, path: Path, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
-                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int = 20):
+                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int | None = None):
         """``vision``: the run's `VisualServoing` (its calibration reprojects the true target; its detection
         settings give the band of rows searched), or None. ``stream_to``: a Rerun gRPC proxy URL that receives
-        the recording live beside the file. What is kept as columns is sent every ``flush_every`` kept samples
-        (a second of simulated time by default), so that a live viewer follows the run."""
+        the recording live beside the file. What is kept as columns is sent every ``flush_every`` kept samples:
+        by default every second of simulated time when streaming live (the viewer follows the run), every 30 s
+        otherwise (each send is a chunk per entity, ~3 kB of its own: fewer, larger chunks are a smaller, faster
+        file)."""
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -91,8 +144,11 @@ class Recorder:
                 rrb.Vertical(
                     rrb.Spatial2DView(origin="station/cam_left/image", name="left image"),
                     rrb.Spatial2DView(origin="station/cam_right/image", name="right image"),
-                    rrb.TimeSeriesView(origin="plots", name="errors and state"),
-                    rrb.TimeSeriesView(origin="lanes/state", name="vision state (one row per state)"),
+                    rrb.TextLogView(origin="log/thesis", name="what the thesis's MATLAB prints"),
+                    rrb.TimeSeriesView(origin="plots/error", name="tracking error (mm)"),
+                    rrb.StateTimelineView(origin="vision", name="vision state"),
+                    rrb.TimeSeriesView(origin="plots/frames", name="frames sent, received, skipped"),
+                    rrb.TimeSeriesView(origin="plots/joints", name="joint speeds and limits (rad/s)"),
                     rrb.TimeSeriesView(origin="lanes/latency", name="latency (one row per stage)"),
                 ),
                 column_shares=[3, 2],
@@ -103,15 +159,17 @@ class Recorder:
             self.rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink(stream_to), default_blueprint=blueprint)
         else:
             self.rec.save(str(path), default_blueprint=blueprint)
-        self.flush_every = flush_every
+        self.flush_every = flush_every or (10 if stream_to else 300)
         self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
         self.scale = image_scale
         self.every = every_nth_sample
         self._n = 0
-        self._tcp_path: list[np.ndarray] = []
-        self._target_path: list[np.ndarray] = []
-        self._columns: dict = {"t": [], "links": {}, "series": {}}
+        self._kept = _Kept()
+        self._samples = 0  # kept samples since the last flush
+        self._trails: dict[str, list] = {"tcp_path": [], "target_path": []}
+        self._last_state = None
         self.vision = vision
+        self._origin = vision.settings.detection.pixel_origin if vision is not None else 0
         self._static(scenario)
 
     def _static(self, scenario) -> None:
@@ -122,16 +180,35 @@ class Recorder:
         rec.log("world/wobj_camera/axes", rr.Arrows3D(vectors=np.eye(3) * 0.15, colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]]),
                 static=True)
         cfg = self.scene.cfg
+        k = self.scale
         for name, Tc in (("cam_left", cfg.T_world_camL), ("cam_right", cfg.T_world_camR)):
             cam = self.cams.cameras[name].bouguet
             rec.log(f"station/{name}", rr.Transform3D(translation=np.array(Tc.translation), mat3x3=np.array(Tc.rotation)),
                     static=True)
             w, h = cam.image_size
-            rec.log(f"station/{name}/image", rr.Pinhole(focal_length=[cam.fc[0] * self.scale, cam.fc[1] * self.scale],
-                                                        principal_point=[cam.cc[0] * self.scale, cam.cc[1] * self.scale],
-                                                        resolution=[int(w * self.scale), int(h * self.scale)],
+            # Rerun's image space has (0, 0) at the top-left pixel's corner, so a pixel's centre at +0.5; the
+            # camera model's (OpenCV's, 0-based) at the integers
+            rec.log(f"station/{name}/image", rr.Pinhole(focal_length=[cam.fc[0] * k, cam.fc[1] * k],
+                                                        principal_point=[(cam.cc[0] + 0.5) * k, (cam.cc[1] + 0.5) * k],
+                                                        resolution=[round(w * k), round(h * k)],
                                                         image_plane_distance=0.3),
                     static=True)
+            rec.log(f"station/{name}/image", rr.EncodedImage.from_fields(media_type="image/jpeg"), static=True)
+            rec.log(f"station/{name}/image/centroid", rr.Points2D.from_fields(radii=4, colors=[[255, 60, 60]]),
+                    static=True)
+            rec.log(f"station/{name}/image/true_target", rr.Points2D.from_fields(radii=3, colors=[[60, 255, 120]]),
+                    static=True)
+        rec.log("station/cam_left/image/blob", rr.Boxes2D.from_fields(colors=[[255, 160, 0]]), static=True)
+        rec.log("station/cam_right/image/band", rr.Boxes2D.from_fields(colors=[[80, 160, 255]]), static=True)
+        for path in ("world/triangulated", "station/triangulated"):
+            rec.log(path, rr.Points3D.from_fields(radii=0.008), static=True)
+        for path in ("world/target_equivalent", "station/target"):
+            rec.log(path, rr.Points3D.from_fields(radii=0.06, colors=[[255, 255, 255]]), static=True)
+        rec.log("vision/state", rr.StateConfiguration(values=[s.value for s in STATE_COLOURS],
+                                                      colors=list(STATE_COLOURS.values())), static=True)
+        for name, colour in (("sent", [60, 160, 255]), ("received", [60, 200, 60]),
+                             ("skipped_by_the_controller", [230, 60, 60]), ("cycles_without_a_frame", [150, 150, 150])):
+            rec.log(f"plots/frames/{name}", rr.SeriesLines(names=name.replace("_", " "), colors=[colour]), static=True)
         rec.log("world/floor", rr.Boxes3D(centers=[[0, 0, -0.001]], half_sizes=[[3.0, 3.0, 0.001]], colors=[[90, 90, 90]]),
                 static=True)
         m, d = self.scene.model, self.scene.data
@@ -159,113 +236,107 @@ class Recorder:
         for j, v in enumerate(limits, start=1):
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.SeriesLines(names=f"joint {j} limit", widths=[1.0]), static=True)
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.Scalars([float(v)]), static=True)
-        for state in STATE_CODES:
-            rec.log(f"lanes/state/{lane(state)}", rr.SeriesPoints(colors=[STATE_COLOURS[state]], names=state.value,
-                                                                  marker_sizes=[4.0]), static=True)
+
+    def _pixel(self, u: float) -> float:
+        """A coordinate in the vision's pixel convention, in the logged (scaled) image's space."""
+        return (u - self._origin + 0.5) * self.scale
 
     def frame(self, t: float, left, right, decision, cycle) -> None:
         import cv2
 
-        rr, rec = self.rr, self.rec
-        rec.set_time("sim", duration=t)
+        keep = self._kept.add
         k = self.scale
         det = decision.detection
+        none2, none4 = np.zeros((0, 2)), np.zeros((0, 4))
         if det.left_blobs:
-            x, y, w, h = det.left_blobs[0].bbox
-            rec.log("station/cam_left/image/blob", rr.Boxes2D(mins=[[x * k, y * k]], sizes=[[w * k, h * k]],
-                                                             colors=[[255, 160, 0]]))
+            keep("station/cam_left/image/blob", "boxes2d", t, np.asarray([det.left_blobs[0].bbox], float) * k)
         else:
-            rec.log("station/cam_left/image/blob", rr.Clear(recursive=False))
+            keep("station/cam_left/image/blob", "boxes2d", t, none4)
         if det.xL is not None and self.vision is not None:
             d = self.vision.settings.detection
             row = int(np.floor(det.xL[1] - d.pixel_origin + 0.5))  # the band's centre row, 0-based
-            W = left.shape[1]
-            rec.log("station/cam_right/image/band", rr.Boxes2D(mins=[[0, (row - d.band_rows) * k]],
-                                                              sizes=[[W * k, (2 * d.band_rows + 1) * k]],
-                                                              colors=[[80, 160, 255]]))
+            keep("station/cam_right/image/band", "boxes2d", t,
+                 np.array([[0, (row - d.band_rows) * k, left.shape[1] * k, (2 * d.band_rows + 1) * k]]))
         else:
-            rec.log("station/cam_right/image/band", rr.Clear(recursive=False))
+            keep("station/cam_right/image/band", "boxes2d", t, none4)
         if self.vision is not None:
-            self._reprojection(cycle)
-        rec.log("log/thesis", rr.TextLog(THESIS_STATE_TEXT[decision.state]))
-        for name, img, c in (("cam_left", left, decision.detection.xL), ("cam_right", right, decision.detection.xR)):
-            small = cv2.resize(img, None, fx=self.scale, fy=self.scale, interpolation=cv2.INTER_AREA)
+            self._reprojection(t, cycle)
+        keep("log/thesis", "text", t, THESIS_STATE_TEXT[decision.state])
+        keep("log/vision", "text", t, f"{cycle['state']}; sent {cycle['sent']}")
+        for name, img, c in (("cam_left", left, det.xL), ("cam_right", right, det.xR)):
+            small = cv2.resize(img, None, fx=k, fy=k, interpolation=cv2.INTER_AREA)
             ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 80])  # libjpeg-turbo: half the time
-            rec.log(f"station/{name}/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg") if ok
-                    else rr.Image(small))
-            if c is not None:
-                rec.log(f"station/{name}/image/centroid", rr.Points2D([[c[0] * self.scale, c[1] * self.scale]], radii=4,
-                                                                      colors=[[255, 60, 60]]))
-            else:
-                rec.log(f"station/{name}/image/centroid", rr.Clear(recursive=False))
-        rec.log("plots/state", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
-        rec.log(f"lanes/state/{lane(decision.state)}", rr.Scalars([STATE_CODES.get(decision.state, -9)]))
-        rec.log("log/vision", rr.TextLog(f"{cycle['state']}; sent {cycle['sent']}"))
-        if cycle["raw_mm"] is not None and np.all(np.isfinite(cycle["raw_mm"])):
-            p = np.asarray(cycle["raw_mm"]) / 1000.0
-            colour = [STATE_COLOURS.get(decision.state, [255, 200, 0])]  # coloured by the vision's state
-            rec.log("world/triangulated", rr.Points3D([self.wobj_T.act(p)], radii=0.008, colors=colour))
-            rec.log("station/triangulated", rr.Points3D([self.scene.cfg.camL_to_world(p)], radii=0.008, colors=colour))
+            if ok:
+                keep(f"station/{name}/image", "image", t, jpeg.tobytes())
+            keep(f"station/{name}/image/centroid", "points2d", t,
+                 none2 if c is None else np.array([[self._pixel(c[0]), self._pixel(c[1])]]))
+        if decision.state != self._last_state:  # the categorical lane: a span per state
+            keep("vision/state", "state", t, decision.state.value)
+            self._last_state = decision.state
+        raw = cycle["raw_mm"]
+        colour = STATE_COLOURS.get(decision.state, [255, 200, 0])  # coloured by the vision's state
+        if raw is not None and np.all(np.isfinite(raw)):
+            p = np.asarray(raw) / 1000.0
+            keep("world/triangulated", "points3d", t, np.array([[*self.wobj_T.act(p), *colour]], float))
+            keep("station/triangulated", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(p), *colour]], float))
+        else:
+            keep("world/triangulated", "points3d", t, np.zeros((0, 6)))
+            keep("station/triangulated", "points3d", t, np.zeros((0, 6)))
 
-    def _reprojection(self, cycle) -> None:
+    def _reprojection(self, t: float, cycle) -> None:
         """The true target through the vision's calibration: a second marker beside the detected centroid, so
         that a calibration error shows as the two apart."""
-        rr, rec, k = self.rr, self.rec, self.scale
         rig = self.vision.rig
-        o = self.vision.settings.detection.pixel_origin
+        o = self._origin
         X = np.asarray(cycle["true_mm"], dtype=float).reshape(3, 1)
         XR = np.asarray(rig.R) @ X + np.asarray(rig.T, dtype=float).reshape(3, 1)
         for name, cam, P in (("cam_left", rig.left, X), ("cam_right", rig.right, XR)):
-            if P[2, 0] <= 0:
-                continue
-            u = cam.project(P)[:, 0] + o
-            rec.log(f"station/{name}/image/true_target", rr.Points2D([[u[0] * k, u[1] * k]], radii=3,
-                                                                       colors=[[60, 255, 120]]))
+            row = np.zeros((0, 2))
+            if P[2, 0] > 0:
+                u = cam.project(P)[:, 0] + o
+                row = np.array([[self._pixel(u[0]), self._pixel(u[1])]])
+            self._kept.add(f"station/{name}/image/true_target", "points2d", t, row)
 
     def sample(self, t: float, world, log_) -> None:
-        """Every ``every``-th metrics sample: the trails and the target now; the links' poses and the plotted
-        series are kept and sent as columns when the recording closes (one call per entity, not per sample)."""
+        """Every ``every``-th metrics sample: the links' poses, the trails, the target, the plotted series."""
         self._n += 1
         if self._n % self.every:
             return
-        rr, rec = self.rr, self.rec
-        rec.set_time("sim", duration=t)
+        keep = self._kept.add
         d, m = world.data, world.model
-        cols = self._columns
-        cols["t"].append(t)
         for n in world.robot.link_names:
             b = m.body(n).id
-            cols["links"].setdefault(n, ([], []))
-            cols["links"][n][0].append(d.xpos[b].copy())
-            cols["links"][n][1].append(d.xmat[b].reshape(3, 3).copy())
-        tcp = d.site_xpos[world.tool0].copy()
-        self._tcp_path.append(tcp)
-        rec.log("world/tcp_path", rr.LineStrips3D([np.array(self._tcp_path)], radii=0.002, colors=[[60, 160, 255]]))
+            keep(f"world/robot/{n}", "transform", t, (d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()))
         target = np.asarray(log_.target_mm[-1]) / 1000.0
-        rec.log("world/target_equivalent", rr.Points3D([self.wobj_T.act(target)], radii=0.06, colors=[[255, 255, 255]]))
-        self._target_path.append(self.wobj_T.act(target))
-        rec.log("world/target_path", rr.LineStrips3D([np.array(self._target_path)], radii=0.002, colors=[[255, 255, 255]]))
-        rec.log("station/target", rr.Points3D([self.scene.cfg.camL_to_world(target)], radii=0.06, colors=[[255, 255, 255]]))
+        white = [255, 255, 255]
+        keep("world/target_equivalent", "points3d", t, np.array([[*self.wobj_T.act(target), *white]], float))
+        keep("station/target", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(target), *white]], float))
+        self._trail(t, "tcp_path", d.site_xpos[world.tool0].copy(), [60, 160, 255])
+        self._trail(t, "target_path", np.asarray(self.wobj_T.act(target)), [255, 255, 255])
         e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
         for axis, v in zip("xyz", e):
-            cols["series"].setdefault(f"plots/error/{axis}_mm", []).append(float(v))
+            keep(f"plots/error/{axis}_mm", "scalar", t, float(v))
         for j, v in enumerate(np.abs(np.asarray(log_.qd[-1])), start=1):
-            cols["series"].setdefault(f"plots/joints/speed_{j}_rad_s", []).append(float(v))
-        if len(cols["t"]) >= self.flush_every:
-            self._send_columns()
+            keep(f"plots/joints/speed_{j}_rad_s", "scalar", t, float(v))
+        self._samples += 1
+        if self._samples >= self.flush_every:
+            self.flush()
 
-    def _send_columns(self) -> None:
-        rr, rec = self.rr, self.rec
-        cols = self._columns
-        if not cols["t"]:
-            return
-        times = [rr.TimeColumn("sim", duration=np.asarray(cols["t"]))]
-        for n, (pos, mat) in cols["links"].items():
-            rec.send_columns(f"world/robot/{n}", indexes=times,
-                             columns=rr.Transform3D.columns(translation=np.asarray(pos), mat3x3=np.asarray(mat)))
-        for path, values in cols["series"].items():
-            rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=np.asarray(values)))
-        self._columns = {"t": [], "links": {}, "series": {}}
+    def _trail(self, t: float, name: str, p: np.ndarray, colour) -> None:
+        pts = self._trails[name]
+        pts.append(p)
+        seg = (len(pts) - 1) // TRAIL_SEGMENT
+        path = f"world/{name}/{seg:03d}"
+        first = seg * TRAIL_SEGMENT
+        if len(pts) - 1 == first:  # a new segment: its style, once
+            self.rec.log(path, self.rr.LineStrips3D.from_fields(radii=0.002, colors=[colour]), static=True)
+        # from the last point of the segment before, so that the trail has no gaps
+        self._kept.add(path, "strip", t, np.array(pts[max(0, first - 1):]))
+
+    def flush(self) -> None:
+        """Send what was kept (a live viewer sees it now)."""
+        self._kept.send(self.rr, self.rec)
+        self._samples = 0
 
     def latency(self, rows: list[dict]) -> None:
         """The latency timeline: for each stage a row (its index, first at the top) with a point at the time
@@ -276,12 +347,26 @@ class Recorder:
         for i, stage in enumerate(STAGES):
             path = f"lanes/latency/{i:02d}_{stage.replace(' ', '_')}"
             rec.log(path, rr.SeriesPoints(names=stage, marker_sizes=[3.0]), static=True)
-            for r in rows:
-                rec.set_time("sim", duration=r[stage])
-                rec.log(path, rr.Scalars([float(len(STAGES) - i)]))
+            if rows:
+                rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=np.array([r[stage] for r in rows]))],
+                                 columns=rr.Scalars.columns(scalars=np.full(len(rows), float(len(STAGES) - i))))
+
+    def frames(self, cycles: list[dict], stamps: list, skipped: list[float]) -> None:
+        """Frames as running counts over simulated time: written by the vision program, read by the controller
+        (its 'buffer read' stamps; none for a transport without files), skipped by the controller's program
+        (its 'Frame skipped' events), and the vision cycles that sent nothing."""
+        rr, rec = self.rr, self.rec
+        series = {"sent": sorted(c["t_sent"] for c in cycles if c.get("t_sent") is not None),
+                  "received": sorted(t for st, t, _ in stamps if st == "buffer read"),
+                  "skipped_by_the_controller": sorted(skipped),
+                  "cycles_without_a_frame": sorted(c["t_decided"] for c in cycles if c.get("t_sent") is None)}
+        for name, times in series.items():
+            t = np.array([0.0, *times])
+            rec.send_columns(f"plots/frames/{name}", indexes=[rr.TimeColumn("sim", duration=t)],
+                             columns=rr.Scalars.columns(scalars=np.arange(len(t), dtype=float)))
 
     def close(self) -> None:
-        self._send_columns()
+        self.flush()
         self.rec.flush()
         self.rec.disconnect()
 
