@@ -169,3 +169,28 @@ def test_the_latency_timeline_has_a_point_per_frame_and_stage(recording):
         assert rows[path, "Scalars"] == n_frames, stage  # a point for every frame
         times = [t for t, _ in v[path]["Scalars:scalars"]]
         np.testing.assert_allclose(times, sorted(float(r[f"{stage.replace(' ', '_')}_s"]) for r in table), atol=1e-6)
+
+
+def test_a_recording_that_cannot_be_written_is_one_line(tmp_path):
+    """The writer's process failing (here: its file cannot be made) is reported in one line with its reason;
+    a run.rrd that is a folder or a link is refused before the run starts."""
+    import subprocess
+    import sys
+
+    from twin.errors import TwinError
+    from twin.experiment.rrd_writer import SPEC, RrdWriter
+
+    w = RrdWriter(tmp_path / "missing" / "run.rrd", "x")
+    w.log("a", SPEC.Points3D([[0, 0, 0]]), static=True)
+    with pytest.raises(TwinError, match=r"the recording's writer ended \(exit 1\): .*(No such file|os error 2)"):
+        w.flush()
+        w.close()
+    for make in (lambda p: p.mkdir(), lambda p: p.symlink_to(tmp_path)):
+        out = tmp_path / f"out{make.__code__.co_firstlineno}{id(make)}"
+        out.mkdir()
+        make(out / "run.rrd")
+        r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "1", "--width", "160", "--calibration", "truth",
+                            "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "run.rrd is not a regular file" in r.stderr
+        assert not (out / "metrics.json").exists()

@@ -346,6 +346,10 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     from twin.experiment.record import Recorder, check_out_dir, plots, write_atomic
 
     out = check_out_dir(Path(out))
+    rrd = out / "run.rrd"
+    if record and (rrd.is_symlink() or (rrd.exists() and not rrd.is_file())):
+        raise TwinError(f"{rrd} is not a regular file (a link, a directory or a device): remove it or choose "
+                        "another --out")
     bar = tqdm(total=round(scenario.duration_s, 2), unit="sim s", disable=not progress, leave=False,
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     last = [0.0]
@@ -355,13 +359,21 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
             bar.update(round(t - last[0], 3))
             last[0] = t
 
+    writer = None
+    if record:  # the recording's writer starts now: its import of Rerun overlaps the building of the world
+        from twin.experiment.rrd_writer import RrdWriter
+
+        writer = RrdWriter(out / "run.rrd", f"{scenario.name}-seed{scenario.seed}", stream_to)
     factory = (lambda scene, wobj_T, cams, vision: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams, vision,
-                                                                 stream_to=stream_to)
+                                                            stream_to=stream_to, writer=writer)
                if record else None)
     try:
         log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)
     finally:
         bar.close()
+        if writer is not None and writer.proc.poll() is None and not writer.proc.stdin.closed:
+            writer.proc.kill()  # the run ended before its recorder was made or closed
+            writer.proc.wait()
     metrics = compute(log_, irc5, scenario, log_.pending)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, sort_keys=True))
     # wall-clock figures vary from run to run: they go beside metrics.json, which is repeatable

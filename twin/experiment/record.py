@@ -86,38 +86,9 @@ class _Kept:
         row[1].append(t)
         row[2].append(value)
 
-    def columns(self, rr, kind: str, values: list):
-        def parted(archetype, **fields):
-            lengths = [len(v) for v in values]
-            return archetype.columns(**fields).partition(lengths)
-
-        if kind == "points2d":
-            return parted(rr.Points2D, positions=np.concatenate(values).reshape(-1, 2))
-        if kind == "boxes2d":  # rows of [x, y, w, h] (0 or 1 box)
-            b = np.concatenate(values).reshape(-1, 4)
-            return parted(rr.Boxes2D, centers=b[:, :2] + b[:, 2:] / 2, half_sizes=b[:, 2:] / 2)
-        if kind == "points3d":  # rows of [x, y, z, r, g, b]
-            p = np.concatenate(values).reshape(-1, 6)
-            return parted(rr.Points3D, positions=p[:, :3], colors=p[:, 3:].astype(np.uint8))
-        if kind == "image":
-            return rr.EncodedImage.columns(blob=values)
-        if kind == "text":
-            return rr.TextLog.columns(text=values)
-        if kind == "scalar":
-            return rr.Scalars.columns(scalars=np.asarray(values, dtype=float))
-        if kind == "state":
-            return rr.StateChange.columns(state=values)
-        if kind == "strip":
-            return rr.LineStrips3D.columns(strips=values)
-        if kind == "transform":
-            return rr.Transform3D.columns(translation=np.array([v[0] for v in values]),
-                                          mat3x3=np.array([v[1] for v in values]))
-        raise ValueError(kind)
-
-    def send(self, rr, rec) -> None:
+    def send(self, writer) -> None:
         for path, (kind, times, values) in self.rows.items():
-            rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=np.asarray(times))],
-                             columns=self.columns(rr, kind, values))
+            writer.send_columns(path, kind, times, values)
         self.rows = {}
 
 
@@ -126,40 +97,19 @@ class Recorder:
     `sample` per metrics sample. What they log is kept and sent as columns every ``flush_every`` kept samples."""
 
     def __init__(self, path: Path, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
-                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int | None = None):
+                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int | None = None,
+                 writer=None):
         """``vision``: the run's `VisualServoing` (its calibration reprojects the true target; its detection
         settings give the band of rows searched), or None. ``stream_to``: a Rerun gRPC proxy URL that receives
         the recording live beside the file. What is kept as columns is sent every ``flush_every`` kept samples:
-        by default every second of simulated time when streaming live (the viewer follows the run), every 30 s
-        otherwise (each send is a chunk per entity, ~3 kB of its own: fewer, larger chunks are a smaller, faster
-        file)."""
-        import rerun as rr
-        import rerun.blueprint as rrb
+        by default every second of simulated time when streaming live (the viewer follows the run), every 5 s
+        otherwise (each send is a chunk per entity, ~3 kB of its own; the writer works while the run goes on).
+        ``writer``: an `RrdWriter` started earlier (its import then overlaps the world's building)."""
+        from twin.experiment.rrd_writer import SPEC, RrdWriter
 
-        self.rr = rr
-        self.rec = rr.RecordingStream("irb120-twin", recording_id=f"{scenario.name}-seed{scenario.seed}")
-        blueprint = rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(origin="/", contents=["world/**", "station/**"], name="3D"),
-                rrb.Vertical(
-                    rrb.Spatial2DView(origin="station/cam_left/image", name="left image"),
-                    rrb.Spatial2DView(origin="station/cam_right/image", name="right image"),
-                    rrb.TextLogView(origin="log/thesis", name="what the thesis's MATLAB prints"),
-                    rrb.TimeSeriesView(origin="plots/error", name="tracking error (mm)"),
-                    rrb.StateTimelineView(origin="vision", name="vision state"),
-                    rrb.TimeSeriesView(origin="plots/frames", name="frames sent, received, skipped"),
-                    rrb.TimeSeriesView(origin="plots/joints", name="joint speeds and limits (rad/s)"),
-                    rrb.TimeSeriesView(origin="lanes/latency", name="latency (one row per stage)"),
-                ),
-                column_shares=[3, 2],
-            ),
-            collapse_panels=True,
-        )
-        if stream_to:
-            self.rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink(stream_to), default_blueprint=blueprint)
-        else:
-            self.rec.save(str(path), default_blueprint=blueprint)
-        self.flush_every = flush_every or (10 if stream_to else 300)
+        self.rr = rr = SPEC  # what is logged is described here and written by the writer's process
+        self.rec = writer or RrdWriter(path, f"{scenario.name}-seed{scenario.seed}", stream_to)
+        self.flush_every = flush_every or (10 if stream_to else 50)
         self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
         self.scale = image_scale
         self.every = every_nth_sample
@@ -170,7 +120,10 @@ class Recorder:
         self._last_state = None
         self.vision = vision
         self._origin = vision.settings.detection.pixel_origin if vision is not None else 0
+        T = scene.cfg.T_world_drawnL  # the drawn left camera (Wobj_camera's station side), once: a pose per call is slow
+        self._station_R, self._station_t = np.array(T.rotation), np.array(T.translation)
         self._static(scenario)
+        self.rec.flush()  # the writer works on the static entities while the run starts
 
     def _static(self, scenario) -> None:
         rr, rec = self.rr, self.rec
@@ -237,6 +190,10 @@ class Recorder:
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.SeriesLines(names=f"joint {j} limit", widths=[1.0]), static=True)
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.Scalars([float(v)]), static=True)
 
+    def _to_station(self, p_m: np.ndarray) -> np.ndarray:
+        """`SceneConfig.camL_to_world` of one point."""
+        return self._station_R @ p_m + self._station_t
+
     def _pixel(self, u: float) -> float:
         """A coordinate in the vision's pixel convention, in the logged (scaled) image's space."""
         return (u - self._origin + 0.5) * self.scale
@@ -278,7 +235,7 @@ class Recorder:
         if raw is not None and np.all(np.isfinite(raw)):
             p = np.asarray(raw) / 1000.0
             keep("world/triangulated", "points3d", t, np.array([[*self.wobj_T.act(p), *colour]], float))
-            keep("station/triangulated", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(p), *colour]], float))
+            keep("station/triangulated", "points3d", t, np.array([[*self._to_station(p), *colour]], float))
         else:
             keep("world/triangulated", "points3d", t, np.zeros((0, 6)))
             keep("station/triangulated", "points3d", t, np.zeros((0, 6)))
@@ -310,7 +267,7 @@ class Recorder:
         target = np.asarray(log_.target_mm[-1]) / 1000.0
         white = [255, 255, 255]
         keep("world/target_equivalent", "points3d", t, np.array([[*self.wobj_T.act(target), *white]], float))
-        keep("station/target", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(target), *white]], float))
+        keep("station/target", "points3d", t, np.array([[*self._to_station(target), *white]], float))
         self._trail(t, "tcp_path", d.site_xpos[world.tool0].copy(), [60, 160, 255])
         self._trail(t, "target_path", np.asarray(self.wobj_T.act(target)), [255, 255, 255])
         e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
@@ -335,7 +292,8 @@ class Recorder:
 
     def flush(self) -> None:
         """Send what was kept (a live viewer sees it now)."""
-        self._kept.send(self.rr, self.rec)
+        self._kept.send(self.rec)
+        self.rec.flush()
         self._samples = 0
 
     def latency(self, rows: list[dict]) -> None:
@@ -348,8 +306,7 @@ class Recorder:
             path = f"lanes/latency/{i:02d}_{stage.replace(' ', '_')}"
             rec.log(path, rr.SeriesPoints(names=stage, marker_sizes=[3.0]), static=True)
             if rows:
-                rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=np.array([r[stage] for r in rows]))],
-                                 columns=rr.Scalars.columns(scalars=np.full(len(rows), float(len(STAGES) - i))))
+                rec.send_columns(path, "scalar", [r[stage] for r in rows], [float(len(STAGES) - i)] * len(rows))
 
     def frames(self, cycles: list[dict], stamps: list, skipped: list[float]) -> None:
         """Frames as running counts over simulated time: written by the vision program, read by the controller
@@ -361,14 +318,12 @@ class Recorder:
                   "skipped_by_the_controller": sorted(skipped),
                   "cycles_without_a_frame": sorted(c["t_decided"] for c in cycles if c.get("t_sent") is None)}
         for name, times in series.items():
-            t = np.array([0.0, *times])
-            rec.send_columns(f"plots/frames/{name}", indexes=[rr.TimeColumn("sim", duration=t)],
-                             columns=rr.Scalars.columns(scalars=np.arange(len(t), dtype=float)))
+            rec.send_columns(f"plots/frames/{name}", "scalar", [0.0, *times], list(range(len(times) + 1)))
 
     def close(self) -> None:
-        self.flush()
-        self.rec.flush()
-        self.rec.disconnect()
+        """Send what is kept and wait until the writer has written the file."""
+        self._kept.send(self.rec)
+        self.rec.close()
 
 
 def plots(out: Path, log_, metrics: dict) -> list[Path]:
