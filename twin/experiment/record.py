@@ -107,7 +107,7 @@ class Recorder:
         ``writer``: an `RrdWriter` started earlier (its import then overlaps the world's building)."""
         from twin.experiment.rrd_writer import SPEC, RrdWriter
 
-        self.rr = rr = SPEC  # what is logged is described here and written by the writer's process
+        self.rr = SPEC  # what is logged is described here and written by the writer's process
         self.rec = writer or RrdWriter(path, f"{scenario.name}-seed{scenario.seed}", stream_to)
         self.flush_every = flush_every or (10 if stream_to else 50)
         self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
@@ -312,7 +312,7 @@ class Recorder:
         """Frames as running counts over simulated time: written by the vision program, read by the controller
         (its 'buffer read' stamps; none for a transport without files), skipped by the controller's program
         (its 'Frame skipped' events), and the vision cycles that sent nothing."""
-        rr, rec = self.rr, self.rec
+        rec = self.rec
         series = {"sent": sorted(c["t_sent"] for c in cycles if c.get("t_sent") is not None),
                   "received": sorted(t for st, t, _ in stamps if st == "buffer read"),
                   "skipped_by_the_controller": sorted(skipped),
