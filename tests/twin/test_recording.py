@@ -140,6 +140,26 @@ def test_trails_in_segments_follow_the_samples(recording):
     np.testing.assert_allclose(trail, expected, atol=1e-5)  # float32 in the recording
 
 
+def test_the_tracking_error_is_the_metrics_one(recording):
+    """The plotted error is the error of displacements since the movement start (metrics.json's), computed
+    here again from samples.csv at the recorded times; its RMS over them is near the metrics' RMS."""
+    _, m, _, _, out, v = recording
+    with open(out / "samples.csv") as fh:
+        rows = [{k: float(x) for k, x in r.items()} for r in csv.DictReader(fh)]
+    t = np.array([r["t_s"] for r in rows])
+    tcp = np.array([[r[f"tcp_{a}_mm"] for a in "xyz"] for r in rows])
+    target = np.array([[r[f"target_{a}_mm"] for a in "xyz"] for r in rows])
+    i0 = int(np.searchsorted(t, m["movement_start_s"]))
+    err = (tcp - tcp[i0]) - (target - target[i0])
+    for k, axis in enumerate("xyz"):
+        got = v[f"/plots/error/{axis}_mm"]["Scalars:scalars"]
+        assert got and min(tt for tt, _ in got) >= m["movement_start_s"]
+        idx = np.searchsorted(t, [tt - 1e-9 for tt, _ in got])
+        np.testing.assert_allclose([x[0] for _, x in got], err[idx, k], atol=1e-3)  # samples.csv has 4 decimals
+    norm = [x[0] for _, x in v["/plots/error/norm_mm"]["Scalars:scalars"]]
+    assert abs(np.sqrt(np.mean(np.square(norm))) - m["tracking_mm"]["rms"]) < 0.2 * m["tracking_mm"]["rms"] + 1.0
+
+
 def test_state_lane_frames_and_joint_speeds(recording):
     _, m, entities, rows, _, v = recording
     changes = [s[0] for _, s in v["/vision/state"]["StateChange:state"]]

@@ -13,7 +13,8 @@ Entities (world = robot base, metres; time line ``sim`` in seconds):
   blob's box, the right image's band of rows searched and the true target through the vision's calibration
   (``true_target``: a calibration error shows as the two markers apart); ``log/thesis`` the MATLAB's printed
   states; the triangulated points coloured by the vision state;
-- ``plots/error/*`` tracking error per axis, ``plots/joints/*`` the
+- ``plots/error/*`` the tracking error of displacements since the movement started (as ``metrics.json`` has
+  it: the thesis's moves are relative) per axis and its norm, ``plots/joints/*`` the
   joint speeds with their limits, ``plots/frames/*`` frames sent, received, skipped by the controller and the
   cycles without one (running counts), as time series; ``vision/state`` the state as a categorical lane
   (StateChange, a span per state, in its colours);
@@ -118,6 +119,7 @@ class Recorder:
         self._samples = 0  # kept samples since the last flush
         self._trails: dict[str, list] = {"tcp_path": [], "target_path": []}
         self._last_state = None
+        self._t0 = self._i0 = None  # the movement's start (the first cycle initialising or triangulating)
         self.vision = vision
         self._origin = vision.settings.detection.pixel_origin if vision is not None else 0
         T = scene.cfg.T_world_drawnL  # the drawn left camera (Wobj_camera's station side), once: a pose per call is slow
@@ -189,6 +191,9 @@ class Recorder:
         for j, v in enumerate(limits, start=1):
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.SeriesLines(names=f"joint {j} limit", widths=[1.0]), static=True)
             rec.log(f"plots/joints/limit_{j}_rad_s", rr.Scalars([float(v)]), static=True)
+            rec.log(f"plots/joints/speed_{j}_rad_s", rr.SeriesLines(names=f"joint {j}"), static=True)
+        for axis in ("x", "y", "z", "norm"):
+            rec.log(f"plots/error/{axis}_mm", rr.SeriesLines(names=axis if axis != "norm" else "|e|"), static=True)
 
     def _to_station(self, p_m: np.ndarray) -> np.ndarray:
         """`SceneConfig.camL_to_world` of one point."""
@@ -227,6 +232,8 @@ class Recorder:
                 keep(f"station/{name}/image", "image", t, jpeg.tobytes())
             keep(f"station/{name}/image/centroid", "points2d", t,
                  none2 if c is None else np.array([[self._pixel(c[0]), self._pixel(c[1])]]))
+        if self._t0 is None and decision.state in (State.INITIALISING, State.TRIANGULATING):
+            self._t0 = t
         if decision.state != self._last_state:  # the categorical lane: a span per state
             keep("vision/state", "state", t, decision.state.value)
             self._last_state = decision.state
@@ -270,9 +277,15 @@ class Recorder:
         keep("station/target", "points3d", t, np.array([[*self._to_station(target), *white]], float))
         self._trail(t, "tcp_path", d.site_xpos[world.tool0].copy(), [60, 160, 255])
         self._trail(t, "target_path", np.asarray(self.wobj_T.act(target)), [255, 255, 255])
-        e = np.asarray(log_.tcp_wobj_mm[-1]) - np.asarray(log_.target_mm[-1])
-        for axis, v in zip("xyz", e):
-            keep(f"plots/error/{axis}_mm", "scalar", t, float(v))
+        if self._t0 is not None:  # the error of displacements since the movement started, as the metrics have it
+            if self._i0 is None:
+                self._i0 = int(np.searchsorted(log_.t, self._t0))
+            i0 = self._i0
+            e = ((np.asarray(log_.tcp_wobj_mm[-1]) - log_.tcp_wobj_mm[i0])
+                 - (np.asarray(log_.target_mm[-1]) - log_.target_mm[i0]))
+            for axis, v in zip("xyz", e):
+                keep(f"plots/error/{axis}_mm", "scalar", t, float(v))
+            keep("plots/error/norm_mm", "scalar", t, float(np.linalg.norm(e)))
         for j, v in enumerate(np.abs(np.asarray(log_.qd[-1])), start=1):
             keep(f"plots/joints/speed_{j}_rad_s", "scalar", t, float(v))
         self._samples += 1
