@@ -176,6 +176,10 @@ class RrdWriter:
 
 def main(argv: list[str]) -> int:
     path, recording_id, stream_to = argv[0], argv[1], argv[2] or None
+    try:  # behind the run on a busy CPU: it catches up while the run waits for nothing
+        os.nice(10)
+    except OSError:
+        pass
     try:
         import rerun as rr
         import rerun.blueprint as rrb
