@@ -52,6 +52,13 @@ def run_dir(tmp_path_factory):
     return out
 
 
+def _ports_freed(port: int) -> None:
+    deadline = time.monotonic() + 10
+    while not (port_free(port) and port_free(port + 1)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert port_free(port) and port_free(port + 1), "the server was left running"
+
+
 def _twin(*args, **kw):
     return subprocess.Popen([sys.executable, "-m", "twin.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, **kw)
@@ -76,10 +83,7 @@ def test_view_serves_the_page_and_stops_on_ctrl_c(run_dir):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
-    deadline = time.monotonic() + 10
-    while not (port_free(port) and port_free(port + 1)) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert port_free(port) and port_free(port + 1), "the server was left running"
+    _ports_freed(port)
 
 
 def test_a_port_in_use_and_a_folder_without_a_recording_are_one_line(run_dir, tmp_path):
@@ -179,10 +183,7 @@ def test_run_serve_streams_the_run_to_a_browser(tmp_path):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
-    deadline = time.monotonic() + 10
-    while not (port_free(port) and port_free(port + 1)) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert port_free(port) and port_free(port + 1), "the server was left running"
+    _ports_freed(port)
 
 
 def test_run_serve_refuses_a_busy_port_and_no_record_in_one_line(tmp_path):
