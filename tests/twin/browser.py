@@ -29,7 +29,9 @@ FLAGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-ang
 
 #: A script run in every new document before the page's own: it keeps the Rerun viewer's `WebHandle` (the
 #: page holds it in a local variable) on ``window.__twin_handle`` once the viewer starts, so the test can ask
-#: the viewer what it has loaded (`save_recording`, the viewer's own encoding of its active recording).
+#: the viewer what it has loaded (`save_recording`, the viewer's own encoding of its active recording). Both
+#: names are the bundled web viewer's (`re_viewer.js` of rerun-sdk 0.41: `WebHandle.start`, `save_recording`);
+#: after a Rerun upgrade, look there if the viewer never reports a recording.
 KEEP_HANDLE = """
 const __twinWatch = setInterval(() => {
   if (typeof wasm_bindgen !== 'undefined' && wasm_bindgen.WebHandle) {
