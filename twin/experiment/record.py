@@ -89,8 +89,21 @@ class _Kept:
 
     def send(self, writer) -> None:
         for path, (kind, times, values) in self.rows.items():
+            if kind == "image":  # JPEG bytes, encoded on the recorder's thread (futures)
+                done = [(t, f.result()) for t, f in zip(times, values)]
+                times, values = [t for t, b in done if b is not None], [b for _, b in done if b is not None]
+                if not values:
+                    continue
             writer.send_columns(path, kind, times, values)
         self.rows = {}
+
+
+def _jpeg(img: np.ndarray) -> bytes | None:
+    """An image as JPEG (libjpeg-turbo through OpenCV), or None if it cannot be encoded."""
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    return buf.tobytes() if ok else None
 
 
 class Recorder:
@@ -124,6 +137,9 @@ class Recorder:
         self._origin = vision.settings.detection.pixel_origin if vision is not None else 0
         T = scene.cfg.T_world_drawnL  # the drawn left camera (Wobj_camera's station side), once: a pose per call is slow
         self._station_R, self._station_t = np.array(T.rotation), np.array(T.translation)
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._jpeg = ThreadPoolExecutor(1, thread_name_prefix="recording-jpeg")  # OpenCV lets the GIL go
         self._static(scenario)
         self.rec.flush()  # the writer works on the static entities while the run starts
 
@@ -226,10 +242,8 @@ class Recorder:
         keep("log/thesis", "text", t, THESIS_STATE_TEXT[decision.state])
         keep("log/vision", "text", t, f"{cycle['state']}; sent {cycle['sent']}")
         for name, img, c in (("cam_left", left, det.xL), ("cam_right", right, det.xR)):
-            small = cv2.resize(img, None, fx=k, fy=k, interpolation=cv2.INTER_AREA)
-            ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 80])  # libjpeg-turbo: half the time
-            if ok:
-                keep(f"station/{name}/image", "image", t, jpeg.tobytes())
+            small = cv2.resize(img, None, fx=k, fy=k, interpolation=cv2.INTER_AREA)  # a new array: the frame may be reused
+            keep(f"station/{name}/image", "image", t, self._jpeg.submit(_jpeg, small))
             keep(f"station/{name}/image/centroid", "points2d", t,
                  none2 if c is None else np.array([[self._pixel(c[0]), self._pixel(c[1])]]))
         if self._t0 is None and decision.state in (State.INITIALISING, State.TRIANGULATING):
@@ -335,8 +349,11 @@ class Recorder:
 
     def close(self) -> None:
         """Send what is kept and wait until the writer has written the file."""
-        self._kept.send(self.rec)
-        self.rec.close()
+        try:
+            self._kept.send(self.rec)
+        finally:
+            self._jpeg.shutdown(wait=True)
+            self.rec.close()
 
 
 def plots(out: Path, log_, metrics: dict) -> list[Path]:
