@@ -135,8 +135,6 @@ class Recorder:
         self._t0 = self._i0 = None  # the movement's start (the first cycle initialising or triangulating)
         self.vision = vision
         self._origin = vision.settings.detection.pixel_origin if vision is not None else 0
-        T = scene.cfg.T_world_drawnL  # the drawn left camera (Wobj_camera's station side), once: a pose per call is slow
-        self._station_R, self._station_t = np.array(T.rotation), np.array(T.translation)
         from concurrent.futures import ThreadPoolExecutor
 
         self._jpeg = ThreadPoolExecutor(1, thread_name_prefix="recording-jpeg")  # OpenCV lets the GIL go
@@ -211,10 +209,6 @@ class Recorder:
         for axis in ("x", "y", "z", "norm"):
             rec.log(f"plots/error/{axis}_mm", rr.SeriesLines(names=axis if axis != "norm" else "|e|"), static=True)
 
-    def _to_station(self, p_m: np.ndarray) -> np.ndarray:
-        """`SceneConfig.camL_to_world` of one point."""
-        return self._station_R @ p_m + self._station_t
-
     def _pixel(self, u: float) -> float:
         """A coordinate in the vision's pixel convention, in the logged (scaled) image's space."""
         return (u - self._origin + 0.5) * self.scale
@@ -256,7 +250,7 @@ class Recorder:
         if raw is not None and np.all(np.isfinite(raw)):
             p = np.asarray(raw) / 1000.0
             keep("world/triangulated", "points3d", t, np.array([[*self.wobj_T.act(p), *colour]], float))
-            keep("station/triangulated", "points3d", t, np.array([[*self._to_station(p), *colour]], float))
+            keep("station/triangulated", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(p), *colour]], float))
         else:
             keep("world/triangulated", "points3d", t, np.zeros((0, 6)))
             keep("station/triangulated", "points3d", t, np.zeros((0, 6)))
@@ -288,7 +282,7 @@ class Recorder:
         target = np.asarray(log_.target_mm[-1]) / 1000.0
         white = [255, 255, 255]
         keep("world/target_equivalent", "points3d", t, np.array([[*self.wobj_T.act(target), *white]], float))
-        keep("station/target", "points3d", t, np.array([[*self._to_station(target), *white]], float))
+        keep("station/target", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(target), *white]], float))
         self._trail(t, "tcp_path", d.site_xpos[world.tool0].copy(), [60, 160, 255])
         self._trail(t, "target_path", np.asarray(self.wobj_T.act(target)), [255, 255, 255])
         if self._t0 is not None:  # the error of displacements since the movement started, as the metrics have it

@@ -13,6 +13,7 @@ robot, for studying the white robot as a distractor.
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
+import functools
 import math
 from dataclasses import dataclass, field
 import numpy as np
@@ -207,11 +208,21 @@ class SceneConfig:
         """The real left camera in the drawn one (its mounting error)."""
         return self.mounting.poses()[0]
 
+    @functools.cached_property
+    def _drawnL_in_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """`T_world_drawnL` as a read-only rotation and translation, made once per configuration (the pose parses
+        the work object's RAPID literal: ~0.1 ms, and the target is placed twice a frame)."""
+        T = self.T_world_drawnL
+        R, t = np.array(T.rotation), np.array(T.translation)
+        R.setflags(write=False)
+        t.setflags(write=False)
+        return R, t
+
     def camL_to_world(self, p_camL_m: np.ndarray) -> np.ndarray:
         """Points (3,) or (N, 3) in the left-camera frame as drawn (the station's), metres, to world metres."""
-        T = self.T_world_drawnL
+        R, t = self._drawnL_in_world
         p = np.atleast_2d(np.asarray(p_camL_m, dtype=float))
-        out = p @ np.array(T.rotation).T + np.array(T.translation)
+        out = p @ R.T + t  # the same arithmetic as ever: the frozen runs stay bit for bit
         return out[0] if np.ndim(p_camL_m) == 1 else out
 
 

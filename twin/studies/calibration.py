@@ -3,6 +3,8 @@
 compared with the ground truth."""
 
 from __future__ import annotations
+
+import dataclasses
 import logging
 import math
 
@@ -62,7 +64,7 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
     if not 6 <= views <= 200:
         raise ConfigError(f"views must be in 6..200, got {views}")
     base = cfg or SceneConfig()
-    cfg = SceneConfig(**{**base.__dict__, "calibration_board": True})
+    cfg = dataclasses.replace(base, calibration_board=True)
     scene = Scene.build(cfg)
     scene.set_target(np.array([0.0, 0.0, -3.0]))  # the ball out of sight, behind the cameras
     rng = np.random.default_rng(seed)
