@@ -109,7 +109,7 @@ class IRC5:
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
         #: when set to a list, the controller's side of each frame's latency is appended to it as (stage, t, what):
         #: "semaphore seen" (IsFile found semaphoreA), "buffer read" (the frame's Close), "move planned" (the
-        #: planner's segment: its start, zone entry and end are read when the run is over)
+        #: planner's segment: its start, zone entry and end are read when the run is over), "frame skipped"
         self.latency: list | None = None
         # what CRobT's "where the robot is now" dropped of the previous move: the previous target minus the
         # position CRobT read, summed (mm, work object); the relative-vector design loses this
@@ -230,6 +230,16 @@ class IRC5:
         self.counters["moves"] += 1
         self.stamp("move planned", self.planner.segments[-1] if self.planner.segments else None)
         yield Wait(release)
+
+    def frame_read(self) -> None:
+        """The program has read a frame's buffer and closed it: counted and stamped ("buffer read")."""
+        self.counters["frames"] += 1
+        self.stamp("buffer read")
+
+    def frame_skipped(self) -> None:
+        """The program dropped a frame (its event is the program's): counted and stamped ("frame skipped")."""
+        self.counters["frames_skipped"] += 1
+        self.stamp("frame skipped")
 
     def stamp(self, stage: str, what=None) -> None:
         """One stage of a frame's latency at the controller's clock (when `latency` is a list)."""

@@ -39,7 +39,7 @@ def thesis_strict(c: IRC5, link: FrameSource, home: RobTarget | None = None, spd
 
 def _skip(c: IRC5, reason: str) -> None:
     c.events.add(c.now, EventCode.FRAME_SKIPPED, "Frame skipped", reason, "warning")
-    c.counters["frames_skipped"] += 1
+    c.frame_skipped()
 
 
 def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
@@ -89,9 +89,8 @@ def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
             ok2, Y = c.str_to_val(s2, Y)
             ok3, Z = c.str_to_val(s3, Z)
             ok = (ok1, ok2, ok3)
-            c.stamp("buffer read")  # the module's Close file
+            c.frame_read()  # the module's Close file
             link.release(c)
-            c.counters["frames"] += 1
             update = 1
         if strict and not all(ok):
             _skip(c, f"parse flags {ok}: the robot does not move")

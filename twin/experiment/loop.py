@@ -311,11 +311,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             wr = time.perf_counter()
             try:
                 recorder.latency(log_.latency_rows)
-                from controller.irc5.events import EventCode
-
-                skipped = [e.t for e in irc5.events.events if e.code == EventCode.FRAME_SKIPPED
-                           or (e.code == EventCode.USER_WARNING and e.title == "Frame skipped")]
-                recorder.frames(log_.cycles, log_.latency, skipped)
+                recorder.frames(log_.cycles, log_.latency)
             finally:
                 recorder.close()  # the columns kept during the run are sent here
                 wall["recording"] += time.perf_counter() - wr

@@ -329,14 +329,14 @@ class Recorder:
             if rows:
                 rec.send_columns(path, "scalar", [r[stage] for r in rows], [float(len(STAGES) - i)] * len(rows))
 
-    def frames(self, cycles: list[dict], stamps: list, skipped: list[float]) -> None:
+    def frames(self, cycles: list[dict], stamps: list) -> None:
         """Frames as running counts over simulated time: written by the vision program, read by the controller
-        (its 'buffer read' stamps; none for a transport without files), skipped by the controller's program
-        (its 'Frame skipped' events), and the vision cycles that sent nothing."""
+        and skipped by its program (its 'buffer read' and 'frame skipped' stamps; no reads for a transport
+        without files), and the vision cycles that sent nothing."""
         rec = self.rec
         series = {"sent": sorted(c["t_sent"] for c in cycles if c.get("t_sent") is not None),
                   "received": sorted(t for st, t, _ in stamps if st == "buffer read"),
-                  "skipped_by_the_controller": sorted(skipped),
+                  "skipped_by_the_controller": sorted(t for st, t, _ in stamps if st == "frame skipped"),
                   "cycles_without_a_frame": sorted(c["t_decided"] for c in cycles if c.get("t_sent") is None)}
         for name, times in series.items():
             rec.send_columns(f"plots/frames/{name}", "scalar", [0.0, *times], list(range(len(times) + 1)))

@@ -324,7 +324,7 @@ def _errwrite(task, a):
     reason = " ".join(a[k] for k in ("reason", "rl2", "rl3", "rl4") if k in a)
     task.c.events.add(task.c.now, code, a["header"], reason, sev)
     if sev == "warning" and a["header"] == "Frame skipped":
-        task.c.counters["frames_skipped"] += 1
+        task.c.frame_skipped()
 
 
 @builtin("Stop", "proc", [P("NoRegain", "switch", optional=True, switch=True),

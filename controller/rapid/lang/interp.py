@@ -293,8 +293,7 @@ class Task:
 
     def on_close(self, dev) -> None:
         if getattr(dev, "is_frame", False):
-            self.c.counters["frames"] += 1
-            self.c.stamp("buffer read")
+            self.c.frame_read()
 
     def on_is_file(self, name: str, found: bool) -> None:
         link = self.link

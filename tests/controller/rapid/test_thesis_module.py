@@ -37,6 +37,7 @@ def test_the_corrected_module_loads():
 
 def _run(program, d, frames, until):
     c = IRC5(q0=Q_HOME)
+    c.latency = []  # the controller's stamps: each frame read and skipped, at its instant
     link = RapidFileSource(d)
     link.bootstrap()
     env = simpy.Environment()
@@ -117,6 +118,9 @@ def _same_strict(tmp_path, frames, until=3.5):
     skips_a = [e.t for e in a.events.events if e.code == EventCode.FRAME_SKIPPED]
     skips_b = [e.t for e in b.events.events if e.code == EventCode.USER_WARNING and e.title == "Frame skipped"]
     assert skips_a == skips_b
+    for c in (a, b):  # the stamps the recording plots are the skips and reads the counters count
+        assert [t for st, t, _ in c.latency if st == "frame skipped"] == skips_a
+        assert sum(st == "buffer read" for st, _, _ in c.latency) == c.counters["frames"]
     assert a.counters["moves"] == b.counters["moves"] and a.counters["frames_skipped"] == b.counters["frames_skipped"]
     assert a.fault is None and b.fault is None
     other = lambda c: [(e.t, int(e.code)) for e in c.events.events  # noqa: E731
