@@ -62,8 +62,9 @@ def recording_in(run_dir: Path) -> Path:
     """RUN_DIR/run.rrd, a regular file (not a link), or one line saying what is there instead."""
     run_dir = Path(run_dir)
     rrd = run_dir / "run.rrd" if run_dir.suffix != ".rrd" else run_dir
-    if rrd.is_symlink() or (rrd.exists() and not rrd.is_file()):
-        raise TwinError(f"{rrd} is not a regular file (a link, a folder or a device): give a run's folder")
+    from twin.experiment.record import regular_or_absent
+
+    regular_or_absent(rrd, "give a run's folder")
     if not rrd.is_file():
         raise TwinError(f"{rrd} does not exist: give the folder of a run made with recording (twin run, without "
                         "--no-record), or a .rrd file")

@@ -32,6 +32,7 @@ from controller.programs import program as builtin_program
 from controller.transport.files import CONSUMER_LOCK, LinkNames, Producer
 from twin.errors import ConfigError, TwinError
 from twin.experiment.scenario import Scenario
+from twin.experiment.record import regular_or_absent
 from twin.station.config import CAMERA_NAMES
 from twin.station.lens import LensModel
 from twin.station.operator import Operator
@@ -215,10 +216,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     profile = MotionProfile(dt_lookahead_s=scenario.controller.dt_lookahead_s, override=scenario.controller.override)
     vision_settings = _vision_settings(scenario)
     feedback = scenario.controller.feedback or ("Feedback.txt" if vision_settings.absolute else None)
-    events = run_dir / "events.log"
-    if events.is_symlink() or (events.exists() and not events.is_file()):
-        raise TwinError(f"{events} is not a regular file (a link, a directory or a device): remove it or choose "
-                        "another --out")
+    events = regular_or_absent(run_dir / "events.log", "remove it or choose another --out")
     events.unlink(missing_ok=True)
     irc5 = IRC5(kin=kin, q0=q_home, profile=profile, event_file=run_dir / "events.log")
     sink, link = transport(handshake, names, feedback, scenario)
@@ -342,10 +340,8 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     from twin.experiment.record import Recorder, check_out_dir, plots, write_atomic
 
     out = check_out_dir(Path(out))
-    rrd = out / "run.rrd"
-    if record and (rrd.is_symlink() or (rrd.exists() and not rrd.is_file())):
-        raise TwinError(f"{rrd} is not a regular file (a link, a directory or a device): remove it or choose "
-                        "another --out")
+    if record:
+        regular_or_absent(out / "run.rrd", "remove it or choose another --out")
     bar = tqdm(total=round(scenario.duration_s, 2), unit="sim s", disable=not progress, leave=False,
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     last = [0.0]

@@ -421,6 +421,17 @@ def write_atomic(path: Path, text: str) -> None:
         raise
 
 
+def regular_or_absent(path: Path, advice: str) -> Path:
+    """The path, if nothing is there or a regular file is; else one line (a link, a folder or a device is never
+    written through nor replaced)."""
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        from twin.errors import TwinError
+
+        raise TwinError(f"{path} is not a regular file (a link, a folder or a device): {advice}")
+    return path
+
+
 def check_out_dir(out: Path) -> Path:
     """Make the output folder and prove it can be written before a long run: one OSError naming it, now."""
     out = Path(out)
