@@ -356,16 +356,14 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
         from twin.experiment.rrd_writer import RrdWriter
 
         writer = RrdWriter(out / "run.rrd", f"{scenario.name}-seed{scenario.seed}", stream_to)
-    factory = (lambda scene, wobj_T, cams, vision: Recorder(out / "run.rrd", scenario, scene, wobj_T, cams, vision,
-                                                            stream_to=stream_to, writer=writer)
+    factory = (lambda scene, wobj_T, cams, vision: Recorder(writer, scenario, scene, wobj_T, cams, vision)
                if record else None)
     try:
         log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)
     finally:
         bar.close()
-        if writer is not None and writer.proc.poll() is None and not writer.proc.stdin.closed:
-            writer.proc.kill()  # the run ended before its recorder was made or closed
-            writer.proc.wait()
+        if writer is not None and not writer.closed:
+            writer.abort()  # the run ended before its recorder was made or closed
     metrics = compute(log_, irc5, scenario, log_.pending)
     write_atomic(out / "metrics.json", json.dumps(metrics, indent=2, sort_keys=True))
     # wall-clock figures vary from run to run: they go beside metrics.json, which is repeatable

@@ -110,20 +110,19 @@ class Recorder:
     """Streams a run into a Rerun file (and, with ``stream_to``, to a live viewer); `frame` per vision cycle,
     `sample` per metrics sample. What they log is kept and sent as columns every ``flush_every`` kept samples."""
 
-    def __init__(self, path: Path, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
-                 every_nth_sample: int = 5, stream_to: str | None = None, flush_every: int | None = None,
-                 writer=None):
-        """``vision``: the run's `VisualServoing` (its calibration reprojects the true target; its detection
-        settings give the band of rows searched), or None. ``stream_to``: a Rerun gRPC proxy URL that receives
-        the recording live beside the file. What is kept as columns is sent every ``flush_every`` kept samples:
-        by default every second of simulated time when streaming live (the viewer follows the run), every 5 s
-        otherwise (each send is a chunk per entity, ~3 kB of its own; the writer works while the run goes on).
-        ``writer``: an `RrdWriter` started earlier (its import then overlaps the world's building)."""
-        from twin.experiment.rrd_writer import SPEC, RrdWriter
+    def __init__(self, writer, scenario, scene, wobj_T, cams, vision=None, image_scale: float = 0.5,
+                 every_nth_sample: int = 5, flush_every: int | None = None):
+        """``writer``: the `twin.experiment.rrd_writer.RrdWriter` that writes the file (and streams it when it is
+        live), started before the world was built so that its import overlaps. ``vision``: the run's
+        `VisualServoing` (its calibration reprojects the true target; its detection settings give the band of
+        rows searched), or None. What is kept as columns is sent every ``flush_every`` kept samples: by default
+        every second of simulated time when streaming live (the viewer follows the run), every 5 s otherwise
+        (each send is a chunk per entity, ~3 kB of its own; the writer works while the run goes on)."""
+        from twin.experiment.rrd_writer import SPEC
 
         self.rr = SPEC  # what is logged is described here and written by the writer's process
-        self.rec = writer or RrdWriter(path, f"{scenario.name}-seed{scenario.seed}", stream_to)
-        self.flush_every = flush_every or (10 if stream_to else 50)
+        self.rec = writer
+        self.flush_every = flush_every or (10 if writer.live else 50)
         self.scene, self.wobj_T, self.cams = scene, wobj_T, cams
         self.scale = image_scale
         self.every = every_nth_sample

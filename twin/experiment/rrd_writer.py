@@ -123,6 +123,7 @@ class RrdWriter:
     def __init__(self, path: Path, recording_id: str, stream_to: str | None = None):
         self._err = tempfile.TemporaryFile()
         self.ops: list = []
+        self.live = bool(stream_to)
         self.proc = subprocess.Popen([sys.executable, "-m", "twin.experiment.rrd_writer", str(path), recording_id,
                                       stream_to or ""], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                      stderr=self._err)
@@ -153,6 +154,22 @@ class RrdWriter:
             self.proc.wait(timeout=10)
             raise self._failure() from None
         self.ops = []
+
+    @property
+    def closed(self) -> bool:
+        """Whether `close` has handed over everything (or `abort` ended it)."""
+        return self.proc.stdin.closed
+
+    def abort(self) -> None:
+        """End the writer without waiting for the file (a run that ended before its recorder closed)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        try:
+            self.proc.stdin.close()
+        except OSError:  # what was buffered for a writer that is gone
+            pass
+        self._err.close()
 
     def close(self, timeout_s: float = 300.0) -> None:
         """Ship what is left and wait until the file is written (and the live viewer has it)."""
