@@ -64,7 +64,8 @@ def _twin(*args, **kw):
                             text=True, **kw)
 
 
-def test_view_serves_the_page_and_stops_on_ctrl_c(run_dir):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_view_serves_the_page_and_stops_on_ctrl_c(run_dir, sig):
     port = _free_pair()
     p = _twin("view", str(run_dir), "--port", str(port), start_new_session=True)
     try:
@@ -75,7 +76,7 @@ def test_view_serves_the_page_and_stops_on_ctrl_c(run_dir):
         assert r.status == 200 and "<html" in page.lower()
         with socket.create_connection(("127.0.0.1", port + 1), timeout=5):
             pass  # the recording's gRPC port answers
-        p.send_signal(signal.SIGINT)
+        p.send_signal(sig)
         out, err = p.communicate(timeout=15)
         assert p.returncode == 0, err
         assert "stopped" in out and "Traceback" not in err

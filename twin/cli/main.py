@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"twin {args.command}: {os_error_line(exc)}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:  # Ctrl-C where a command has no stop of its own: one line, the shell's code
-        print(f"twin {args.command}: interrupted (Ctrl-C); what was being written may be incomplete", file=sys.stderr)
+        print(f"twin {args.command}: interrupted (Ctrl-C or SIGTERM); what was being written may be incomplete", file=sys.stderr)
         return 130
 
 

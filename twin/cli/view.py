@@ -109,10 +109,6 @@ def stop(proc: subprocess.Popen) -> None:
             time.sleep(0.05)
 
 
-class _Terminated(Exception):
-    pass
-
-
 class ViewerServer:
     """Rerun's web viewer and gRPC server (`rerun --serve-web`) on 127.0.0.1, as a context manager: the page on
     ``port``, the gRPC server on ``port + 1`` — serving ``rrd`` if given, else a proxy to which a run streams
@@ -154,7 +150,7 @@ class ViewerServer:
         return self
 
     def _on_term(self, signum, frame):
-        raise _Terminated()
+        raise KeyboardInterrupt  # SIGTERM stops as Ctrl-C does
 
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
@@ -167,11 +163,11 @@ class ViewerServer:
                 if seconds is not None and time.monotonic() - t0 >= seconds:
                     return
                 time.sleep(0.2)
-        except (KeyboardInterrupt, _Terminated):
+        except KeyboardInterrupt:
             return
         raise TwinError(f"the rerun server ended (exit {self.proc.returncode})")
 
-    def __exit__(self, exc_type, exc, tb) -> bool:
+    def __exit__(self, exc_type, exc, tb) -> None:
         import signal
 
         if self.proc is not None:
@@ -179,7 +175,6 @@ class ViewerServer:
         if self._old_term is not None:
             signal.signal(signal.SIGTERM, self._old_term)
             self._old_term = None
-        return exc_type is _Terminated  # a SIGTERM while serving ends the command cleanly
 
 
 def cmd_view(args) -> int:
