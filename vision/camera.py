@@ -156,6 +156,12 @@ class StereoRig:
     def baseline(self) -> float:
         return float(np.linalg.norm(self.T))
 
+    def to_right(self, X_left: np.ndarray) -> np.ndarray:
+        """Points of the left camera's frame, (3,) or 3 x N, in the right one's: ``R X + T`` (T's units)."""
+        X = np.asarray(X_left, dtype=float)
+        T = np.array(self.T)
+        return self.R @ X + (T if X.ndim == 1 else T.reshape(3, 1))
+
 
 def _as_2xn(x, what: str) -> np.ndarray:
     x = np.asarray(x, dtype=float)

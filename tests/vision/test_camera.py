@@ -136,3 +136,15 @@ def test_rig_refuses_zero_baseline():
     cam = BouguetCamera((1000, 1000), (640, 480))
     with pytest.raises(CalibrationError, match="T is zero"):
         StereoRig(cam, cam, (0, 0, 0), (0, 0, 0))
+
+
+def test_to_right_is_bouguets_rigid_motion(rng):
+    """``X_R = R(om) X_L + T``, against OpenCV's own rotation of the points (cv2.Rodrigues + cv2.transform)."""
+    cam = BouguetCamera((800.0, 800.0), (320.0, 240.0), (0.0,) * 5, 0.0, (640, 480))
+    rig = StereoRig(cam, cam, tuple(rng.normal(0, 0.1, 3)), (-70.0, 0.5, -1.0))
+    X = rng.normal(0, 300, (3, 7)) + np.array([[0], [0], [2000]])
+    M = np.hstack([cv2.Rodrigues(np.array(rig.om))[0], np.array(rig.T).reshape(3, 1)])
+    expected = cv2.transform(X.T.reshape(-1, 1, 3), M).reshape(-1, 3).T
+    np.testing.assert_allclose(rig.to_right(X), expected, atol=1e-9)
+    np.testing.assert_allclose(rig.to_right(X[:, 0]), expected[:, 0], atol=1e-9)
+    assert rig.to_right(X[:, 0]).shape == (3,)

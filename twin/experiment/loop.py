@@ -116,7 +116,7 @@ class ErrorSplit:
         xL, xR = (np.array(v, dtype=float).reshape(2, 1) for v in pixels)
         true_pixels = triangulate(self.rig, xL, xR, self.method, self.iterations)[:, 0]
         pL_real = self._real(p_left_m)
-        pR = self.rig.R @ (self._real(p_right_m) * 1000.0) + np.array(self.rig.T)  # mm, right camera
+        pR = self.rig.to_right(self._real(p_right_m) * 1000.0)  # mm, right camera
         eL = sphere_image_centroid(self.left, pL_real, self.radius_m).reshape(2, 1)
         eR = sphere_image_centroid(self.right, pR / 1000.0, self.radius_m).reshape(2, 1)
         exact = triangulate(self.rig, eL, eR, self.method, self.iterations)[:, 0]

@@ -21,7 +21,8 @@ Entities (world = robot base, metres; time line ``sim`` in seconds):
   ``lanes/latency/<stage>`` the latency timeline: one row per stage of `twin.experiment.metrics.STAGES`, a point
   at the simulated time each frame reached it (logged when the run ends).
 
-Images are logged at half size and JPEG-compressed: a 30 s run stays a few tens of MB.
+Images are logged at half size and JPEG-compressed: a 30 s run is about 1 MB. The run's process describes
+all this; `twin.experiment.rrd_writer` writes it, in a process of its own.
 """
 
 from __future__ import annotations
@@ -260,7 +261,7 @@ class Recorder:
         rig = self.vision.rig
         o = self._origin
         X = np.asarray(cycle["true_mm"], dtype=float).reshape(3, 1)
-        XR = np.asarray(rig.R) @ X + np.asarray(rig.T, dtype=float).reshape(3, 1)
+        XR = rig.to_right(X)
         for name, cam, P in (("cam_left", rig.left, X), ("cam_right", rig.right, XR)):
             row = np.zeros((0, 2))
             if P[2, 0] > 0:

@@ -82,7 +82,7 @@ class Geometry:
 
 def _project_both(rig: StereoRig, X_mm: np.ndarray):
     """Pixels in both images (2xN each) and whether each point is in front of both cameras."""
-    XR = rig.R @ X_mm + np.array(rig.T).reshape(3, 1)
+    XR = rig.to_right(X_mm)
     front = (X_mm[2] > 1.0) & (XR[2] > 1.0)
     XL_s = X_mm.copy()
     XR_s = XR.copy()
