@@ -1,37 +1,28 @@
-"""Reading a Rerun recording back with Rerun's own reader (`rerun rrd print`), for the tests: how many rows each
-entity holds of each archetype, store by store (the data's store, ``Recording``, apart from the ``Blueprint``)."""
+"""Reading a Rerun recording back with Rerun's own reader (`rerun.chunk.RrdReader`), for the tests: how many rows
+each entity holds of each archetype, and every column's values, of the recording's store (not the blueprint's)."""
 
 from __future__ import annotations
 
-import re
-import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
 
 RERUN = Path(sys.executable).parent / "rerun"
 
-_CHUNK = re.compile(r"with (\d+) rows .*? - (/\S+) - data columns: \[([^\]]*)\]")
-_STORE = re.compile(r"StoreId\(\s*(\w+),")
+
+def _chunks(rrd: Path):
+    """The chunks of the file's (first) recording store, the blueprint's apart."""
+    import rerun.chunk as rc
+
+    return rc.RrdReader(str(rrd)).stream()
 
 
-def rows_by_archetype(rrd: Path, store: str = "Recording") -> dict[tuple[str, str], int]:
-    """``{(entity path, archetype): rows}`` of one store of the file."""
-    out = subprocess.run([str(RERUN), "rrd", "print", str(rrd)], capture_output=True, text=True, check=True,
-                         timeout=120).stdout
+def rows_by_archetype(rrd: Path) -> dict[tuple[str, str], int]:
+    """``{(entity path, archetype): rows}`` of the file's recording."""
     rows: dict[tuple[str, str], int] = defaultdict(int)
-    kind = None
-    marks = sorted([(m.start(), "store", m.group(1)) for m in _STORE.finditer(out)]
-                   + [(m.start(), "chunk", m) for m in _CHUNK.finditer(out)], key=lambda x: x[0])
-    for _, what, m in marks:
-        if what == "store":
-            kind = m
-            continue
-        if kind != store:
-            continue
-        n, path, cols = m.groups()
-        for a in {c.split(":")[0] for c in cols.split()}:
-            rows[path, a] += int(n)
+    for chunk in _chunks(rrd):
+        for a in {n.split(":")[0] for n in chunk.to_record_batch().schema.names if ":" in n}:
+            rows[chunk.entity_path, a] += chunk.num_rows
     return dict(rows)
 
 
@@ -42,19 +33,11 @@ def entities(rows: dict[tuple[str, str], int]) -> dict[str, set[str]]:
     return out
 
 
-def print_text(rrd: Path) -> str:
-    """The whole `rerun rrd print --verbose` text (values included)."""
-    return subprocess.run([str(RERUN), "rrd", "print", "--verbose", str(rrd)], capture_output=True, text=True,
-                          check=True, timeout=120).stdout
-
-
 def values(rrd: Path) -> dict[str, dict[str, list]]:
     """Every entity's columns read back by Rerun's own Python reader (`rerun.chunk.RrdReader`):
     ``{entity: {"Archetype:field": [(sim seconds or None for static, value), ...]}}`` in time order."""
-    import rerun.chunk as rc
-
     out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
-    for chunk in rc.RrdReader(str(rrd)).stream():
+    for chunk in _chunks(rrd):
         batch = chunk.to_record_batch()
         names = batch.schema.names
         if "sim" in names:  # a duration in nanoseconds

@@ -1,5 +1,5 @@
-"""Issue 17: what the recording holds, read back by Rerun's own readers (`rerun rrd print` for the entities and
-their archetypes, `rerun.chunk.RrdReader` for the values), checked against independent sources: MuJoCo's model
+"""Issue 17: what the recording holds, read back by Rerun's own reader (`rerun.chunk.RrdReader`: the entities,
+their archetypes and rows, and the values), checked against independent sources: MuJoCo's model
 for the cameras' poses and intrinsics, the run's samples.csv and metrics.json for the trails, the frames and
 the states.
 

@@ -175,6 +175,7 @@ def test_run_serve_streams_the_run_to_a_browser(tmp_path):
                     break
             assert lines and lines[-1].startswith("the run is over"), "".join(lines) + p.stderr.read()
             expected = rows_by_archetype(out / "run.rrd")
+            assert len(expected) > 50
             held = viewer_holds(browser, None, expected, tmp_path)
         assert held == expected, sorted(k for k in expected if held.get(k) != expected[k])[:5]
         p.send_signal(signal.SIGINT)
