@@ -49,16 +49,34 @@ def _time_limit(c: IRC5, seconds: float) -> None:
                  f"{c.program_pointer or 'the start'}")
 
 
+def frames_done(frames: int):
+    """An end condition for the wall-clock drivers (``until``): ``frames`` frames read and the robot at rest
+    after their moves (``twin consumer --frames``): a run that ends on an event, not on a number of seconds."""
+    def until(c: IRC5, now: float) -> str | None:
+        if c.counters["frames"] + c.counters["frames_skipped"] >= frames and c.planner.idle(now):
+            return f"{frames} frame(s) taken and the robot at rest (--frames), at {c.program_pointer}"
+        return None
+    return until
+
+
+def _limit(c: IRC5, now: float, why: str) -> None:
+    c.now = now
+    c.running = False
+    c.events.add(now, EventCode.FRAME_LIMIT, "Frame limit", why)
+
+
 def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: str | None = None,
-             watch=None, watch_period_s: float = 0.1) -> None:
+             watch=None, watch_period_s: float = 0.1, until=None) -> None:
     """Run the program on the wall clock for ``seconds`` (None: until it ends or faults); the run lasts
     ``seconds`` even when the program waits longer. ``watch(c, t)`` is called between steps, at least every
-    ``watch_period_s`` while the program waits (`controller.transport.watch.LinkWatch`)."""
+    ``watch_period_s`` while the program waits (`controller.transport.watch.LinkWatch`). ``until(c, t)``
+    (`frames_done`) ends the run when it returns a reason, checked as often as ``watch``."""
     from controller.transport.files import WallClock
 
     clock = clock or WallClock()
     t0 = clock.now()
     _start(c, program, 0.0, name)
+    period = watch_period_s if (watch is not None or until is not None) else None
     while True:
         w = step_program(c, program, clock.now() - t0)
         if w is None:
@@ -67,14 +85,16 @@ def run_wall(c: IRC5, program, seconds: float | None = None, clock=None, name: s
         while (now := clock.now() - t0) < end:
             if watch is not None:
                 watch(c, now)
-            clock.sleep(min(end - now, watch_period_s) if watch is not None else end - now)
+            if until is not None and (why := until(c, now)):
+                return _limit(c, now, why)
+            clock.sleep(min(end - now, period) if period is not None else end - now)
         if seconds is not None and w.until >= seconds:
             _time_limit(c, seconds)
             return
 
 
 def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=None, name: str | None = None,
-                    served=None, watch=None) -> None:
+                    served=None, watch=None, until=None) -> None:
     """`run_wall` for a controller served over RWS: ``served.requests`` ("start", "stop", "resetpp") are taken
     between steps, under ``served.lock``; ``make_program()`` gives a fresh run of the program (after resetpp).
     Runs until ``seconds`` (None: until stopped by the user)."""
@@ -119,6 +139,8 @@ def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=N
                     wake = w.until
             if watch is not None and c.running:
                 watch(c, now)
+            if until is not None and c.running and (why := until(c, now)):
+                return _limit(c, now, why)
         clock.sleep(max(0.0, min(wake - (clock.now() - t0), 0.01)) if c.running else 0.01)
     if seconds is not None:
         _time_limit(c, seconds)

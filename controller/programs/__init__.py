@@ -10,7 +10,7 @@ module does its own I/O: files or sockets).
 
 from pathlib import Path
 
-from controller.programs.modules import MODULES, module_program
+from controller.programs.modules import MODULES, check_link, module_program
 from controller.programs.thesis import thesis, thesis_strict
 from controller.programs.thesis_data import THESIS_PHOME, THESIS_WOBJ_CAMERA, thesis_phome, thesis_wobj_camera
 
@@ -48,6 +48,6 @@ def program(name: str):
 
 
 __all__ = [
-    "MODULES", "PROGRAMS", "THESIS_PHOME", "THESIS_WOBJ_CAMERA", "module_program", "program", "program_names",
+    "MODULES", "PROGRAMS", "THESIS_PHOME", "THESIS_WOBJ_CAMERA", "check_link", "module_program", "program", "program_names",
     "thesis", "thesis_phome", "thesis_strict", "thesis_wobj_camera",
 ]

@@ -5,12 +5,21 @@ A module program is a generator function ``program(c, link)`` like the Python on
 the controller's file device. The thesis's module names its files ``pc1:/Users/Ignacio/Documents/MATLAB/...``
 (the PC's shared folder, mounted on the controller as ``pc1:``); the twin mounts that folder, ``pc1:`` and
 ``HOME:`` on the link's directory, so the module runs unchanged.
+
+The buffer's file name is a parameter of the program, not a literal: a module that declares the module-level
+``PERS string bufferFile`` opens the buffer by it, and the controller sets it to the link's buffer name
+(``twin consumer --buffer``, a scenario's ``[controller] buffer``) before the program starts, as a user sets a
+PERS on the FlexPendant. A module without it opens appendix B's literal ``Coordinates.txt``, and is refused
+with any other buffer name (`check_link`), rather than accepting a flag it would ignore. ``--feedback`` is
+written by the controller when the program reads its position (``CRobT``): a module that never calls it is
+refused with ``--feedback``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from controller.errors import ControllerError
 from controller.rapid.lang.interp import Mounts, Program, load
 
 MODULE_DIR = Path(__file__).with_name("rapid")
@@ -39,12 +48,62 @@ def mounts_for(directory: Path | str) -> Mounts:
     return Mounts({THESIS_FOLDER: d, "pc1:": d, "HOME:": d})
 
 
+#: The buffer's name in appendix B, which a module without `BUFFER_PARAM` opens as a literal.
+DEFAULT_BUFFER = "Coordinates.txt"
+#: The module-level ``PERS string`` that names the buffer (set from the link's names before the program runs).
+BUFFER_PARAM = "bufferFile"
+
+
+def _string_data(prog: Program, name: str):
+    """The module-level string data ``name`` of the program (any case), or None."""
+    for m in prog.modules:
+        for d in m.data:
+            if d.key == name.lower() and d.type.lower() == "string" and not d.dims:
+                return d
+    return None
+
+
+def _calls(prog: Program, routine: str) -> bool:
+    """Whether any module's text calls ``routine`` (a word, any case): the static check ``--feedback`` needs."""
+    import re
+
+    word = re.compile(rf"\b{re.escape(routine)}\s*\(", re.IGNORECASE)
+    return any(word.search(line) for lines in (prog.sources or {}).values() for line in lines
+               if not line.lstrip().startswith("!"))
+
+
+def check_link(program, names=None, feedback: str | None = None) -> None:
+    """Refuse, in one line, a link the program cannot take: a buffer name that a module opens as a literal,
+    or a feedback file that a module never gives the occasion to write (no ``CRobT``). Python programs take
+    any link."""
+    prog = getattr(program, "rapid", None)
+    if prog is None:
+        return
+    buffer = getattr(names, "buffer", DEFAULT_BUFFER) if names is not None else DEFAULT_BUFFER
+    d = _string_data(prog, BUFFER_PARAM)
+    if d is not None and d.storage == "const":
+        raise ControllerError(f"module {prog.name}: {BUFFER_PARAM} is a CONST, so the buffer's name cannot be set: "
+                              f"declare it PERS string {BUFFER_PARAM}")
+    if d is None and buffer != DEFAULT_BUFFER:
+        raise ControllerError(
+            f"module {prog.name} opens the buffer by a literal name ({DEFAULT_BUFFER}, appendix B's) and cannot take "
+            f"buffer {buffer!r}: declare PERS string {BUFFER_PARAM} in it and open the buffer by that (as the built-in "
+            f"thesis modules do), or keep the default {DEFAULT_BUFFER}")
+    if feedback and not _calls(prog, "CRobT"):
+        raise ControllerError(f"module {prog.name} never reads the robot's position (CRobT), so the feedback file "
+                              f"{feedback!r} would never be written: drop --feedback, or call CRobT in the module")
+
+
 def module_program(sources, name: str | None = None, out=None):
     """A program (``program(c, link)``) running RAPID modules; they are loaded and checked now (`LoadError`)."""
     prog: Program = load([module_path(s) if isinstance(s, str) and s in MODULES else s for s in sources])
 
     def program(c, link):
+        names = getattr(link, "names", None)
+        check_link(program, names, getattr(link, "feedback", None))
         task = prog.task(c, mounts_for(link.dir), out=out, link=link)
+        if names is not None and BUFFER_PARAM.lower() in task.globals:
+            task.globals[BUFFER_PARAM.lower()].value = names.buffer  # the program's parameter, before it runs
         task.socket_port = getattr(link, "port", None)  # a socket transport's port, for the module's SocketBind
         if getattr(link, "uc_devices", None):  # the EGM transport: the sensor's address, and when to wait for it
             c.uc_devices.update(link.uc_devices)

@@ -113,9 +113,11 @@ def journaled(directory: str, n: int, out: str, buffer: str = "Coordinates.txt",
     return 0
 
 
-def matlab(directory: str, n: int, start: int = 1, buffer: str = "Coordenadas.txt", pause_s: float = 0.1) -> int:
+def matlab(directory: str, n: int, start: int = 1, buffer: str = "Coordenadas.txt", scale: float = 1.0,
+           pause_s: float = 0.1) -> int:
     """``TWIN_MATLAB_KILL=k`` kills the model at frame k right after ``delete('semaphoreB.txt')``. ``buffer``:
-    the appendix's name; the RAPID program reads ``Coordinates.txt`` (the thesis's two names differ)."""
+    the appendix's name (``twin consumer --buffer Coordenadas.txt`` takes it); frame k is ``scale`` times
+    (k, 2k, 3k), written as MATLAB's ``dlmwrite`` writes numbers (``%g``)."""
     os.chdir(directory)
     progress = Path("..") / "matlab.progress"
     kill_at = int(os.environ.get("TWIN_MATLAB_KILL", "0"))
@@ -130,7 +132,7 @@ def matlab(directory: str, n: int, start: int = 1, buffer: str = "Coordenadas.tx
         if k == kill_at:
             os.kill(os.getpid(), signal.SIGKILL)
         with open(buffer, "w") as fh:  # dlmwrite('Coordenadas.txt', TRAMA, ':')
-            fh.write(f"{k}:{2 * k}:{3 * k}\n")
+            fh.write(":".join(f"{scale * v:g}" for v in (k, 2 * k, 3 * k)) + "\n")
         open("semaphoreA.txt", "w").close()  # semA=fopen('semaphoreA.txt','w'); fclose(semA)
         with open(progress, "a") as fh:
             fh.write(f"{k}\n")
@@ -150,5 +152,6 @@ if __name__ == "__main__":
     if role == "journaled":
         sys.exit(journaled(d, count, sys.argv[4], *(sys.argv[5:6]), *(int(x) for x in sys.argv[6:7])))
     if role == "matlab":
-        sys.exit(matlab(d, count, int(sys.argv[4]) if len(sys.argv) > 4 else 1, *(sys.argv[5:6])))
+        sys.exit(matlab(d, count, int(sys.argv[4]) if len(sys.argv) > 4 else 1, *(sys.argv[5:6]),
+                        *(float(x) for x in sys.argv[6:7])))
     sys.exit(f"unknown role {role!r}: produce, journaled or matlab")

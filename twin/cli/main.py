@@ -131,6 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the EGM sensor (the UDP unicast device EGMSensor of the egm-joint, egm-pose and egm-pathcorr "
                    "programs)")
     p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: run until stopped)")
+    p.add_argument("--frames", type=num(1, 1e9, int), default=None,
+                   help="stop once N frames are taken and the robot is at rest after their moves (event 90025; "
+                   "default: run until stopped); with --seconds, whichever comes first")
+    p.add_argument("--at-home", action="store_true",
+                   help="start with the robot at the home keyframe (the thesis's pHome) instead of robot.toml's "
+                   "start joints, so the program's first MoveL pHome takes no time")
     p.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
     p.add_argument("--idle-s", type=num(0, 1e6), default=10.0,
                    help="an event when no frame has come for this long, again at each doubling (default 10; 0: never)")

@@ -7,7 +7,7 @@ from twin.cli.common import scenario_from_args
 
 def cmd_consumer(args) -> int:
     from controller.irc5 import IRC5, EventCode, RapidFileSource, run_wall
-    from controller.programs import program
+    from controller.programs import check_link, program
     from controller.transport.files import LinkNames
 
     from controller.transport.files import LinkError
@@ -27,8 +27,14 @@ def cmd_consumer(args) -> int:
     if events.parent.resolve() == directory.resolve() and events.name in taken:
         raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
                         "--events or --buffer")
+    check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
     link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
-    c = IRC5(event_file=events)
+    from controller.irc5.drivers import frames_done
+    from controller.kinematics import Kinematics
+
+    kin = Kinematics()
+    c = IRC5(kin=kin, q0=kin.robot.home_joints() if args.at_home else None, event_file=events)
+    until = frames_done(args.frames) if args.frames else None
     c.tp_echo = lambda s: print(s, flush=True)
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
@@ -51,9 +57,10 @@ def cmd_consumer(args) -> int:
             served = RwsController(c, directory, loader)
             rws = RwsServer(served, *args.rws).start()
             print(f"RWS on http://{rws.host}:{rws.port}/ (Default User / robotics; $HOME is {directory})", flush=True)
-            run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served, watch=watch)
+            run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served, watch=watch,
+                            until=until)
         else:
-            run_wall(c, make(c, link), seconds=args.seconds, name=name, watch=watch)
+            run_wall(c, make(c, link), seconds=args.seconds, name=name, watch=watch, until=until)
     except KeyboardInterrupt:
         c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
     finally:
@@ -63,7 +70,9 @@ def cmd_consumer(args) -> int:
           f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
           f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
     p = c.crobt().trans
-    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm (base frame)")
+    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm (Wobj_camera)")
+    sf = c.crobt_shortfall_mm
+    print(f"CRobT shortfall {sf[0]:.3f}:{sf[1]:.3f}:{sf[2]:.3f} mm (what CRobT dropped of unfinished moves, summed)")
     for e in c.events.events:
         print(e.line())
     return 1 if c.fault is not None else 0

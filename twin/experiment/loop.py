@@ -28,6 +28,7 @@ import simpy
 from controller.irc5 import IRC5, RapidFileSource, run_simpy
 from controller.kinematics import Kinematics
 from controller.motion import MotionProfile
+from controller.programs import check_link
 from controller.programs import program as builtin_program
 from controller.transport.files import CONSUMER_LOCK, LinkNames, Producer
 from twin.errors import ConfigError, TwinError
@@ -208,6 +209,10 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     transport = transport or TRANSPORTS[scenario.controller.transport]
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
+    name = program_name(scenario)
+    make_program = builtin_program(name)
+    if scenario.controller.transport == "files":  # a module that would ignore the buffer's name: before any work
+        check_link(make_program, names, scenario.controller.feedback)
     handshake = fresh_handshake(run_dir, names, (scenario.controller.feedback,) if scenario.controller.feedback else ())
     w_start = time.perf_counter()
     scene = Scene.build(scenario.scene)
@@ -291,8 +296,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
                 progress(env.now)
             yield env.timeout(period)
 
-    name = program_name(scenario)
-    env.process(run_simpy(env, irc5, builtin_program(name)(irc5, link), name=name))
+    env.process(run_simpy(env, irc5, make_program(irc5, link), name=name))
     if hasattr(sink, "process"):  # a streaming sensor (EGM) has a loop of its own
         env.process(sink.process(env))
     env.process(producer_process(env))

@@ -17,6 +17,10 @@ Wobj_camera:=[FALSE,TRUE,"", [[0,0,0],[1,0,0,0]], [[0,0,2000],
 0.000442788,-0.00037621, 0.207462],[-1,0,0,0],
 [9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];
 
+    !The buffer's file name, a parameter of the program (the twin sets it: twin consumer --buffer; appendix B
+    !opens the literal "Coordinates.txt", and appendix A's MATLAB writes "Coordenadas.txt")
+    PERS string bufferFile:="Coordinates.txt";
+
 !MAIN PROCESS
 PROC main()
 
@@ -77,7 +81,7 @@ WHILE TRUE DO
 
             !COORDINATES RECEPTION
             Open
-"pc1:"\File:="Users/Ignacio/Documents/MATLAB/Coordinates.txt", file\Read;
+"pc1:"\File:="Users/Ignacio/Documents/MATLAB/" + bufferFile, file\Read;
 
             str1:=ReadStr(File, \Delim:=":");
             str2:=ReadStr(File, \Delim:=":");

@@ -11,6 +11,8 @@ MODULE StrictModule
         [9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];
 
     CONST string folder:="pc1:/Users/Ignacio/Documents/MATLAB/";
+    ! The buffer's file name, a parameter of the program (the twin sets it: twin consumer --buffer).
+    PERS string bufferFile:="Coordinates.txt";
 
     PROC main()
         VAR num X;
@@ -47,7 +49,7 @@ MODULE StrictModule
         VAR iodev file;
 
         opened:=FALSE;
-        Open folder + "Coordinates.txt", file\Read;
+        Open folder + bufferFile, file\Read;
         line:=ReadStr(file\RemoveCR);
         rest:=ReadStr(file);
         Close file;

@@ -100,7 +100,7 @@ def test_a_target_outside_the_world_zone_stops_both_with_the_same_event_and_a_so
     a, b = _same(dirs, [b"4:5:6", b"5000:0:0"], until=4.0)
     assert a.fault is not None and b.fault is not None and a.fault.name == b.fault.name == "ERR_WORLDZONE"
     stop = [e for e in b.events.events if e.code == EventCode.PROGRAM_STOPPED][0]
-    assert "MainModule/main line 103: MoveJ Offs(pCurrent, X, Y, Z)" in stop.description
+    assert "MainModule/main line 107: MoveJ Offs(pCurrent, X, Y, Z)" in stop.description
 
 
 @pytest.mark.parametrize("setup", [_symlink, _missing, _directory], ids=["symlink", "missing", "directory"])
