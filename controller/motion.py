@@ -54,6 +54,17 @@ log = logging.getLogger(__name__)
 #: A MoveL slower than this many path samples is refused (it runs through a singularity).
 MAX_PATH_SAMPLES = 20_000
 
+# Decisions in time and space are taken with a margin, never on the last bits of a float: the zone entry comes
+# from forward kinematics and BLAS (whose kernels differ from one x86-64 CPU to another in the last bits), and a
+# program polling every 10 ms from a release 0.1 s before the zone lands on the zone entry itself. A move known
+# within TIME_EPS_S after the entry still blends; a corner shorter than ZONE_MIN_M is no corner (a zero move, as
+# ``Offs(CRobT(), 0, 0, 0)`` sends, is a stop point whatever its last bits say); a start within SPACE_EPS_M of
+# the zone is inside it. Each margin is far below what the controller could resolve (1 ns, 1 um, 1 nm) and far
+# above the differences between CPUs (1e-15 relative).
+TIME_EPS_S = 1e-9
+ZONE_MIN_M = 1e-6
+SPACE_EPS_M = 1e-9
+
 
 class MotionError(ControllerError):
     """A move that cannot be planned (ruckig refused it, or it leaves a supervised limit)."""
@@ -184,11 +195,12 @@ class MotionPlanner:
         prev = self.segments[-1] if self.segments else None
         zone_m = 0.0 if zone.is_fine or kind == "linear" else zone.pzone_tcp / 1000.0
         # where and in which state the new segment starts
-        if prev is not None and not prev.stop_point and prev.t_zone is not None and t <= prev.t_zone:
+        if prev is not None and not prev.stop_point and prev.t_zone is not None and t <= prev.t_zone + TIME_EPS_S:
             # known in time: shrink the previous zone by half the distance to this point, blend at its entry
             prev.zone_eff_m = min(prev.zone_eff_m, 0.5 * float(np.linalg.norm(p_goal - self._point(prev))))
-            prev.t_zone = self._zone_entry(prev, prev.zone_eff_m)
-            if prev.t_zone is not None and prev.t_zone >= t:
+            prev.t_zone = self._zone_entry(prev, prev.zone_eff_m) if prev.zone_eff_m >= ZONE_MIN_M else None
+            if prev.t_zone is not None and prev.t_zone + TIME_EPS_S >= t:
+                prev.t_zone = max(prev.t_zone, t)  # within the margin: the blend starts now, never before t
                 t_start = prev.t_zone
                 state = self._eval(prev, t_start)
                 prev.t_cut = t_start
@@ -211,7 +223,7 @@ class MotionPlanner:
                 raise MotionError("internal: a MoveL must start from rest")
             self._plan_linear(seg, state[0], speed)
         seg.zone_eff_m = min(zone_m, 0.5 * float(np.linalg.norm(p_goal - p_start))) if zone_m > 0 else 0.0
-        seg.stop_point = seg.zone_eff_m <= 0.0
+        seg.stop_point = seg.zone_eff_m < ZONE_MIN_M
         seg.t_zone = None if seg.stop_point else self._zone_entry(seg, seg.zone_eff_m)
         if seg.t_zone is None:
             seg.stop_point = True
@@ -322,7 +334,7 @@ class MotionPlanner:
             return None
         p = self._point(seg)
         dist = lambda tau: float(np.linalg.norm(self.tcp(self._eval(seg, seg.t0 + tau)[0]) - p))  # noqa: E731
-        if dist(0.0) <= radius_m:
+        if dist(0.0) <= radius_m + SPACE_EPS_M:
             return None  # already inside the zone at the start: no corner to cut
         Jv = self.kin.jacobian(seg.q_goal)[:3]
         lin = lambda tau: float(np.linalg.norm(Jv @ (self._eval(seg, seg.t0 + tau)[0] - seg.q_goal)))  # noqa: E731

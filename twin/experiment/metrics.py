@@ -174,12 +174,21 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     return _clean(out)
 
 
+#: Figures are rounded to this many decimals of their unit (mm, ms, s, rad: nanometres, nanoseconds): far below
+#: anything the twin measures, and far above the last bits in which x86-64 CPUs' BLAS and SIMD kernels differ
+#: (1e-15 relative), so that metrics.json is the same file on any of them (README, "What is bit for bit").
+DECIMALS = 6
+
+
 def _clean(x):
-    """Floats rounded to 1e-9 and NaN/inf as None, so that metrics.json is stable and valid JSON."""
+    """Floats rounded to `DECIMALS` (a zero never signed) and NaN/inf as None: metrics.json stable, valid JSON."""
     if isinstance(x, dict):
         return {k: _clean(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_clean(v) for v in x]
     if isinstance(x, float):
-        return None if not math.isfinite(x) else round(x, 9)
+        if not math.isfinite(x):
+            return None
+        r = round(x, DECIMALS)
+        return 0.0 if r == 0 else r
     return x
