@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import math
 import numbers
 import tomllib
 import types
@@ -189,37 +188,21 @@ def _lists(v):
     return [_lists(x) for x in v] if isinstance(v, (tuple, list)) else v
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, int):
-        return str(v)
+def _plain(v):
+    """Values as TOML holds them: tuples as lists (recursively); a type TOML has no value for is refused."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
     if isinstance(v, (tuple, list)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return [_plain(x) for x in v]
+    if isinstance(v, (bool, int, float, str)):
+        return v
     raise SettingsError(f"cannot write {type(v).__name__} {v!r} as TOML")
 
 
 def dumps_toml(d: dict, comment: str = "") -> str:
-    """A nested dict as TOML text: plain keys first, then one ``[table]`` per nested dict (recursively)."""
-    lines = [f"# {line}" if line else "#" for line in comment.splitlines()] if comment else []
+    """A nested dict as TOML text (written by `tomli_w`: any string, any key, nan and inf quoted right), after
+    a comment block."""
+    import tomli_w
 
-    def emit(table: dict, prefix: str):
-        plain = {k: v for k, v in table.items() if not isinstance(v, dict)}
-        nested = {k: v for k, v in table.items() if isinstance(v, dict)}
-        if prefix and (plain or not nested):
-            lines.append("")
-            lines.append(f"[{prefix}]")
-        lines.extend(f"{k} = {_toml_value(v)}" for k, v in plain.items())
-        for k, v in nested.items():
-            emit(v, f"{prefix}.{k}" if prefix else k)
-
-    emit(d, "")
-    return "\n".join(lines).lstrip("\n") + "\n"
+    head = "".join(f"# {line}\n" if line else "#\n" for line in comment.splitlines()) if comment else ""
+    return head + tomli_w.dumps(_plain(d))

@@ -145,11 +145,14 @@ class ProducerActor:
             k += 1
 
 
-def run_on_clock(actor: ProducerActor, clock, seconds: float | None = None) -> None:
-    """Drive the actor on a clock with ``now()`` and ``sleep(s)`` (the wall clock) until it ends or ``seconds``."""
+def run_on_clock(actor: ProducerActor, clock, seconds: float | None = None, until=None) -> None:
+    """Drive the actor on a clock with ``now()`` and ``sleep(s)`` (the wall clock) until it ends, ``seconds``
+    or ``until()`` is true (``twin producer --max-frames``: an end on an event)."""
     t_start = clock.now()
     now = lambda: clock.now() - t_start  # noqa: E731
     for pause in actor.steps(now):
+        if until is not None and until():
+            return
         if seconds is not None and now() + pause >= seconds:
             return
         if pause > 0:

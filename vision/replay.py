@@ -9,8 +9,9 @@ The columns (issue 12) are what the thesis's MATLAB has in its workspace after e
 left image (``bwlabel``) and ``area_left`` their pixels (``mo``); the centroids in the thesis's 1-based pixels
 (the left one over every white pixel of the opened image, as ``CofG(1, I1b)`` computes it even when the pair
 is refused; the right one only when it was computed); the triangulated point; the vector sent (empty when
-nothing is sent); ``VabsOld`` after the frame (``nan`` where MATLAB would hold NaN, empty where the filter
-did not run).
+nothing is sent); ``VabsOld`` after every frame, as MATLAB's workspace holds it (the initial point before the
+filter first ran, the last value while the target is lost; ``nan`` where MATLAB would hold NaN; empty only for a
+filter that keeps no ``VabsOld``).
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def frame_row(name: str, vs: VisualServoing, decision) -> dict:
     rx, ry = det.xR if det.xR is not None else (None, None)
     raw = decision.raw_mm if decision.raw_mm is not None else (None, None, None)
     sent = decision.send if decision.send is not None else (None, None, None)
-    old = vs.filter.v_old if decision.state in FILTERED else (None, None, None)
+    v_old = getattr(vs.filter, "v_old", None)  # MATLAB's VabsOld holds a value after every frame
+    old = tuple(v_old) if v_old is not None else (None, None, None)
     values = [name, THESIS_STATE_TEXT[decision.state], len(det.left_blobs), det.left_area, lx, ly, rx, ry, *raw, *sent,
               *old]
     return {k: (v if k in ("frame", "state", "n_left", "area_left") else _fmt(v)) for k, v in zip(COLUMNS, values)}

@@ -51,10 +51,10 @@ def _time_limit(c: IRC5, seconds: float) -> None:
 
 def frames_done(frames: int):
     """An end condition for the wall-clock drivers (``until``): ``frames`` frames read and the robot at rest
-    after their moves (``twin consumer --frames``): a run that ends on an event, not on a number of seconds."""
+    after their moves (``twin consumer --max-frames``): a run that ends on an event, not on a number of seconds."""
     def until(c: IRC5, now: float) -> str | None:
         if c.counters["frames"] + c.counters["frames_skipped"] >= frames and c.planner.idle(now):
-            return f"{frames} frame(s) taken and the robot at rest (--frames), at {c.program_pointer}"
+            return f"{frames} frame(s) taken and the robot at rest (--max-frames), at {c.program_pointer}"
         return None
     return until
 
@@ -116,7 +116,7 @@ def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=N
                     make_program = served.loader(req[1])
                     program = None
                     c.fault = None
-                    c.events.add(now, EventCode.PROGRAM_START, "Module loaded", f"{req[1].name} (RWS); start runs main")
+                    c.events.add(now, EventCode.PROGRAM_START, "Module loaded", f"{req[1][1]} (RWS); start runs main")
                 elif req == "stop" and c.running:
                     c.running = False
                     c.planner.stop(now)

@@ -40,7 +40,7 @@ class EventCode(enum.IntEnum):
     LINK_REFUSED = 90022  # a file of the handshake directory refused (a link, a FIFO, a device, ...)
     TIME_LIMIT = 90023  # the run reached --seconds
     LINK_RECOVERED = 90024  # the consumer found the handshake stopped mid-way at its start, and finished it
-    FRAME_LIMIT = 90025  # the run reached --frames: that many frames taken and their moves ended
+    FRAME_LIMIT = 90025  # the run reached --max-frames: that many frames taken and their moves ended
 
     def __format__(self, spec: str) -> str:  # the number, in logs and files
         return format(int(self), spec)

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 from controller.errors import RapidDataError
 from controller.rapid.literals import parse_aggregate
@@ -59,18 +58,28 @@ class Pose:
 
     @classmethod
     def from_se3(cls, T: pin.SE3) -> "Pose":
-        q = Rotation.from_matrix(np.array(T.rotation)).as_quat(scalar_first=True, canonical=True)
+        q = _matrix_quat(np.array(T.rotation))
         return cls(tuple(np.array(T.translation) * 1000.0), tuple(q))
 
     def __mul__(self, other: "Pose") -> "Pose":
         return Pose.from_se3(self.to_se3() * other.to_se3())
 
 
+def _matrix_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    """A rotation matrix's unit quaternion ``(w, x, y, z)``, canonical (w > 0, or the first non-zero of x, y, z
+    positive when w is 0) — pinocchio's conversion: scipy's `Rotation` would cost every command 0.9 s of imports."""
+    x, y, z, w = (float(v) for v in pin.Quaternion(R).normalized().coeffs())
+    q = (w, x, y, z)
+    first = next((v for v in q if v != 0.0), 1.0)
+    return tuple(-v for v in q) if first < 0 else q
+
+
 @functools.lru_cache(maxsize=4096)
 def _quat_matrix(rot: tuple[float, float, float, float]) -> np.ndarray:
     """A unit quaternion's rotation matrix (the same few orientations come back every cycle: cached; pinocchio
     copies it into each SE3, so the cached array is never changed)."""
-    R = Rotation.from_quat(rot, scalar_first=True).as_matrix()
+    w, x, y, z = rot
+    R = np.array(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix())
     R.setflags(write=False)
     return R
 

@@ -1,8 +1,12 @@
 """Controller room (RWS): Robot Web Services 1.0, the subset clients use, on a real HTTP server.
 
-HTTP digest authentication (RFC 7616, MD5, qop "auth") with the controller's default user (``Default User`` /
-``robotics``); a 401 on every resource without it. Bound to the loopback address unless told otherwise;
-request bodies at most `MAX_BODY_BYTES`. The JSON forms (``?json=1``) are RobotWare 6's: a resource's state is
+HTTP digest authentication (RFC 7616, MD5, qop "auth": `controller.rws.auth`, nonces that expire, ``nc`` never
+replayed, the ``uri`` the request's own) with the controller's default user (``Default User`` / ``robotics``);
+a 401 on every resource without it, decided before any body is read (an unauthenticated body is discarded,
+never kept). Bound to the loopback address unless told otherwise, and refused on any other address with the
+public default password; a server no client can hold (`controller.rws.httpd`: a connection cap, a deadline
+for a whole request, timeouts on every read and write); request bodies at most `MAX_BODY_BYTES`, with a
+``Content-Length`` of digits (no chunked bodies). The JSON forms (``?json=1``) are RobotWare 6's: a resource's state is
 ``{"_embedded": {"_state": [...]}}``, an error ``{"_embedded": {"status": {"code": ..., "msg": ...}}}``
 [the shapes as RobotWare 6 clients read them; `abb-robot-client` is tested against this server].
 
@@ -12,8 +16,11 @@ Resources: ``rw/rapid/execution`` (state; start, stop, resetpp), ``rw/rapid/task
 ``rw/motionsystem/mechunits/ROB_1/jointtarget`` and ``/robtarget``, ``rw/iosystem/signals/Local/DRV_1/NAME``,
 ``rw/elog/0``, ``fileservice/$HOME/...`` (list, read, upload, delete: plain names in the controller's home
 folder only), ``logout``, and ``subscription``: a WebSocket (subprotocol ``robapi2_subscription``, RFC 6455
-framing) that pushes the execution state, persistent variables and new event-log entries as RobotWare 6's
-XHTML fragments, polled every `SUBSCRIPTION_POLL_S`.
+framing by `websockets`' sans-I/O `ServerProtocol`: masked client frames only, reserved bits and control
+frames checked, `MAX_WS_MESSAGE`) that pushes the execution state, persistent variables and new event-log
+entries as RobotWare 6's XHTML fragments (every value escaped), polled every `SUBSCRIPTION_POLL_S`; at most
+`MAX_SUBSCRIPTIONS` live at once, freed by ``DELETE /subscription/{id}``, when their WebSocket closes, and with
+their session (``logout``).
 
 The controller's state is read and written from the server's threads under `RwsController.lock`, which the
 wall-clock driver holds while it steps the program.
@@ -21,21 +28,23 @@ wall-clock driver holds while it steps the program.
 
 from __future__ import annotations
 
-import hashlib
+import html
+import ipaddress
+import itertools
 import json
-import secrets
 import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, unquote, urlsplit
 
-REALM = "validusers@robotcontroller.com"
+from controller.errors import ControllerError
+from controller.rws.auth import DEFAULT_PASSWORD, DEFAULT_USER, REALM, DigestAuth, Sessions  # noqa: F401 - re-exported
+from controller.rws.httpd import IDLE_S, MAX_CONNECTIONS, TIMEOUT_S, BodyError, BoundedHandler, BoundedHTTPServer
+
 SUBSCRIPTION_POLL_S = 0.05
-WS_GUID = "258EAFA5-E914-47DA-95CA-C5AB0DC85B11"  # RFC 6455
 MAX_SUBSCRIPTIONS = 16
-DEFAULT_USER, DEFAULT_PASSWORD = "Default User", "robotics"
 MAX_BODY_BYTES = 1_000_000
+MAX_WS_MESSAGE = 65536  # a client's WebSocket message beyond this closes the socket (1009); clients send none
 
 
 class RwsError(Exception):
@@ -44,30 +53,21 @@ class RwsError(Exception):
         self.status, self.message, self.code = status, message, code
 
 
-def _md5(s: str) -> str:
-    return hashlib.md5(s.encode("utf-8")).hexdigest()
+class RwsConfigError(ControllerError):
+    """A server that must not be started as asked (a public address with the public default password)."""
 
 
-def _parse_digest(header: str) -> dict:
-    out = {}
-    for part in _split_params(header[len("Digest "):]):
-        k, _, v = part.strip().partition("=")
-        out[k.strip().lower()] = v.strip().strip('"')
-    return out
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
-def _split_params(s: str):
-    cur, quoted = "", False
-    for ch in s:
-        if ch == '"':
-            quoted = not quoted
-        if ch == "," and not quoted:
-            yield cur
-            cur = ""
-        else:
-            cur += ch
-    if cur:
-        yield cur
+def _esc(v) -> str:
+    return html.escape(str(v), quote=True)
 
 
 def state(*items) -> dict:
@@ -180,25 +180,49 @@ class RwsController:
                           "actions": "", "argc": "0"})
         return state(*items)
 
-    def loadmod(self, modulepath: str) -> None:
-        """Load a module from $HOME in place of the program (checked first; the program must be stopped): the
-        driver takes it at its next step, and the next start runs it from main."""
+    MAX_MODULE_BYTES = 2_000_000
+
+    def read_module(self, modulepath: str) -> tuple[str, str]:
+        """A module file of $HOME, read once through `SafeDir` (a regular file, never through a link, at most
+        `MAX_MODULE_BYTES`) and parsed and checked (no lock held: the controller runs on meanwhile): its
+        ``(text, name)``, or a 400/403/404."""
         from controller.rapid.lang.interp import load
         from controller.rapid.lang.parser import LoadError
+        from controller.transport.safedir import LinkError, SafeDir, UnsafeFile
 
         if not modulepath.startswith("$HOME/"):
-            raise RwsError(400, f"modulepath {modulepath!r}: modules are loaded from $HOME/<name>.mod")
+            raise RwsError(400, f"modulepath {modulepath[:80]!r}: modules are loaded from $HOME/<name>.mod")
         p = self.home_path(modulepath[len("$HOME/"):])
-        if not p.is_file():
-            raise RwsError(404, f"{modulepath}: no such file")
-        if self.c.running:
-            raise RwsError(409, "stop the program before loading a module (rw/rapid/execution?action=stop)")
+        if p == self.home:
+            raise RwsError(400, "modulepath names no file: $HOME/<name>.mod")
         try:
-            load([p])
+            sd = SafeDir(self.home)
+        except LinkError as exc:
+            raise RwsError(500, str(exc)) from None
+        try:
+            raw = sd.read_limited(p.name, self.MAX_MODULE_BYTES)
+        except FileNotFoundError:
+            raise RwsError(404, f"{modulepath}: no such file") from None
+        except (LinkError, UnsafeFile) as exc:
+            raise RwsError(403, str(exc)) from None
+        except OSError as exc:
+            raise RwsError(500, f"{p.name}: {exc.strerror}") from None
+        finally:
+            sd.close()
+        text = raw.decode("latin-1")  # RAPID text is ISO 8859-1
+        try:
+            load([(text, p.stem)])
         except LoadError as exc:
             raise RwsError(400, "the module does not load: " + "; ".join(str(d) for d in exc.diagnostics[:5]),
                            -1073442814) from None
-        self.requests.append(("loadmod", p))
+        return text, p.stem
+
+    def loadmod(self, module: tuple[str, str]) -> None:
+        """Take a module read by `read_module` in place of the program (under `lock`; the program must be
+        stopped): the driver takes it at its next step, and the next start runs it from main."""
+        if self.c.running:
+            raise RwsError(409, "stop the program before loading a module (rw/rapid/execution?action=stop)")
+        self.requests.append(("loadmod", module))
 
     # ------------------------------------------------------------------ files
     def home_path(self, rel: str) -> Path:
@@ -207,58 +231,79 @@ class RwsController:
         if name in ("", "."):
             return self.home
         if "/" in name or "\\" in name or name in ("..",) or name.startswith(".") or "\x00" in name:
-            raise RwsError(403, f"{rel!r}: the file service reaches plain file names in $HOME only")
+            raise RwsError(403, f"{rel[:80]!r}: the file service reaches plain file names in $HOME only")
         p = self.home / name
         if p.is_symlink():
             raise RwsError(403, f"{name}: symbolic links are refused")
         return p
 
 
-class _Handler(BaseHTTPRequestHandler):
+class Subscriptions:
+    """The live subscriptions: ``id -> (resources, session)``, at most `MAX_SUBSCRIPTIONS`, ids never reused."""
+
+    def __init__(self, max_live: int = MAX_SUBSCRIPTIONS):
+        self.max = max_live
+        self._live: dict[str, tuple[list[str], str | None]] = {}
+        self._ids = itertools.count(1)
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._live)
+
+    def open(self, resources: list[str], session: str | None) -> str:
+        with self._lock:
+            if len(self._live) >= self.max:
+                raise RwsError(503, f"at most {self.max} subscriptions at once: DELETE /subscription/{{id}} one")
+            sid = str(next(self._ids))
+            self._live[sid] = (resources, session)
+            return sid
+
+    def get(self, sid: str):
+        with self._lock:
+            item = self._live.get(sid)
+        return None if item is None else item[0]
+
+    def free(self, sid: str) -> bool:
+        with self._lock:
+            return self._live.pop(sid, None) is not None
+
+    def free_session(self, session: str) -> None:
+        with self._lock:
+            for sid in [s for s, (_, owner) in self._live.items() if owner == session]:
+                del self._live[sid]
+
+
+class _Handler(BoundedHandler):
     server_version = "IRC5-twin-RWS/1.0"
-    protocol_version = "HTTP/1.1"
-
-    def log_message(self, fmt, *args):  # quiet: the event log is the controller's log
-        return
-
-    def setup(self):
-        import socket
-
-        super().setup()
-        # headers and body go out in separate writes: without this, Nagle and delayed ACKs add 40 ms a request
-        self.connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
     # ------------------------------------------------------------------ auth
-    def _auth(self) -> bool:
-        srv = self.server
-        h = self.headers.get("Authorization", "")
-        cookie = self.headers.get("Cookie", "")
-        for part in cookie.split(";"):
+    def _session_cookie(self) -> str | None:
+        for part in self.headers.get("Cookie", "").split(";"):
             k, _, v = part.strip().partition("=")
-            if k == "ABBCX" and v in srv.sessions:
-                return True
-        if not h.startswith("Digest "):
-            return False
-        d = _parse_digest(h)
-        if d.get("username") != srv.user or d.get("realm") != REALM or d.get("nonce") not in srv.nonces:
-            return False
-        ha1 = _md5(f"{srv.user}:{REALM}:{srv.password}")
-        ha2 = _md5(f"{self.command}:{d.get('uri', '')}")
-        if d.get("qop") == "auth":
-            expect = _md5(f"{ha1}:{d['nonce']}:{d.get('nc', '')}:{d.get('cnonce', '')}:auth:{ha2}")
-        else:
-            expect = _md5(f"{ha1}:{d['nonce']}:{ha2}")
-        return secrets.compare_digest(expect, d.get("response", ""))
+            if k == "ABBCX" and v:
+                return v
+        return None
 
-    def _challenge(self):
-        nonce = secrets.token_hex(16)
-        self.server.nonces.add(nonce)
+    def _auth(self) -> str:
+        """``session`` (a live cookie), ``digest`` (a valid answer), ``stale`` or ``bad``."""
+        srv = self.server
+        cookie = self._session_cookie()
+        if cookie is not None and srv.sessions.valid(cookie):
+            return "session"
+        h = self.headers.get("Authorization", "")
+        if not h:
+            return "bad"
+        verdict = srv.auth.check(self.command, self.path, h)
+        return "digest" if verdict == "ok" else verdict
+
+    def _challenge(self, stale: bool = False):
         body = b'{"_embedded": {"status": {"code": -1073445865, "msg": "401 Unauthorized: digest authentication required"}}}'
         self.send_response(401)
-        self.send_header("WWW-Authenticate", f'Digest realm="{REALM}", qop="auth", nonce="{nonce}", '
-                                             f'opaque="{secrets.token_hex(8)}", algorithm=MD5')
+        self.send_header("WWW-Authenticate", self.server.auth.challenge(stale=stale))
         self.send_header("Content-Type", "application/json")
         self.send_header("Content-Length", str(len(body)))
+        if self.close_connection:
+            self.send_header("Connection", "close")
         self.end_headers()
         self.wfile.write(body)
 
@@ -271,45 +316,58 @@ class _Handler(BaseHTTPRequestHandler):
         if body:
             self.send_header("Content-Type", content_type)
         self.send_header("Content-Length", str(len(body)))
+        if self.close_connection:
+            self.send_header("Connection", "close")
         self.end_headers()
         if body:
             self.wfile.write(body)
 
-    def _body(self) -> bytes:
-        n = int(self.headers.get("Content-Length") or 0)
-        if n > MAX_BODY_BYTES:
-            raise RwsError(413, f"the request body is {n} bytes; at most {MAX_BODY_BYTES}")
-        return self.rfile.read(n) if n else b""
+    def _error(self, exc) -> None:
+        self._reply(exc.status, {"_embedded": {"status": {"code": getattr(exc, "code", -1073445865), "msg": exc.message}}})
 
     def _handle(self):
+        """Length, then authentication, then the body (read only when authenticated), then the resource."""
         self._new_session = None
         try:
-            body = self._body()
-        except RwsError as exc:
-            self.close_connection = True
-            self._reply(exc.status, {"_embedded": {"status": {"code": exc.code, "msg": exc.message}}})
-            return
-        if not self._auth():
-            self._challenge()
-            return
-        if not any(p.strip().startswith("ABBCX=") for p in self.headers.get("Cookie", "").split(";")):
-            self._new_session = secrets.token_hex(12)
-            self.server.sessions.add(self._new_session)
+            n = self.content_length(MAX_BODY_BYTES)
+        except BodyError as exc:
+            self.close_connection = True  # where this request's body ends is unknown: the connection cannot go on
+            return self._error(exc)
+        verdict = self._auth()
+        if verdict not in ("session", "digest"):
+            self.discard_body(n)  # read and forgotten (bounded, under the request's deadline): never kept
+            self.handling()
+            return self._challenge(stale=verdict == "stale")
+        body = self.read_body(n)
+        self.handling()
+        if verdict == "digest":
+            self._new_session = self.server.sessions.new()
         url = urlsplit(self.path)
         query = parse_qs(url.query)
         path = url.path.strip("/")
         try:
             if path.startswith("poll/") and self.command == "GET":
-                self._poll(path.split("/", 1)[1])  # a long-lived WebSocket: it takes the lock per poll itself
-            else:
-                with self.server.ctrl.lock:
-                    self._route(path, query, body)
+                return self._poll(path.split("/", 1)[1])  # a long-lived WebSocket: it takes the lock per poll itself
+            if path == "logout":
+                cookie = self._session_cookie()
+                if cookie is not None:
+                    self.server.sessions.end(cookie)  # and its subscriptions with it
+                if self._new_session:
+                    self.server.sessions.end(self._new_session)
+                    self._new_session = None
+                return self._reply(204)
+            module = None
+            if path == "rw/rapid/tasks/T_ROB1" and self.command == "POST" and "loadmod" in query.get("action", []):
+                form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()}
+                module = self.server.ctrl.read_module(form.get("modulepath", ""))  # outside the lock
+            with self.server.ctrl.lock:
+                self._route(path, query, body, module)
         except RwsError as exc:
-            self._reply(exc.status, {"_embedded": {"status": {"code": exc.code, "msg": exc.message}}})
+            self._error(exc)
 
     do_GET = do_POST = do_PUT = do_DELETE = lambda self: self._handle()  # noqa: E731
 
-    def _route(self, path: str, q: dict, body: bytes):
+    def _route(self, path: str, q: dict, body: bytes, module=None):
         ctrl: RwsController = self.server.ctrl
         m = self.command
         form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()} if m == "POST" and body else {}
@@ -323,7 +381,7 @@ class _Handler(BaseHTTPRequestHandler):
         elif path == "rw/rapid/tasks" and m == "GET":
             return self._reply(200, ctrl.tasks())
         elif path == "rw/rapid/tasks/T_ROB1" and m == "POST" and action == "loadmod":
-            ctrl.loadmod(form.get("modulepath", ""))
+            ctrl.loadmod(module)  # read and parsed by _handle before the lock was taken
             return self._reply(204)
         elif path.startswith("rw/rapid/symbol/data/RAPID/"):
             sym = path[len("rw/rapid/symbol/data/RAPID/"):]
@@ -360,7 +418,7 @@ class _Handler(BaseHTTPRequestHandler):
         elif path.startswith("rw/iosystem/signals/"):
             name = path.split("/")[-1]
             if name not in ctrl.signals:
-                raise RwsError(404, f"signal {name!r} not found: the controller has {', '.join(ctrl.signals)}")
+                raise RwsError(404, f"signal {name[:40]!r} not found: the controller has {', '.join(ctrl.signals)}")
             if m == "GET":
                 v = ctrl.signals[name]
                 return self._reply(200, state({"_type": "ios-signal-li", "name": name, "lvalue": f"{v:g}"}))
@@ -376,11 +434,13 @@ class _Handler(BaseHTTPRequestHandler):
             return self._files(path[len("fileservice/$HOME"):].lstrip("/"), body, q)
         elif path.startswith("fileservice"):
             raise RwsError(403, "the file service reaches $HOME only")
-        elif path == "logout":
-            return self._reply(204)
         elif path == "subscription" and m == "POST":
             return self._subscribe(body)
-        raise RwsError(404, f"no resource {m} /{path}")
+        elif path.startswith("subscription/") and m == "DELETE":
+            if not self.server.subs.free(path.split("/", 1)[1]):
+                raise RwsError(404, f"no subscription {path.split('/', 1)[1][:20]!r}")
+            return self._reply(200)
+        raise RwsError(404, f"no resource {m} /{path[:120]}")
 
     # ------------------------------------------------------------------ subscriptions
     def _subscribe(self, body: bytes):
@@ -390,129 +450,136 @@ class _Handler(BaseHTTPRequestHandler):
         for i in form.get("resources", []):
             r = form.get(i, [None])[0]
             if r is None:
-                raise RwsError(400, f"resource {i} is named in resources but not given")
+                raise RwsError(400, f"resource {i[:20]!r} is named in resources but not given")
             if not (r == "/rw/rapid/execution;ctrlexecstate" or r == "/rw/elog/0" or
-                    (r.startswith("/rw/rapid/symbol/data/RAPID/") and r.endswith(";value"))):
-                raise RwsError(400, f"{r!r}: the twin subscribes to /rw/rapid/execution;ctrlexecstate, "
+                    (r.startswith("/rw/rapid/symbol/data/RAPID/") and r.endswith(";value") and len(r) < 256)):
+                raise RwsError(400, f"{r[:80]!r}: the twin subscribes to /rw/rapid/execution;ctrlexecstate, "
                                "/rw/rapid/symbol/data/RAPID/<task>/<name>;value and /rw/elog/0")
             resources.append(r)
         if not resources:
             raise RwsError(400, "a subscription needs at least one resource")
-        if len(srv.subscriptions) >= MAX_SUBSCRIPTIONS:
-            raise RwsError(503, f"at most {MAX_SUBSCRIPTIONS} subscriptions")
-        sid = str(len(srv.subscriptions) + 1)
-        srv.subscriptions[sid] = resources
-        host = self.headers.get("Host", f"{srv.server_address[0]}:{srv.server_address[1]}")
+        if len(resources) > 64:
+            raise RwsError(400, "at most 64 resources in one subscription")
+        sid = srv.subs.open(resources, self._session_cookie() or self._new_session)
+        host = _esc(self.headers.get("Host", f"{srv.server_address[0]}:{srv.server_address[1]}")[:255])
         page = (f'<?xml version="1.0" encoding="utf-8"?><html xmlns="http://www.w3.org/1999/xhtml"><head>'
                 f'<base href="http://{host}/"/></head><body><div class="status">'
                 f'<a href="ws://{host}/poll/{sid}" rel="self">poll</a></div></body></html>')
         return self._reply(201, raw=page.encode(), content_type="application/xhtml+xml;v=2.0")
 
     def _poll(self, sid: str):
-        import base64
+        """The subscription's WebSocket: the handshake and every frame through `websockets`' sans-I/O protocol."""
         import select
 
+        from websockets.http11 import Request
+        from websockets.server import ServerProtocol
+
         srv = self.server
-        resources = srv.subscriptions.get(sid)
-        key = self.headers.get("Sec-WebSocket-Key")
-        if resources is None or key is None or self.headers.get("Upgrade", "").lower() != "websocket":
-            raise RwsError(404, f"no subscription {sid} to poll over a WebSocket")
-        accept = base64.b64encode(hashlib.sha1((key + WS_GUID).encode()).digest()).decode()
-        self.send_response(101, "Switching Protocols")
-        self.send_header("Upgrade", "websocket")
-        self.send_header("Connection", "Upgrade")
-        self.send_header("Sec-WebSocket-Accept", accept)
-        self.send_header("Sec-WebSocket-Protocol", "robapi2_subscription")
-        self.end_headers()
-        self.wfile.flush()
+        resources = srv.subs.get(sid)
+        if resources is None:
+            raise RwsError(404, f"no subscription {sid[:20]!r} to poll")
+        proto = ServerProtocol(subprotocols=["robapi2_subscription"], max_size=MAX_WS_MESSAGE)
+        # the request head as http.server parsed it, given to the protocol as bytes (its parser then goes on with
+        # the frames); accept() checks the handshake (Upgrade, Connection, the key, version 13, the subprotocol)
+        head = f"GET {self.path} HTTP/1.1\r\n" + "".join(f"{k}: {v}\r\n" for k, v in self.headers.items()) + "\r\n"
+        proto.receive_data(head.encode("latin-1", "replace"))
+        requests_in = [e for e in proto.events_received() if isinstance(e, Request)]
+        if not requests_in:
+            raise RwsError(400, "not a WebSocket handshake")
+        response = proto.accept(requests_in[0])
+        proto.send_response(response)
         self.close_connection = True
         sock = self.connection
+        if not self._ws_flush(sock, proto) or response.status_code != 101:
+            return
+        srv.mark(self.request, "websocket")
         last: dict = {}
         ctrl: RwsController = srv.ctrl
         seen = len(ctrl.c.events.events)
-        while not srv.closing:
-            r, _, _ = select.select([sock], [], [], SUBSCRIPTION_POLL_S)
-            if r and not self._ws_read(sock):
-                return
-            items = []
-            with ctrl.lock:
-                for res in resources:
-                    if res.startswith("/rw/rapid/execution"):
-                        v = "running" if ctrl.c.running else "stopped"
-                        if last.get(res) != v:
-                            items.append(f'<li class="rap-ctrlexecstate-ev" title="execution"><a href="{res}" '
-                                         f'rel="self"/><span class="ctrlexecstate">{v}</span></li>')
-                    elif res == "/rw/elog/0":
-                        events = ctrl.c.events.events
-                        for e in events[seen:]:
-                            items.append(f'<li class="elog-message-ev" title="message"><a href="/rw/elog/0/{e.seq}" '
-                                         f'rel="self"/><span class="seqnum">{e.seq}</span></li>')
-                        seen = len(events)
-                        v = seen
+        text = [None]  # the incremental UTF-8 decoder of the text message in progress
+        try:
+            while not srv.closing and srv.subs.get(sid) is not None:
+                r, _, _ = select.select([sock], [], [], SUBSCRIPTION_POLL_S)
+                if r:
+                    try:
+                        data = sock.recv(65536)
+                    except OSError:
+                        return
+                    if data:
+                        proto.receive_data(data)
                     else:
-                        sym = res[len("/rw/rapid/symbol/data/RAPID/"):-len(";value")]
-                        try:
-                            v = ctrl.get_symbol(sym)["_embedded"]["_state"][0]["value"]
-                        except RwsError:
-                            v = None
-                        if v is not None and last.get(res) != v:
-                            items.append(f'<li class="rap-data" title="{sym}"><a href="{res}" rel="self"/>'
-                                         f'<span class="value">{v}</span></li>')
-                    last[res] = v
-            for item in items:
-                page = ('<?xml version="1.0" encoding="utf-8"?><html xmlns="http://www.w3.org/1999/xhtml"><head>'
-                        '</head><body><div class="state"><a href="/subscription/' + sid + '" rel="group"></a><ul>'
-                        + item + '</ul></div></body></html>')
-                try:
-                    self._ws_send(sock, page.encode())
-                except OSError:
+                        proto.receive_eof()
+                    # pings are answered and closes acknowledged by the protocol itself; a client's data (RWS clients
+                    # send none) is read and dropped, a text message checked as UTF-8 as RFC 6455 requires
+                    for frame in proto.events_received():
+                        if not self._ws_text_ok(frame, text):
+                            proto.fail(1007, "a text message that is not UTF-8")
+                    if not self._ws_flush(sock, proto) or proto.close_expected() or proto.state.name != "OPEN":
+                        return
+                items = []
+                with ctrl.lock:
+                    for res in resources:
+                        if res.startswith("/rw/rapid/execution"):
+                            v = "running" if ctrl.c.running else "stopped"
+                            if last.get(res) != v:
+                                items.append(f'<li class="rap-ctrlexecstate-ev" title="execution"><a href="{_esc(res)}" '
+                                             f'rel="self"/><span class="ctrlexecstate">{v}</span></li>')
+                        elif res == "/rw/elog/0":
+                            events = ctrl.c.events.events
+                            for e in events[seen:]:
+                                items.append(f'<li class="elog-message-ev" title="message"><a href="/rw/elog/0/{e.seq}" '
+                                             f'rel="self"/><span class="seqnum">{e.seq}</span></li>')
+                            seen = len(events)
+                            v = seen
+                        else:
+                            sym = res[len("/rw/rapid/symbol/data/RAPID/"):-len(";value")]
+                            try:
+                                v = ctrl.get_symbol(sym)["_embedded"]["_state"][0]["value"]
+                            except RwsError:
+                                v = None
+                            if v is not None and last.get(res) != v:
+                                items.append(f'<li class="rap-data" title="{_esc(sym)}"><a href="{_esc(res)}" rel="self"/>'
+                                             f'<span class="value">{_esc(v)}</span></li>')
+                        last[res] = v
+                for item in items:
+                    page = ('<?xml version="1.0" encoding="utf-8"?><html xmlns="http://www.w3.org/1999/xhtml"><head>'
+                            '</head><body><div class="state"><a href="/subscription/' + sid + '" rel="group"></a><ul>'
+                            + item + '</ul></div></body></html>')
+                    proto.send_text(page.encode())
+                if items and not self._ws_flush(sock, proto):
                     return
+        finally:
+            srv.subs.free(sid)  # a subscription lives as long as its WebSocket
 
     @staticmethod
-    def _ws_send(sock, payload: bytes, opcode: int = 1) -> None:
-        n = len(payload)
-        head = bytes([0x80 | opcode])
-        if n < 126:
-            head += bytes([n])
-        elif n < 65536:
-            head += bytes([126]) + n.to_bytes(2, "big")
-        else:
-            head += bytes([127]) + n.to_bytes(8, "big")
-        sock.sendall(head + payload)
+    def _ws_text_ok(frame, text: list) -> bool:
+        """Whether a client's data frame keeps its text message valid UTF-8 (``text[0]``: the decoder)."""
+        import codecs
 
-    def _ws_read(self, sock) -> bool:
-        """One frame from the client: False when it closes (or sends what is not a WebSocket frame)."""
-        def exact(n):
-            buf = b""
-            while len(buf) < n:
-                chunk = sock.recv(n - len(buf))
-                if not chunk:
-                    raise OSError("closed")
-                buf += chunk
-            return buf
+        from websockets.frames import Opcode
 
+        if frame.opcode is Opcode.TEXT:
+            text[0] = codecs.getincrementaldecoder("utf-8")()
+        elif frame.opcode is not Opcode.CONT or text[0] is None:
+            return True
         try:
-            b0, b1 = exact(2)
-            n = b1 & 0x7F
-            if n == 126:
-                n = int.from_bytes(exact(2), "big")
-            elif n == 127:
-                n = int.from_bytes(exact(8), "big")
-            if n > MAX_BODY_BYTES:
-                return False
-            mask = exact(4) if b1 & 0x80 else b"\0\0\0\0"
-            data = bytes(c ^ mask[i % 4] for i, c in enumerate(exact(n)))
+            text[0].decode(frame.data, final=frame.fin)
+        except UnicodeDecodeError:
+            return False
+        if frame.fin:
+            text[0] = None
+        return True
+
+    @staticmethod
+    def _ws_flush(sock, proto) -> bool:
+        """Send what the protocol has to send; False when the connection is over (or cannot be written)."""
+        try:
+            for chunk in proto.data_to_send():
+                if chunk == b"":  # the protocol's end of the stream
+                    return False
+                sock.sendall(chunk)
         except OSError:
             return False
-        op = b0 & 0x0F
-        if op == 8:  # close: answer and end
-            try:
-                self._ws_send(sock, data[:2], opcode=8)
-            except OSError:
-                pass
-            return False
-        if op == 9:  # ping
-            self._ws_send(sock, data, opcode=10)
         return True
 
     def _files(self, rel: str, body: bytes, q: dict):
@@ -559,16 +626,26 @@ class _Handler(BaseHTTPRequestHandler):
 
 
 class RwsServer:
-    """The HTTP server in a thread: ``start()``, ``close()``; ``port`` is the bound port (0 picks one)."""
+    """The HTTP server in a thread: ``start()``, ``close()``; ``port`` is the bound port (0 picks one).
+
+    A host other than the loopback is refused with the public default password (`RwsConfigError`)."""
 
     def __init__(self, ctrl: RwsController, host: str = "127.0.0.1", port: int = 0,
-                 user: str = DEFAULT_USER, password: str = DEFAULT_PASSWORD):
-        self.httpd = ThreadingHTTPServer((host, port), _Handler)
-        self.httpd.daemon_threads = True
+                 user: str = DEFAULT_USER, password: str = DEFAULT_PASSWORD,
+                 max_connections: int = MAX_CONNECTIONS, timeout_s: float = TIMEOUT_S, idle_s: float = IDLE_S):
+        if not is_loopback(host) and password == DEFAULT_PASSWORD:
+            raise RwsConfigError(f"RWS on {host} would let anyone who can reach it in with ABB's public default "
+                                 "password: give a password of your own (--rws-password-file), or serve on 127.0.0.1")
+        if not password:
+            raise RwsConfigError("an empty RWS password is not accepted")
+        self.httpd = BoundedHTTPServer((host, port), _Handler, max_connections=max_connections, timeout_s=timeout_s,
+                                       idle_s=idle_s)
         self.httpd.ctrl = ctrl
-        self.httpd.user, self.httpd.password = user, password
-        self.httpd.nonces, self.httpd.sessions = set(), set()
-        self.httpd.subscriptions, self.httpd.closing = {}, False
+        self.httpd.auth = DigestAuth(user, password)
+        self.httpd.sessions = Sessions()
+        self.httpd.subs = Subscriptions()
+        self.httpd.sessions.on_end = self.httpd.subs.free_session
+        self.httpd.closing = False
         self.host, self.port = self.httpd.server_address[:2]
         self.thread = threading.Thread(target=self.httpd.serve_forever, name="rws", daemon=True)
 

@@ -35,8 +35,11 @@ MARK = "7:7:7"  # the outside file's content: a valid frame, so reading it would
 KINDS = ("symlink-file", "symlink-dir", "symlink-devzero", "symlink-dangling", "fifo", "chardev", "directory",
          "hardlink", "mode000", "immutable")
 VALID = "1:2:3\n"
-CONSUMER_S = 5.0  # the robot reaches pHome after about 3 s, then takes the frame
-TIMEOUT_S = 30.0  # a case that runs past this is a hang
+# The consumer starts at pHome (--at-home) and a case that takes the valid frame ends on that event (--max-frames 1:
+# the frame taken and the robot at rest); only a case in which the robot must NOT move runs the whole window,
+# which is then 100 times what taking a waiting frame takes (about 10 ms, one poll), busy machine or not.
+CONSUMER_S = 8.0
+TIMEOUT_S = 90.0  # a case that runs past this is a hang (a bound, never a time a case is expected to take)
 
 
 def _victims(root: Path) -> Path:
@@ -125,7 +128,8 @@ def _consumer(root: Path, program: str, name: str | None, kind: str | None, phas
     before = _fingerprint(v)
     events = root / "outside-events.log" if name != "events.log" else d / "events.log"
     args = [sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--program", program,
-            "--seconds", str(CONSUMER_S), "--idle-s", "1", "--lost-s", "1", "--events", str(events)]
+            "--seconds", str(CONSUMER_S), "--max-frames", "1", "--at-home", "--idle-s", "1", "--lost-s", "1",
+            "--events", str(events)]
     if name == "Feedback.txt":
         args += ["--feedback", "Feedback.txt"]
     available = True
@@ -243,7 +247,7 @@ def _corpus():
     return cases
 
 
-NAMED_CODES = {90020, 90021, 90022, 90023}  # no frame, semaphore re-created, refused file, time limit
+NAMED_CODES = {90020, 90021, 90022, 90023, 90025}  # no frame, semaphore re-created, refused file, time or frame limit
 
 
 def _event_codes(stdout: str) -> set[int]:

@@ -25,7 +25,8 @@ from controller.transport.files import format_frame
 ROOT = Path(__file__).resolve().parents[2]
 N = 6
 KILL_FRAME = 3
-TIMEOUT_S = 40
+TIMEOUT_S = 180  # a bound on a hang, never a time a case is expected to take
+BOUND_S = 120  # the consumers' --seconds: below TIMEOUT_S, so a hang is the consumer's own time limit first
 
 
 def _actor(*args, kill: str | None = None, matlab_kill: int | None = None, popen: bool = False):
@@ -181,7 +182,8 @@ def test_twin_consumer_against_matlab_killed_mid_handshake_names_the_recovery(tm
     d = tmp_path / "hs"
     d.mkdir()
     # the thesis's RAPID module reads Coordinates.txt: the MATLAB model writes that name here
-    cons = _actor("twin", "consumer", "--dir", d, "--seconds", 9, "--lost-s", 1, "--idle-s", 30, popen=True)
+    cons = _actor("twin", "consumer", "--dir", d, "--max-frames", 1, "--at-home", "--seconds", BOUND_S, "--lost-s", 1,
+                  "--idle-s", 30, popen=True)
     try:
         while not (d / "semaphoreB.txt").exists():
             time.sleep(0.01)
@@ -200,15 +202,16 @@ def test_twin_consumer_killed_mid_handshake_names_the_recovery_at_restart(tmp_pa
     d = tmp_path / "hs"
     d.mkdir()
     # killed right after RemoveFile semaphoreA of the first frame: neither semaphore is left
-    first = _actor("twin", "consumer", "--dir", d, "--seconds", 8, kill="remove:1:after", popen=True)
+    first = _actor("twin", "consumer", "--dir", d, "--at-home", "--seconds", BOUND_S, kill="remove:1:after",
+                   popen=True)
     try:
         while not (d / "semaphoreB.txt").exists():
             time.sleep(0.01)
-        prod = _actor("produce", d, 2, "", tmp_path / "progress.txt", 20, popen=True)
+        prod = _actor("produce", d, 2, "", tmp_path / "progress.txt", BOUND_S, popen=True)
         first.communicate(timeout=TIMEOUT_S)
         assert first.returncode == -signal.SIGKILL
         assert not (d / "semaphoreA.txt").exists() and not (d / "semaphoreB.txt").exists()
-        second = _actor("twin", "consumer", "--dir", d, "--seconds", 6)
+        second = _actor("twin", "consumer", "--dir", d, "--max-frames", 1, "--at-home", "--seconds", BOUND_S)
         prod.communicate(timeout=TIMEOUT_S)
     finally:
         first.kill()

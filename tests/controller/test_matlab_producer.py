@@ -5,7 +5,7 @@ built-in module takes the buffer's name as a parameter (``PERS string bufferFile
 --buffer Coordenadas.txt`` runs the default program (the RAPID module) against the seed's own producer: the
 literal model of ``Communication.m`` (`tests/controller/hostile_actors.py`) always, and the seed's own
 ``Communication.m`` run by GNU Octave where Octave is installed (its text read from the seed in ``shared/``, not
-copied into the project). Both runs end on an event (``--frames 40``: every frame taken and the robot at rest),
+copied into the project). Both runs end on an event (``--max-frames 40``: every frame taken and the robot at rest),
 not on a number of seconds; ``--seconds`` is only the bound on a hang.
 """
 
@@ -29,7 +29,7 @@ HANG_S = 240  # a bound on a hang, never reached by a run that works
 
 def _consumer(d: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--buffer",
-                             "Coordenadas.txt", "--frames", str(FRAMES), "--seconds", str(HANG_S), "--at-home",
+                             "Coordenadas.txt", "--max-frames", str(FRAMES), "--seconds", str(HANG_S), "--at-home",
                              "--idle-s", "0", "--lost-s", "0", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
 

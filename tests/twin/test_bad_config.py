@@ -42,6 +42,9 @@ SCENARIOS = [
     ('[scene]\nfov_reading = "sideways"', "fov_reading"),
     ("[scene]\nbaseline = 70", "did you mean 'baseline_mm'"),
     ('[cameras]\nrenderer = "povray"', "renderer"),
+    ("[cameras]\nexposure_s = 1e9", "exposure_s must be in [0, 0.03333]"),
+    ("[cameras]\nnoise_sigma = nan", "noise_sigma must be in [0, 255]"),
+    ("[cameras]\nskew_s = -0.1", "skew_s must be in [0, 10]"),
     ("[cameras]\nlens = 3", "lens must be a string"),
     ('[controller]\nbuffer = "../x.txt"', "../x.txt"),
     ('[controller]\ntransport = "pigeon"', "pigeon"),
@@ -271,7 +274,8 @@ def test_bad_flags_end_in_one_line(tmp_path):
 def _bad_outs(tmp_path: Path) -> dict[str, str]:
     f = tmp_path / "a-file"
     f.write_text("x")
-    outs = {"a file": str(f), "under a file": str(f / "sub"), "/proc": "/proc/twin-out", "/dev/null": "/dev/null"}
+    outs = {"a file": str(f), "under a file": str(f / "sub"), "/proc": "/proc/twin-out", "/dev/null": "/dev/null",
+            "empty": "", "blank": "  "}
     imm = tmp_path / "immutable"
     imm.mkdir()
     if subprocess.run(["chattr", "+i", str(imm)], capture_output=True).returncode == 0:
@@ -303,3 +307,17 @@ def test_every_command_with_every_bad_out_ends_in_one_line(tmp_path):
             bad.append(f"{cmd} --out {kind}: exit {r.returncode}, stderr {r.stderr[-300:]!r}")
     assert len(jobs) >= 20
     assert not bad, "\n".join(bad)
+
+
+def test_a_bad_preset_file_is_refused_before_the_station_is_calibrated(tmp_path):
+    """Issue 24: every input is checked before any expensive work (the calibration takes 30 s on a new station)."""
+    import os
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("iterations = 1e9\n")
+    env = dict(os.environ, TWIN_CACHE_DIR=str(tmp_path / "empty-cache"))  # a station never calibrated
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--vision-preset", str(bad), "--seconds", "1",
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "iterations must be an integer" in lines[0], r.stderr
+    assert "calibrating" not in r.stdout and not (tmp_path / "empty-cache" / "calibration").exists()

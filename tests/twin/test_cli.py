@@ -37,16 +37,15 @@ def test_bad_setting_exits_non_zero_with_one_line(tmp_path):
 def test_consumer_runs_the_irc5_against_a_directory(tmp_path):
     import os
 
-    from controller.transport.files import Producer, WallClock
+    from controller.transport.files import Producer
 
-    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--seconds", "4"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    p = Producer(tmp_path, poll_s=0.01, timeout_s=10)
-    clock = WallClock()
-    clock.sleep(1.5)  # the MoveL to pHome first
+    # ends on an event (the 5th frame taken and the robot at rest), bounded by --seconds only against a hang
+    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--max-frames", "5",
+                             "--seconds", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = Producer(tmp_path, poll_s=0.01, timeout_s=120)  # each send waits for the consumer's turn (its first: its start)
     for _ in range(5):
         p.send((2.0, 0.0, 0.0))
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
     assert "5 frame(s), 6 move(s)" in out
     log = (tmp_path / "events.log").read_text()

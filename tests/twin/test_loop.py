@@ -146,17 +146,16 @@ def test_twin_run_writes_its_files(tmp_path):
 def test_producer_and_consumer_in_two_processes_on_the_wall_clock(tmp_path):
     d = tmp_path / "hs"
     d.mkdir()
-    consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--seconds", "9"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    producer = subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--dir", str(d), "--seconds", "6",
-                               "--width", "320"], capture_output=True, text=True, timeout=120)
-    out, err = consumer.communicate(timeout=60)
+    # both sides end on an event (5 frames sent; 5 taken and the robot at rest); --seconds only bounds a hang
+    consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(d), "--max-frames", "5",
+                                 "--seconds", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    producer = subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--dir", str(d), "--max-frames", "5",
+                               "--seconds", "300", "--width", "320", "--calibration", "truth"], capture_output=True,
+                              text=True, timeout=400)
+    out, err = consumer.communicate(timeout=400)
     assert producer.returncode == 0, producer.stderr
-    import re
-
-    sent = int(re.search(r"(\d+) frame\(s\) sent", producer.stdout).group(1))
-    assert sent >= 5
-    assert f"{sent} frame(s)" in out or f"{sent - 1} frame(s)" in out, out
+    assert "5 frame(s) sent" in producer.stdout, producer.stdout
+    assert "5 frame(s), 6 move(s)" in out and " 90025 Frame limit" in out, out
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

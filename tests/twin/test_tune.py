@@ -106,3 +106,29 @@ def test_reduced_resolution_scores_stay_within_the_stated_tolerance(tmp_path):
         bound = 0.40 if "thesis" in r["config"] else 0.10
         assert abs(float(r["tracking_rms_mm"]) / f[key(r)] - 1.0) < bound, (r["config"], r["scenario"])
     assert [t["config_id"] for t in rank(half)] == [t["config_id"] for t in rank(full)]
+
+
+def test_an_evaluation_that_raises_is_a_row_with_its_reason_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    """Issue 24: one evaluation that raises does not abort a Dask sweep; the others' results are kept."""
+    distributed = pytest.importorskip("distributed")
+    import twin.studies.tune as tune
+
+    real = tune.evaluate
+    bad = config_id({"preset": "kalman-absolute"})
+
+    def evaluate(task):
+        if config_id(task.config) == bad:
+            raise RuntimeError("the worker's disk is full\nsecond line")
+        return real(task)
+
+    monkeypatch.setattr(tune, "evaluate", evaluate)  # the cluster's workers are threads of this process
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        rows = sweep(SPACE, ["steps"], 1, tmp_path, scheduler=cluster.scheduler_address, seconds=2.0, width=320)
+    by = {r["config_id"]: r for r in rows}
+    assert len(rows) == 2 and set(by) == {bad, config_id({"preset": "thesis"})}
+    assert by[bad]["fault"] == "error: RuntimeError: the worker's disk is full second line"
+    assert by[bad]["tracking_rms_mm"] == ""
+    good = by[config_id({"preset": "thesis"})]
+    assert good["fault"] == "" and float(good["handshake_hz"]) > 0
+    ranked = rank(rows)
+    assert ranked[-1]["config_id"] == bad and ranked[-1]["faults"] == 1

@@ -232,4 +232,5 @@ class MatlabVisualServoing:
                 out["VabsOld"] = list(self.VabsOld)
         else:
             out["sent"], out["state"] = [0.0, 0.0, 0.0], "Target not detected"
+        out["VabsOld"] = list(self.VabsOld)  # the workspace's VabsOld after the frame, whichever branch ran
         return out

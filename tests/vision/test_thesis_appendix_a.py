@@ -129,7 +129,8 @@ def test_thesis_preset_equals_the_matlab_model_on_every_frame(runs, name):
         assert _same(right, m["xR"]), (where, right, m["xR"])
         sent = None if d.send is None else list(d.send)
         assert _same(sent, m["sent"], VECTOR_MM), (where, sent, m["sent"])
-        old = None if row["vabsold_x_mm"] == "" else [_num(row[f"vabsold_{a}_mm"]) for a in "xyz"]
+        assert row["vabsold_x_mm"] != "", where  # MATLAB's VabsOld holds a value after every frame (issue 24)
+        old = [_num(row[f"vabsold_{a}_mm"]) for a in "xyz"]
         assert _same(old, m["VabsOld"], VECTOR_MM), (where, old, m["VabsOld"])
 
 

@@ -107,6 +107,9 @@ def scenario_from_args(args):
         sc = sc.with_(vision=VisionSettings(args.vision_preset, sc.vision.calibration))
     if getattr(args, "calibration", None):
         sc = sc.with_(vision=replace(sc.vision, calibration=args.calibration))
+    from vision.presets import resolve
+
+    resolve(sc.vision.preset)  # a preset file read and checked now, before any calibration or rendering
     return sc
 
 

@@ -126,12 +126,24 @@ def build_parser() -> argparse.ArgumentParser:
                    "for a producer in the absolute-target mode (default: none, the thesis's protocol)")
     p.add_argument("--poll-s", type=num(0, 10, lo_open=True), default=0.01, help="the program's WaitTime while polling semaphoreA (default 0.01)")
     p.add_argument("--rws", type=host_port, default=None, metavar="HOST:PORT",
-                   help="serve Robot Web Services on this address (e.g. 127.0.0.1:8080; port 0 picks one)")
+                   help="serve Robot Web Services on this address (e.g. 127.0.0.1:8080; port 0 picks one); an address "
+                   "other than the loopback needs --rws-password-file")
+    p.add_argument("--rws-password-file", default=None, metavar="FILE",
+                   help="the RWS password of Default User, the first line of FILE (default: ABB's public default, "
+                   "robotics, accepted on the loopback only)")
+    p.add_argument("--rws-timeout-s", type=num(0, 3600, lo_open=True), default=10.0,
+                   help="an RWS client has this long to send a whole request, and every read or write this long "
+                   "(default 10)")
+    p.add_argument("--rws-idle-s", type=num(0, 86400, lo_open=True), default=60.0,
+                   help="an RWS connection kept alive with no request for this long is closed (default 60)")
+    p.add_argument("--rws-max-connections", type=num(1, 10000, int), default=128,
+                   help="RWS connections at once; at the cap the longest idle one is closed, and with none idle a "
+                   "new one is answered 503 (default 128)")
     p.add_argument("--egm", type=host_port, default=None, metavar="HOST:PORT",
                    help="the EGM sensor (the UDP unicast device EGMSensor of the egm-joint, egm-pose and egm-pathcorr "
                    "programs)")
     p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: run until stopped)")
-    p.add_argument("--frames", type=num(1, 1e9, int), default=None,
+    p.add_argument("--max-frames", type=num(1, 1e9, int), default=None,
                    help="stop once N frames are taken and the robot is at rest after their moves (event 90025; "
                    "default: run until stopped); with --seconds, whichever comes first")
     p.add_argument("--at-home", action="store_true",

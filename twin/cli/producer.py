@@ -114,7 +114,7 @@ def run_producer(args) -> int:
           f"{', feedback ' + feedback if feedback else ''}; waiting for {sink.names.semaphore_b} from the consumer",
           flush=True)
     try:
-        run_on_clock(actor, clock, seconds)
+        run_on_clock(actor, clock, seconds, until=(lambda: sink.sent >= args.max_frames) if args.max_frames else None)
     except KeyboardInterrupt:
         print("stopped by the user (Ctrl-C)")
     finally:
@@ -158,4 +158,6 @@ def add_parser(sub) -> None:
                    help="give up when the consumer has not given the turn back (semaphoreB) for this long (default "
                    "30; 0: wait for ever)")
     p.add_argument("--frames", default=None, help="write cycle, frame, state and the sent frame per cycle to this CSV")
+    p.add_argument("--max-frames", type=num(1, 1e9, int), default=None,
+                   help="stop once N frames are sent (default: no limit); with --seconds, whichever comes first")
     p.set_defaults(func=run_producer, operator=None, seed=None, renderer=None)

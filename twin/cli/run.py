@@ -28,13 +28,21 @@ def cmd_consumer(args) -> int:
         raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
                         "--events or --buffer")
     check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
+    if args.rws:  # a public address with the public password is refused before anything starts
+        from controller.rws.server import RwsConfigError, is_loopback
+
+        if not is_loopback(args.rws[0]) and not args.rws_password_file:
+            raise RwsConfigError(f"--rws {args.rws[0]}:{args.rws[1]} would let anyone who can reach it in with ABB's "
+                                 "public default password: give --rws-password-file, or serve on 127.0.0.1")
+        if args.rws_password_file:
+            read_password(args.rws_password_file)
     link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
     from controller.irc5.drivers import frames_done
     from controller.kinematics import Kinematics
 
     kin = Kinematics()
     c = IRC5(kin=kin, q0=kin.robot.home_joints() if args.at_home else None, event_file=events)
-    until = frames_done(args.frames) if args.frames else None
+    until = frames_done(args.max_frames) if args.max_frames else None
     c.tp_echo = lambda s: print(s, flush=True)
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
@@ -50,13 +58,22 @@ def cmd_consumer(args) -> int:
             from controller.irc5.drivers import run_wall_served
             from controller.rws.server import RwsController, RwsServer
 
-            def loader(path):
-                prog = program(str(path))
+            from controller.programs import module_program
+            from controller.rws.server import DEFAULT_PASSWORD, DEFAULT_USER
+
+            def loader(module):  # (text, name) as RWS read it once: the file is not opened again
+                prog = module_program([module], name=module[1])
                 return lambda: prog(c, link)
 
+            password = DEFAULT_PASSWORD
+            if args.rws_password_file:
+                password = read_password(args.rws_password_file)
             served = RwsController(c, directory, loader)
-            rws = RwsServer(served, *args.rws).start()
-            print(f"RWS on http://{rws.host}:{rws.port}/ (Default User / robotics; $HOME is {directory})", flush=True)
+            rws = RwsServer(served, *args.rws, user=DEFAULT_USER, password=password,
+                            max_connections=args.rws_max_connections, timeout_s=args.rws_timeout_s,
+                            idle_s=args.rws_idle_s).start()
+            who = "Default User / robotics" if password == DEFAULT_PASSWORD else "Default User / the password file's"
+            print(f"RWS on http://{rws.host}:{rws.port}/ ({who}; $HOME is {directory})", flush=True)
             run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served, watch=watch,
                             until=until)
         else:
@@ -76,6 +93,22 @@ def cmd_consumer(args) -> int:
     for e in c.events.events:
         print(e.line())
     return 1 if c.fault is not None else 0
+
+
+def read_password(path: str) -> str:
+    """The first line of a password file (`ConfigError` naming the file when it is missing, empty or huge)."""
+    from twin.errors import ConfigError
+
+    p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            raw = fh.read(4097)
+    except OSError as exc:
+        raise ConfigError(f"--rws-password-file {path}: {exc.strerror}") from None
+    line = raw.decode("utf-8", "replace").splitlines()[0].strip() if raw.strip() else ""
+    if not line or len(raw) > 4096:
+        raise ConfigError(f"--rws-password-file {path}: expected one line holding the password (1 to 4096 bytes)")
+    return line
 
 
 def print_summary(m: dict) -> None:

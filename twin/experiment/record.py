@@ -433,7 +433,12 @@ def regular_or_absent(path: Path, advice: str) -> Path:
 
 
 def check_out_dir(out: Path) -> Path:
-    """Make the output folder and prove it can be written before a long run: one OSError naming it, now."""
+    """Make the output folder and prove it can be written before a long run: one OSError naming it, now. An
+    empty name (which would be the current folder) is refused."""
+    if not str(out).strip():
+        from twin.errors import ConfigError
+
+        raise ConfigError("--out is empty: give the output folder (e.g. out/run); '.' if you mean this one")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / ".twin-write-test", "")

@@ -94,12 +94,16 @@ class CaptureSettings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and lo <= v <= hi):
                 raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}] (the {self.response!r} driver scale), got {v!r}")
-        if self.noise_sigma < 0 or self.exposure_s < 0 or self.skew_s < 0:
-            raise ConfigError("noise_sigma, exposure_s and skew_s must be >= 0")
-        if not isinstance(self.blur_samples, int) or self.blur_samples < 1:
-            raise ConfigError(f"blur_samples must be a whole number >= 1, got {self.blur_samples!r}")
-        if not 0 < self.max_fps <= 120:
+        if not (isinstance(self.max_fps, (int, float)) and 0 < self.max_fps <= 120):
             raise ConfigError(f"max_fps must be in (0, 120], got {self.max_fps!r}")
+        for name, hi, why in (("noise_sigma", 255.0, "grey levels"), ("skew_s", 10.0, "s per acquisition"),
+                              ("exposure_s", 1.0 / self.max_fps, f"s: a frame's exposure cannot outlast the frame at "
+                                                                 f"max_fps {self.max_fps:g}")):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 <= v <= hi):  # NaN fails both comparisons
+                raise ConfigError(f"{name} must be in [0, {hi:.4g}] ({why}), got {v!r}")
+        if not isinstance(self.blur_samples, int) or isinstance(self.blur_samples, bool) or not 1 <= self.blur_samples <= 100:
+            raise ConfigError(f"blur_samples must be a whole number in [1, 100], got {self.blur_samples!r}")
 
     @classmethod
     def driver_defaults(cls, **kw) -> "CaptureSettings":

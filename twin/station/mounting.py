@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 from twin.errors import ConfigError
 
@@ -54,6 +53,8 @@ class MountingErrors:
         rng = np.random.default_rng(self.seed)
         out = []
         for _ in range(2):
+            from scipy.spatial.transform import Rotation
+
             rot = Rotation.from_rotvec(np.radians(rng.normal(0.0, self.rotation_sigma_deg, 3))).as_matrix()
             out.append(pin.SE3(rot, rng.normal(0.0, self.translation_sigma_mm, 3) / 1000.0))
         return out[0], out[1]
@@ -63,6 +64,8 @@ class MountingErrors:
             return "none (the drawing's standard rig)"
         parts = []
         for side, M in zip(("left", "right"), self.poses()):
+            from scipy.spatial.transform import Rotation
+
             ang = np.degrees(Rotation.from_matrix(np.array(M.rotation)).as_rotvec())
             parts.append(f"{side} {' / '.join(f'{a:+.2f}' for a in ang)} deg, "
                          f"{' / '.join(f'{v * 1000:+.1f}' for v in M.translation)} mm")

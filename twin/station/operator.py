@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from twin.errors import ConfigError, unknown_name
 
@@ -124,6 +123,8 @@ def csv_path(path: Path | str) -> Callable[[float], np.ndarray]:
         raise ConfigError(f"{p}: needs at least 2 rows of t_s, x_mm, y_mm, z_mm")
     if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
         raise ConfigError(f"{p}: times must be finite and strictly increasing")
+    from scipy.interpolate import PchipInterpolator  # imported when first used, not by every command's start
+
     spline = PchipInterpolator(data[:, 0], data[:, 1:])
     t0, t1 = data[0, 0], data[-1, 0]
     return lambda t: spline(min(max(t, t0), t1))

@@ -173,6 +173,10 @@ def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, s
              if (config_id(c), s, k) not in have]
     for t in tasks:
         build_settings(t.config)  # refuse a bad space before any run starts
+    from twin.experiment.scenario import scenario
+
+    for name in scenarios:
+        scenario(name)  # and a scenario that does not exist
     if done:
         log.info("resuming: %d evaluation(s) in %s, %d to go", len(done), path, len(tasks))
     new_file = not path.exists()
@@ -193,6 +197,17 @@ def sweep(space: dict[str, list], scenarios: list[str], seeds: int, out: Path, s
     return [r for r in rows if (r["config_id"], r["scenario"], int(r["seed"])) in key]
 
 
+def failed_row(task: Task, exc: BaseException) -> dict:
+    """The row of an evaluation that raised: its configuration, no scores, and the reason in ``fault`` (one line,
+    ``error: ...``), so that one bad evaluation never costs the others (a fault ranks as 1 m). A resumed sweep
+    keeps it: delete its row to run it again."""
+    reason = " ".join(f"error: {type(exc).__name__}: {exc}".split())[:300]
+    log.warning("evaluation %s on %s seed %d failed: %s", config_id(task.config), task.scenario, task.seed, reason)
+    return {"config_id": config_id(task.config), "config": json.dumps(task.config, sort_keys=True),
+            "scenario": task.scenario, "seed": task.seed, "seconds": task.seconds, "width": task.width,
+            "fault": reason, "render": task.render}
+
+
 def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
     if not tasks:
         return
@@ -201,18 +216,31 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
 
         with Client(scheduler) as client:
             futures = client.map(evaluate, tasks, pure=False)
+            task_of = dict(zip((f.key for f in futures), tasks))
             for fut in as_completed(futures):
-                yield fut.result()
+                try:
+                    yield fut.result()
+                except Exception as exc:  # noqa: BLE001 - the evaluation's own error (or its worker's loss): a row
+                    yield failed_row(task_of[fut.key], exc)
         return
     if workers <= 1:
         for t in tasks:
-            yield evaluate(t)
+            try:
+                row = evaluate(t)
+            except Exception as exc:  # noqa: BLE001 - as above
+                row = failed_row(t, exc)
+            yield row
         return
     import multiprocessing
 
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                              initializer=_one_thread_each) as pool:
-        yield from pool.map(evaluate, tasks)
+        futures = [pool.submit(evaluate, t) for t in tasks]
+        for t, fut in zip(tasks, futures):
+            try:
+                yield fut.result()
+            except Exception as exc:  # noqa: BLE001 - as above
+                yield failed_row(t, exc)
 
 
 def _one_thread_each() -> None:

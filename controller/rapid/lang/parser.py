@@ -44,12 +44,34 @@ class LoadError(ControllerError):
         super().__init__("\n".join(str(d) for d in self.diagnostics))
 
 
+def _lark_cache() -> str | bool:
+    """Where lark keeps the built parser between processes (0.5 s a start saved): a file in the user's own cache
+    folder (``$TWIN_CACHE_DIR``, else ``$XDG_CACHE_HOME`` or ``~/.cache``, under ``irb120-twin``), made private;
+    never a shared temporary folder, where anyone could plant a pickle. Lark checks the grammar's hash in it, and
+    rebuilds (and goes on) when the file is stale or damaged. False (no cache) when the folder cannot be made."""
+    import os
+    import stat
+
+    base = os.environ.get("TWIN_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "irb120-twin")
+    d = Path(base) / "lark"
+    try:
+        d.mkdir(parents=True, exist_ok=True, mode=0o700)
+        st = os.lstat(d)
+        if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022:
+            return False  # a link, another user's, or writable by others: not a place to load a pickle from
+    except OSError:
+        return False
+    return str(d / f"rapid-grammar-lark{__import__('lark').__version__}.cache")
+
+
 @functools.lru_cache(maxsize=1)
 def _lark() -> Lark:
     grammar = (Path(__file__).with_name("rapid.lark")).read_text()
     # the basic lexer: RAPID's keywords are reserved words everywhere (a contextual lexer would take IF as a name
     # where only a name can come)
-    return Lark(grammar, parser="lalr", lexer="basic", propagate_positions=True, maybe_placeholders=False)
+    return Lark(grammar, parser="lalr", lexer="basic", propagate_positions=True, maybe_placeholders=False,
+                cache=_lark_cache())
 
 
 _BLOCKS = {"module": "endmodule", "proc": "endproc", "func": "endfunc", "trap": "endtrap", "if": "endif",

@@ -111,7 +111,8 @@ def _run_case(name: str, tmp: Path):
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("malformed")
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    # four at a time: a case is mostly its program waiting out the 3 s window (WaitTime), not computing
+    with ThreadPoolExecutor(max_workers=4) as pool:
         out = list(pool.map(lambda n: _run_case(n, tmp), sorted(CORPUS)))
     return {r[0]: r[1:] for r in out}
 

@@ -12,7 +12,10 @@ import time
 import pytest
 import requests
 
+from tests.controller.waiting import wait_for
+
 rws_mod = pytest.importorskip("abb_robot_client.rws")
+BOUND_S = 60  # a bound on a hang: each wait below is for an event
 
 MODULE = '''MODULE Counter
     PERS num counter := 0;
@@ -40,7 +43,7 @@ def controller(tmp_path_factory):
     home = d / "home"
     home.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(home), "--program",
-                             str(d / "counter.mod"), "--rws", "127.0.0.1:0", "--seconds", "60"],
+                             str(d / "counter.mod"), "--rws", "127.0.0.1:0", "--seconds", "900"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     url = None
     t0 = time.monotonic()
@@ -62,11 +65,9 @@ def test_the_real_client_runs_the_controller(controller):
     assert rws.get_controller_state() == "motoron" and rws.get_operation_mode() == "AUTO"
     assert rws.get_tasks()["T_ROB1"].active
     a = rws.get_rapid_variable_num("counter")
-    time.sleep(0.3)
-    assert rws.get_rapid_variable_num("counter") > a, "the program runs"
+    wait_for(lambda: rws.get_rapid_variable_num("counter") > a, BOUND_S, "the program to run")
     rws.set_rapid_variable_num("target", 7)
-    time.sleep(0.3)
-    assert rws.get_rapid_variable_num("target") == 0, "the program saw the value and cleared it"
+    wait_for(lambda: rws.get_rapid_variable_num("target") == 0, BOUND_S, "the program to see the value and clear it")
     assert rws.get_rapid_variable("note") == '"hello"'
     rws.set_rapid_variable("note", '"changed"')
     assert rws.get_rapid_variable("note") == '"changed"'
@@ -74,14 +75,13 @@ def test_the_real_client_runs_the_controller(controller):
     assert {"counter", "target", "note", "fixed"} <= names
     # stop and start
     rws.stop()
-    time.sleep(0.2)
-    assert rws.get_execution_state().ctrlexecstate == "stopped"
+    wait_for(lambda: rws.get_execution_state().ctrlexecstate == "stopped", BOUND_S, "the stop")
     c1 = rws.get_rapid_variable_num("counter")
-    time.sleep(0.3)
+    time.sleep(0.3)  # a non-event: nothing may change while stopped (a slower machine only makes this easier)
     assert rws.get_rapid_variable_num("counter") == c1, "stopped means stopped"
     rws.start()
-    time.sleep(0.3)
-    assert rws.get_execution_state().ctrlexecstate == "running" and rws.get_rapid_variable_num("counter") > c1
+    wait_for(lambda: rws.get_execution_state().ctrlexecstate == "running"
+             and rws.get_rapid_variable_num("counter") > c1, BOUND_S, "the start")
     # the robot
     jt = rws.get_jointtarget()
     assert len(jt.robax) == 6
@@ -145,17 +145,18 @@ def test_subscriptions_push_a_variable_the_execution_state_and_the_event_log(con
     sub = rws.subscribe([rws_mod.SubscriptionResourceRequest(T.PersVar, P.High, "counter"),
                          rws_mod.SubscriptionResourceRequest(T.ExecutionState, P.Medium),
                          rws_mod.SubscriptionResourceRequest(T.Elog, P.Medium)], got.append)
+    values = lambda: [g for g in list(got) if type(g).__name__ == "VariableValue"]  # noqa: E731
+    states = lambda: [g.ctrlexecstate for g in list(got) if type(g).__name__ == "RAPIDExecutionState"]  # noqa: E731
+    elog = lambda: [g for g in list(got) if type(g).__name__ == "EventLogEntryEvent"]  # noqa: E731
     try:
-        time.sleep(0.5)
+        wait_for(lambda: len(values()) >= 3, BOUND_S, "three pushed values of the counter")
         rws.stop()
-        time.sleep(0.5)
+        wait_for(lambda: "stopped" in states(), BOUND_S, "the pushed stop")
         rws.start()
-        time.sleep(0.5)
+        wait_for(lambda: states()[-1] == "running" and len(elog()) >= 2, BOUND_S, "the pushed start and its events")
     finally:
         sub.close()
-    values = [g for g in got if type(g).__name__ == "VariableValue"]
-    states = [g.ctrlexecstate for g in got if type(g).__name__ == "RAPIDExecutionState"]
-    elog = [g for g in got if type(g).__name__ == "EventLogEntryEvent"]
+    values, states, elog = values(), states(), elog()
     # (the client names the path's parts name=T_ROB1, task=counter: its own reading of RobotWare's path)
     assert len(values) >= 3 and "counter" in (values[0].name, values[0].task), got[:5]
     assert len({float(v.value) for v in values}) == len(values), "each push is a new value"
@@ -181,15 +182,21 @@ def test_a_module_uploaded_loaded_and_started_through_rws_runs_in_the_interprete
     rws.upload_file("$HOME/broken.mod", b"MODULE Broken\nPROC main()\nMoveJJ p;\nENDPROC\nENDMODULE\n")
     rws.upload_file("$HOME/other.mod", OTHER.encode())
     rws.stop()
-    time.sleep(0.2)
+    wait_for(lambda: rws.get_execution_state().ctrlexecstate == "stopped", BOUND_S, "the stop")
     with pytest.raises(Exception, match="unknown instruction 'MoveJJ'"):
         rws._do_post("rw/rapid/tasks/T_ROB1?action=loadmod", {"modulepath": "$HOME/broken.mod"})
     rws._do_post("rw/rapid/tasks/T_ROB1?action=loadmod", {"modulepath": "$HOME/other.mod", "replace": "true"})
-    time.sleep(0.2)
+    wait_for(lambda: any("Module loaded" in e.title for e in rws.read_event_log()), BOUND_S, "the driver to take it")
     rws.start()
-    time.sleep(0.5)
+
+    def marker():
+        try:
+            return rws.get_rapid_variable_num("marker")
+        except Exception:  # noqa: BLE001 - not there until the new module's task exists
+            return None
+
+    wait_for(lambda: marker() == 42, BOUND_S, "the uploaded module's main to run")
     assert rws.get_execution_state().ctrlexecstate == "running"
-    assert rws.get_rapid_variable_num("marker") == 42, "the uploaded module's main ran"
     assert any("Module loaded" in e.title for e in rws.read_event_log())
 
 
