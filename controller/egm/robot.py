@@ -35,6 +35,21 @@ from controller.rapid.data import Pose
 CYCLE_S = 0.004  # EgmRobot every 4 ms [doc]
 DEFAULT_LP_HZ = 20.0  # \LpFilter's default [assumed]
 DEFAULT_COMM_TIMEOUT_S = 1.0  # EGMSetupUC \CommTimeout's default [assumed]
+#: A cycle late by more than this many periods (a host that stalled) restarts the schedule instead of catching up.
+MAX_CATCH_UP_CYCLES = 5
+
+
+def next_cycle(t_prev: float, now: float) -> float:
+    """The next cycle's time on the controller's 4 ms grid (``t_prev + CYCLE_S``), not ``now + CYCLE_S``: the time
+    a cycle takes never stretches the period (on the wall clock, 1 ms of work a cycle made 200 Hz of 250). A cycle
+    that comes late runs at once; past `MAX_CATCH_UP_CYCLES` periods late the grid restarts from now. In
+    simulated time ``now`` is always ``t_prev + CYCLE_S`` and nothing changes."""
+    t = t_prev + CYCLE_S
+    if now - t > MAX_CATCH_UP_CYCLES * CYCLE_S:
+        return now + CYCLE_S
+    return t
+
+
 MAX_DATAGRAMS_PER_CYCLE = 1000  # a burst beyond this is drained, counted and reported [assumed]
 MAX_PATH_CORR_MM = 100.0  # a larger path correction is refused [assumed]
 
@@ -287,6 +302,7 @@ class EgmRobot:
         c.events.add(c.now, EventCode.EGM_STARTED, "EGM started",
                      f"{s.mode} targets from {s.sensor[0]}:{s.sensor[1]} every {CYCLE_S * 1000:g} ms")
         try:
+            t_next = c.now
             while True:
                 self._read(s, c.now)
                 self._filter(s)
@@ -304,7 +320,8 @@ class EgmRobot:
                                  f"no datagram from {s.sensor[0]}:{s.sensor[1]} for {s.comm_timeout_s:g} s", "warning")
                     raise RapidError("ERR_UDPUC_COMM", f"the sensor {s.sensor[0]}:{s.sensor[1]} has been silent "
                                      f"for {s.comm_timeout_s:g} s")
-                yield Wait(c.now + CYCLE_S)
+                t_next = next_cycle(t_next, c.now)
+                yield Wait(t_next)
         except GeneratorExit:  # the run ended with the program inside EGMRun (the driver closed it): no event
             s.state = "connected"
             c.egm_reference = None
@@ -369,12 +386,14 @@ class EgmRobot:
         c.events.add(c.now, EventCode.EGM_STARTED, "EGM path correction started",
                      f"EGMMoveL corrected by {s.sensor[0]}:{s.sensor[1]}")
         try:
+            t_next = c.now
             while c.now < t_end:
                 self._read(s, c.now)
                 s.offset_mm = s.offset_mm + a * (s.corr_mm - s.offset_mm)
                 s.ref_q = reference(c.now)
                 self._send(s, c.now, False)
-                yield Wait(min(t_end, c.now + CYCLE_S))
+                t_next = next_cycle(t_next, c.now)
+                yield Wait(min(t_end, t_next))
         except GeneratorExit:
             c.egm_reference = None
             raise

@@ -63,7 +63,7 @@ def plant(d: Path, name: str, kind: str, v: Path) -> bool:
     """Put a hostile entry of ``kind`` at ``d/name``; False where the machine does not allow the kind."""
     p = d / name
     if p.exists() or p.is_symlink():
-        p.unlink()
+        p.unlink(missing_ok=True)  # the consumer may take it meanwhile
     if kind == "symlink-file":
         p.symlink_to(v / "secret.txt")
     elif kind == "symlink-dir":

@@ -44,16 +44,21 @@ def test_joint_guidance_at_250_hz_with_the_real_client(tmp_path):
     try:
         state = _first_state(egm, proc)
         assert state.motors_on and state.rapid_running and len(state.joint_angles) == 6
-        # the rate: count the robot's messages for 2 s, answering each with the current joints
+        # the rate on the robot's own clock (its headers' seqno and tm), answering each message with the current
+        # joints: 500 messages whatever the sensor's side costs here, and whatever else the machine does
         q0 = np.array(state.joint_angles)
-        n, t0 = 0, time.monotonic()
-        while time.monotonic() - t0 < 2.0:
+        heads = []
+        t_bound = time.monotonic() + 60
+        while len(heads) < 500 and time.monotonic() < t_bound:
             ok, st = egm.receive_from_robot(timeout=0.1)
             if ok:
-                n += 1
+                heads.append((st.robot_message.header.seqno, st.robot_message.header.tm))
                 egm.send_to_robot(q0)
-        rate = n / (time.monotonic() - t0)
-        assert 200 < rate < 300, f"{rate:.0f} EgmRobot per second (250 expected)"
+        assert len(heads) == 500, "the robot stopped sending"
+        (s0, tm0), (s1, tm1) = heads[0], heads[-1]
+        assert s1 - s0 == 499 and all(b[0] - a[0] == 1 for a, b in zip(heads, heads[1:])), "a message lost on loopback"
+        rate = (s1 - s0) / ((tm1 - tm0) / 1000.0)
+        assert 200 < rate < 300, f"{rate:.0f} EgmRobot per second of the robot's clock (250 expected)"
         # drive the joints: the feedback follows the target within the filter's lag
         target = q0 + np.array([5.0, -3.0, 2.0, 0.0, 4.0, -6.0])
         t1 = time.monotonic()
