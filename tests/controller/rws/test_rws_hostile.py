@@ -495,12 +495,17 @@ WS_CASES = {
 }
 
 
+def _subscribed_ws(port: int):
+    """A session, its subscription to the execution state, and that subscription's open WebSocket."""
+    s = _session(port)
+    sid = re.search(r"/poll/(\d+)", _subscribe(s, port).text).group(1)
+    return s, sid, _ws_connect(port, sid, s.cookies.get("ABBCX"))
+
+
 @pytest.mark.parametrize("name", sorted(WS_CASES))
 def test_a_bad_websocket_frame_closes_that_socket_only(server, name):
     port = server["port"]
-    s = _session(port)
-    sid = re.search(r"/poll/(\d+)", _subscribe(s, port).text).group(1)
-    ws = _ws_connect(port, sid, s.cookies.get("ABBCX"))
+    s, sid, ws = _subscribed_ws(port)
     data, code = WS_CASES[name]
     ws.sendall(data)
     assert _ws_read_close(ws) == code
@@ -511,10 +516,7 @@ def test_a_bad_websocket_frame_closes_that_socket_only(server, name):
 
 
 def test_a_ping_gets_its_pong(server):
-    port = server["port"]
-    s = _session(port)
-    sid = re.search(r"/poll/(\d+)", _subscribe(s, port).text).group(1)
-    ws = _ws_connect(port, sid, s.cookies.get("ABBCX"))
+    s, sid, ws = _subscribed_ws(server["port"])
     ws.sendall(_frame(9, b"are you there"))
     ws.settimeout(BOUND_S)
     got = b""
@@ -563,6 +565,10 @@ def test_loadmod_of_a_link_swapped_during_the_requests_never_reads_outside(serve
     plain = home / ".swap-plain"
     stop = threading.Event()
     s.post(f"http://127.0.0.1:{port}/rw/rapid/execution?action=stop", timeout=BOUND_S)
+    t_end = time.monotonic() + BOUND_S
+    while server["legit"].get_execution_state().ctrlexecstate != "stopped":  # the driver takes the stop at its step
+        assert time.monotonic() < t_end
+        time.sleep(0.02)
 
     def swapper():
         while not stop.is_set():
@@ -588,9 +594,7 @@ def test_loadmod_of_a_link_swapped_during_the_requests_never_reads_outside(serve
     for f in (good, link, plain):
         if f.is_symlink() or f.exists():
             f.unlink()
-    # the last module loaded is the good one: start it again
-    s.post(f"http://127.0.0.1:{port}/rw/rapid/tasks/T_ROB1?action=loadmod",
-           data={"modulepath": "$HOME/hostile.mod"}, timeout=BOUND_S) if (home / "hostile.mod").exists() else None
+    # the last module loaded is the good one (the same text as the program's): start it
     s.post(f"http://127.0.0.1:{port}/rw/rapid/execution?action=start", timeout=BOUND_S)
     t_end = time.monotonic() + BOUND_S
     while server["legit"].get_execution_state().ctrlexecstate != "running":
