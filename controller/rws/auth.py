@@ -58,9 +58,6 @@ class DigestAuth:
         self._lock = threading.Lock()
         self._ha1 = _md5(f"{user}:{realm}:{password}")
 
-    def __len__(self) -> int:
-        return len(self._nonces)
-
     def challenge(self, stale: bool = False) -> str:
         """A ``WWW-Authenticate`` value with a fresh nonce (the oldest forgotten beyond `MAX_NONCES`)."""
         nonce = secrets.token_hex(16)
@@ -112,9 +109,6 @@ class Sessions:
         self._last: OrderedDict[str, float] = OrderedDict()
         self._lock = threading.Lock()
         self.on_end = None  # called with a session that ends (logout, idle, evicted): its subscriptions go too
-
-    def __len__(self) -> int:
-        return len(self._last)
 
     def new(self) -> str:
         token = secrets.token_hex(12)

@@ -70,7 +70,6 @@ class BoundedHTTPServer(ThreadingHTTPServer):
         self.max_connections, self.timeout_s, self.idle_s = max_connections, timeout_s, idle_s
         self._conns: dict[int, _Conn] = {}
         self._conns_lock = threading.Lock()
-        self.stats = {"accepted": 0, "refused": 0, "evicted": 0, "reaped": 0}
         self._stop = threading.Event()
         super().__init__(address, handler)
         self._reaper = threading.Thread(target=self._reap, name="rws-reaper", daemon=True)
@@ -83,14 +82,11 @@ class BoundedHTTPServer(ThreadingHTTPServer):
             if len(live) >= self.max_connections:
                 waiting = [c for c in live if c.state in ("idle", "waiting")]
                 if not waiting:
-                    self.stats["refused"] += 1
                     self._refuse(request)
                     return
                 victim = min(waiting, key=lambda c: c.since)
                 victim.close()
-                self.stats["evicted"] += 1
             self._conns[id(request)] = _Conn(request)
-            self.stats["accepted"] += 1
         request.settimeout(self.timeout_s)
         super().process_request(request, client_address)
 
@@ -120,10 +116,6 @@ class BoundedHTTPServer(ThreadingHTTPServer):
         if c is not None:
             c.state, c.since = state, time.monotonic()
 
-    def connections(self) -> int:
-        with self._conns_lock:
-            return sum(1 for c in self._conns.values() if not c.closed)
-
     # ------------------------------------------------------------------ the deadline
     def _reap(self) -> None:
         period = min(0.25, self.timeout_s / 4)
@@ -133,7 +125,6 @@ class BoundedHTTPServer(ThreadingHTTPServer):
                 for c in self._conns.values():
                     if c.state == "waiting" and not c.closed and now - c.since > self.timeout_s:
                         c.close()
-                        self.stats["reaped"] += 1
 
     def server_close(self):
         self._stop.set()

@@ -38,7 +38,7 @@ from pathlib import Path
 from urllib.parse import parse_qs, unquote, urlsplit
 
 from controller.errors import ControllerError
-from controller.rws.auth import DEFAULT_PASSWORD, DEFAULT_USER, REALM, DigestAuth, Sessions  # noqa: F401 - re-exported
+from controller.rws.auth import DEFAULT_PASSWORD, DEFAULT_USER, DigestAuth, Sessions
 from controller.rws.httpd import IDLE_S, MAX_CONNECTIONS, TIMEOUT_S, BodyError, BoundedHandler, BoundedHTTPServer
 
 SUBSCRIPTION_POLL_S = 0.05
@@ -64,6 +64,16 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
         return False
+
+
+def check_address(host: str, password: str) -> None:
+    """Refuse (`RwsConfigError`) a server that anyone could enter: off the loopback with the public default
+    password, or with no password at all."""
+    if not password:
+        raise RwsConfigError("an empty RWS password is not accepted")
+    if not is_loopback(host) and password == DEFAULT_PASSWORD:
+        raise RwsConfigError(f"RWS on {host} would let anyone who can reach it in with ABB's public default "
+                             "password: give a password of your own (--rws-password-file), or serve on 127.0.0.1")
 
 
 def _esc(v) -> str:
@@ -247,9 +257,6 @@ class Subscriptions:
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
 
-    def __len__(self) -> int:
-        return len(self._live)
-
     def open(self, resources: list[str], session: str | None) -> str:
         with self._lock:
             if len(self._live) >= self.max:
@@ -340,37 +347,33 @@ class _Handler(BoundedHandler):
             return self._challenge(stale=verdict == "stale")
         body = self.read_body(n)
         self.handling()
-        if verdict == "digest":
-            self._new_session = self.server.sessions.new()
         url = urlsplit(self.path)
         query = parse_qs(url.query)
         path = url.path.strip("/")
+        if path == "logout":
+            if verdict == "session":
+                self.server.sessions.end(self._session_cookie())  # and its subscriptions with it
+            return self._reply(204)
+        if verdict == "digest":
+            self._new_session = self.server.sessions.new()
+        self._session = self._new_session or self._session_cookie()  # the session this request belongs to
         try:
             if path.startswith("poll/") and self.command == "GET":
                 return self._poll(path.split("/", 1)[1])  # a long-lived WebSocket: it takes the lock per poll itself
-            if path == "logout":
-                cookie = self._session_cookie()
-                if cookie is not None:
-                    self.server.sessions.end(cookie)  # and its subscriptions with it
-                if self._new_session:
-                    self.server.sessions.end(self._new_session)
-                    self._new_session = None
-                return self._reply(204)
+            form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()} if self.command == "POST" else {}
             module = None
             if path == "rw/rapid/tasks/T_ROB1" and self.command == "POST" and "loadmod" in query.get("action", []):
-                form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()}
                 module = self.server.ctrl.read_module(form.get("modulepath", ""))  # outside the lock
             with self.server.ctrl.lock:
-                self._route(path, query, body, module)
+                self._route(path, query, body, form, module)
         except RwsError as exc:
             self._error(exc)
 
     do_GET = do_POST = do_PUT = do_DELETE = lambda self: self._handle()  # noqa: E731
 
-    def _route(self, path: str, q: dict, body: bytes, module=None):
+    def _route(self, path: str, q: dict, body: bytes, form: dict, module=None):
         ctrl: RwsController = self.server.ctrl
         m = self.command
-        form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()} if m == "POST" and body else {}
         action = q.get("action", [None])[0]
         if path == "rw/rapid/execution":
             if m == "GET":
@@ -460,7 +463,7 @@ class _Handler(BoundedHandler):
             raise RwsError(400, "a subscription needs at least one resource")
         if len(resources) > 64:
             raise RwsError(400, "at most 64 resources in one subscription")
-        sid = srv.subs.open(resources, self._session_cookie() or self._new_session)
+        sid = srv.subs.open(resources, self._session)
         host = _esc(self.headers.get("Host", f"{srv.server_address[0]}:{srv.server_address[1]}")[:255])
         page = (f'<?xml version="1.0" encoding="utf-8"?><html xmlns="http://www.w3.org/1999/xhtml"><head>'
                 f'<base href="http://{host}/"/></head><body><div class="status">'
@@ -633,11 +636,7 @@ class RwsServer:
     def __init__(self, ctrl: RwsController, host: str = "127.0.0.1", port: int = 0,
                  user: str = DEFAULT_USER, password: str = DEFAULT_PASSWORD,
                  max_connections: int = MAX_CONNECTIONS, timeout_s: float = TIMEOUT_S, idle_s: float = IDLE_S):
-        if not is_loopback(host) and password == DEFAULT_PASSWORD:
-            raise RwsConfigError(f"RWS on {host} would let anyone who can reach it in with ABB's public default "
-                                 "password: give a password of your own (--rws-password-file), or serve on 127.0.0.1")
-        if not password:
-            raise RwsConfigError("an empty RWS password is not accepted")
+        check_address(host, password)
         self.httpd = BoundedHTTPServer((host, port), _Handler, max_connections=max_connections, timeout_s=timeout_s,
                                        idle_s=idle_s)
         self.httpd.ctrl = ctrl

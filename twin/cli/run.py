@@ -28,14 +28,11 @@ def cmd_consumer(args) -> int:
         raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
                         "--events or --buffer")
     check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
-    if args.rws:  # a public address with the public password is refused before anything starts
-        from controller.rws.server import RwsConfigError, is_loopback
+    if args.rws:  # the password read and the address checked before anything starts
+        from controller.rws.server import DEFAULT_PASSWORD, check_address
 
-        if not is_loopback(args.rws[0]) and not args.rws_password_file:
-            raise RwsConfigError(f"--rws {args.rws[0]}:{args.rws[1]} would let anyone who can reach it in with ABB's "
-                                 "public default password: give --rws-password-file, or serve on 127.0.0.1")
-        if args.rws_password_file:
-            read_password(args.rws_password_file)
+        password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
+        check_address(args.rws[0], password)
     link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
     from controller.irc5.drivers import frames_done
     from controller.kinematics import Kinematics
@@ -59,17 +56,13 @@ def cmd_consumer(args) -> int:
             from controller.rws.server import RwsController, RwsServer
 
             from controller.programs import module_program
-            from controller.rws.server import DEFAULT_PASSWORD, DEFAULT_USER
 
             def loader(module):  # (text, name) as RWS read it once: the file is not opened again
                 prog = module_program([module], name=module[1])
                 return lambda: prog(c, link)
 
-            password = DEFAULT_PASSWORD
-            if args.rws_password_file:
-                password = read_password(args.rws_password_file)
             served = RwsController(c, directory, loader)
-            rws = RwsServer(served, *args.rws, user=DEFAULT_USER, password=password,
+            rws = RwsServer(served, *args.rws, password=password,
                             max_connections=args.rws_max_connections, timeout_s=args.rws_timeout_s,
                             idle_s=args.rws_idle_s).start()
             who = "Default User / robotics" if password == DEFAULT_PASSWORD else "Default User / the password file's"

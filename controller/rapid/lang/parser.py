@@ -62,7 +62,9 @@ def _lark_cache() -> str | bool:
             return False  # a link, another user's, or writable by others: not a place to load a pickle from
     except OSError:
         return False
-    return str(d / f"rapid-grammar-lark{__import__('lark').__version__}.cache")
+    import lark
+
+    return str(d / f"rapid-grammar-lark{lark.__version__}.cache")
 
 
 @functools.lru_cache(maxsize=1)

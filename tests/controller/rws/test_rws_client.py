@@ -4,14 +4,12 @@ careless client gets (401, 403, 413) without anything written."""
 
 from __future__ import annotations
 
-import re
-import subprocess
-import sys
 import time
 
 import pytest
 import requests
 
+from tests.controller.rws.serving import start_rws_consumer
 from tests.controller.waiting import wait_for
 
 rws_mod = pytest.importorskip("abb_robot_client.rws")
@@ -42,18 +40,8 @@ def controller(tmp_path_factory):
     (d / "counter.mod").write_text(MODULE)
     home = d / "home"
     home.mkdir()
-    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(home), "--program",
-                             str(d / "counter.mod"), "--rws", "127.0.0.1:0", "--seconds", "900"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    url = None
-    t0 = time.monotonic()
-    while url is None and time.monotonic() - t0 < 30:
-        line = proc.stdout.readline()
-        m = re.search(r"RWS on (http://127\.0\.0\.1:\d+)/", line)
-        if m:
-            url = m.group(1)
-        assert proc.poll() is None, proc.stderr.read()
-    assert url, "the consumer never announced its RWS address"
+    proc, port = start_rws_consumer(home, "--program", str(d / "counter.mod"), "--seconds", "900")
+    url = f"http://127.0.0.1:{port}"
     yield url, home, proc
     proc.kill()
 

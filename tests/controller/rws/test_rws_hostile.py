@@ -23,6 +23,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from tests.controller.rws.serving import start_rws_consumer
+
 import pytest
 import requests
 
@@ -61,19 +63,8 @@ def server(tmp_path_factory):
     outside = d / "outside"
     outside.mkdir()
     (outside / "broken.mod").write_text(BROKEN)
-    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(home), "--program",
-                             str(d / "hostile.mod"), "--rws", "127.0.0.1:0", "--rws-timeout-s", str(TIMEOUT_S), "--rws-idle-s", str(IDLE_S),
-                             "--rws-max-connections", "64", "--seconds", "1800"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    port = None
-    t_end = time.monotonic() + 120
-    while port is None and time.monotonic() < t_end:
-        line = proc.stdout.readline()
-        m = re.search(r"RWS on http://127\.0\.0\.1:(\d+)/", line)
-        if m:
-            port = int(m.group(1))
-        assert proc.poll() is None, proc.stderr.read()
-    assert port, "the consumer never announced its RWS address"
+    proc, port = start_rws_consumer(home, "--program", str(d / "hostile.mod"), "--rws-timeout-s", str(TIMEOUT_S),
+                                    "--rws-idle-s", str(IDLE_S), "--rws-max-connections", "64", "--seconds", "1800")
     legit = rws_mod.RWS(f"http://127.0.0.1:{port}")
     # A server closes a kept-alive connection that stays idle (here after IDLE_S); a client that reuses it at that
     # very instant sees it closed, and an HTTP library retries the idempotent GET on a new one: the client's own
@@ -167,11 +158,11 @@ LENGTH_CASES = {
 @pytest.mark.parametrize("name", sorted(LENGTH_CASES))
 def test_a_bad_content_length_is_refused_at_once_without_reading(server, name):
     value, want = LENGTH_CASES[name]
-    t0 = time.monotonic()
+    # 100 bytes follow the head, fewer than any length named: a server that read a body would wait for the rest
+    # and be cut at its deadline with no answer; the status says it answered on the head
     reply = _raw(server["port"], b"POST /rw/rapid/execution?action=stop HTTP/1.1\r\nHost: x\r\nContent-Length: " + value
                  + b"\r\n\r\n" + b"x" * 100)
     assert _status(reply) == want, reply[:200]
-    assert time.monotonic() - t0 < TIMEOUT_S  # answered on the head, not after waiting for a body
     _tally(f"length {want}")
     _still_serving(server)
 
@@ -256,10 +247,10 @@ def test_two_hundred_idle_connections_do_not_hold_the_server(server):
 
 def test_a_header_sent_a_byte_at_a_time_is_cut_at_the_deadline(server):
     head = b"GET /rw/panel/opmode HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + b"z" * 400 + b"\r\n\r\n"
-    t0 = time.monotonic()
-    cut = False
+    cut, sent = False, 0
     with socket.create_connection(("127.0.0.1", server["port"]), timeout=BOUND_S) as s:
         for i, b in enumerate(head):
+            sent = i
             try:
                 s.sendall(bytes([b]))
             except (BrokenPipeError, ConnectionResetError):
@@ -271,9 +262,8 @@ def test_a_header_sent_a_byte_at_a_time_is_cut_at_the_deadline(server):
             if r:
                 cut = _closed_by_server(s)
                 break
-    took = time.monotonic() - t0
     assert cut, "the slow header was never cut"
-    assert took < len(head) * 0.05  # cut long before the whole head could have trickled in
+    assert sent < len(head) - 1, "cut only once the whole head was in"  # the deadline, not the end of the head
     _tally("slow header cut")
     _still_serving(server)
 
@@ -630,16 +620,8 @@ def test_a_password_of_ones_own_replaces_the_default(tmp_path):
     pw.write_text("not-robotics-42\n")
     home = tmp_path / "home"
     home.mkdir()
-    proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(home), "--rws", "127.0.0.1:0",
-                             "--rws-password-file", str(pw), "--seconds", "600"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc, port = start_rws_consumer(home, "--rws-password-file", str(pw), "--seconds", "600")
     try:
-        port = None
-        t_end = time.monotonic() + 120
-        while port is None and time.monotonic() < t_end:
-            m = re.search(r"RWS on http://127\.0\.0\.1:(\d+)/", proc.stdout.readline())
-            port = int(m.group(1)) if m else None
-            assert proc.poll() is None, proc.stderr.read()
         url = f"http://127.0.0.1:{port}/rw/panel/opmode?json=1"
         assert requests.get(url, auth=requests.auth.HTTPDigestAuth(USER, PASSWORD), timeout=BOUND_S).status_code == 401
         ok = requests.get(url, auth=requests.auth.HTTPDigestAuth(USER, "not-robotics-42"), timeout=BOUND_S)
