@@ -505,15 +505,21 @@ def test_a_bad_websocket_frame_closes_that_socket_only(server, name):
     _still_serving(server)
 
 
+def _recv_until(ws: socket.socket, marker: bytes) -> bytes:
+    """What the server sends until ``marker`` has come (each read bounded)."""
+    ws.settimeout(BOUND_S)
+    got = b""
+    while marker not in got:
+        chunk = ws.recv(65536)
+        assert chunk, got
+        got += chunk
+    return got
+
+
 def test_a_ping_gets_its_pong(server):
     s, sid, ws = _subscribed_ws(server["port"])
     ws.sendall(_frame(9, b"are you there"))
-    ws.settimeout(BOUND_S)
-    got = b""
-    while b"are you there" not in got:
-        chunk = ws.recv(65536)
-        assert chunk
-        got += chunk
+    got = _recv_until(ws, b"are you there")
     assert bytes([0x8A, len(b"are you there")]) + b"are you there" in got  # a pong, unmasked, same payload
     ws.sendall(_frame(8, struct.pack("!H", 1000)))
     assert _ws_read_close(ws) == 1000
@@ -533,12 +539,7 @@ def test_markup_in_host_and_values_is_escaped(server):
     r = _subscribe(s, port, resource="/rw/rapid/symbol/data/RAPID/T_ROB1/note;value")
     sid = re.search(r"/poll/(\d+)", r.text).group(1)
     ws = _ws_connect(port, sid, s.cookies.get("ABBCX"))
-    ws.settimeout(BOUND_S)
-    got = b""
-    while b"</html>" not in got:
-        chunk = ws.recv(65536)
-        assert chunk
-        got += chunk
+    got = _recv_until(ws, b"</html>")
     assert b"<b>" not in got and b"&lt;b&gt;&amp;amp;&lt;/b&gt;" in got  # the PERS string's value, escaped
     ws.close()
     _wait_freed(s, port, sid)
