@@ -120,10 +120,52 @@ class Segment:
     t_cut: float | None = None  # where the next segment took over
     stop_point: bool = True
     released_at: float = 0.0
+    via: np.ndarray | None = None  # MoveC: the circle point (m, base)
 
     @property
     def t_end(self) -> float:
         return self.t_cut if self.t_cut is not None else self.t0 + self.duration
+
+
+@dataclass
+class Arc:
+    """The circle of a MoveC: from the start through the circle point to the end point."""
+
+    center: np.ndarray
+    u: np.ndarray  # start - center
+    v: np.ndarray  # n x u: the circle's second axis, toward the motion
+    angle: float  # rad, start to end
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.u)) * self.angle
+
+    def at(self, f: float) -> np.ndarray:
+        a = f * self.angle
+        return self.center + math.cos(a) * self.u + math.sin(a) * self.v
+
+
+def circle_through(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> Arc:
+    """The arc from ``a`` through ``b`` to ``c``; MotionError when the three points are (nearly) on a line or
+    two of them coincide [doc: MoveC needs three distinct points; the twin's margin is 0.1 mm, assumed]."""
+    ab, ac = b - a, c - a
+    n = np.cross(ab, ac)
+    nn = float(np.linalg.norm(n))
+    if min(np.linalg.norm(ab), np.linalg.norm(ac), np.linalg.norm(c - b)) < 1e-4 or nn < 1e-4 * max(
+            np.linalg.norm(ab), np.linalg.norm(ac)):
+        raise MotionError("MoveC: the start, the circle point and the end point do not define a circle (two are "
+                          "the same or the three are on a line)")
+    # the center: a + (|ab|^2 (ac x n) + |ac|^2 (n x ab)) / (2 |n|^2)
+    center = a + (np.dot(ab, ab) * np.cross(ac, n) + np.dot(ac, ac) * np.cross(n, ab)) / (2.0 * nn * nn)
+    nu = n / nn
+    u = a - center
+    v = np.cross(nu, u)
+
+    def ang(x):
+        w = x - center
+        return math.atan2(float(np.dot(w, v)), float(np.dot(w, u))) % (2 * math.pi)
+
+    return Arc(center, u, v, ang(c))
 
 
 class MotionPlanner:
@@ -183,7 +225,7 @@ class MotionPlanner:
 
     # ------------------------------------------------------------------ planning
     def submit(self, kind: str, target: pin.SE3, q_goal: np.ndarray, speed: SpeedData, zone: ZoneData,
-               t: float) -> float:
+               t: float, via: np.ndarray | None = None) -> float:
         """Add a MoveJ (``kind="joint"``) or MoveL (``"linear"``) toward ``target``/``q_goal`` at time t.
 
         Returns the time at which the program pointer is released (see the module docstring).
@@ -215,7 +257,7 @@ class MotionPlanner:
                 self.stop_points += 1
             t_start, state = self._from_rest(prev, t)
         p_start = self._point(prev) if prev is not None else self.tcp(self._rest_q)
-        seg = Segment(kind, t_start, target, q_goal, zone_m, p_start)
+        seg = Segment(kind, t_start, target, q_goal, zone_m, p_start, via=via)
         if kind == "joint":
             self._plan_joint(seg, state, speed, p_goal)
         else:
@@ -278,6 +320,9 @@ class MotionPlanner:
         T1 = seg.target
         p0, p1 = np.array(T0.translation), np.array(T1.translation)
         L = float(np.linalg.norm(p1 - p0))
+        arc = circle_through(p0, seg.via, p1) if seg.via is not None else None
+        if arc is not None:
+            L = arc.length
         dR = pin.log3(T0.rotation.T @ T1.rotation)
         angle = float(np.linalg.norm(dR))
         if L < 1e-9 and angle < 1e-9:
@@ -311,7 +356,7 @@ class MotionPlanner:
             for i, t in enumerate(ts):
                 f = traj.at_time(t)[0][0]
                 R = T0.rotation @ pin.exp3(dR * f)
-                T = pin.SE3(R, p0 + f * (p1 - p0))
+                T = pin.SE3(R, p0 + f * (p1 - p0) if arc is None else arc.at(f))
                 q_prev = self.kin.select(self.kin.inverse(T, q_prev), q_prev).q
                 qs[i] = q_prev
             qd = np.abs(np.diff(qs, axis=0)) / np.diff(ts)[:, None]

@@ -193,6 +193,13 @@ class IRC5:
                tool: ToolData = TOOL0):
         yield from self._move("linear", target, spd, zn, wobj, tool)
 
+    def move_c(self, cir: RobTarget, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None = None,
+               tool: ToolData = TOOL0):
+        """``MoveC cir, to, ...``: the circle from where the robot is through ``cir`` to ``target`` (a stop point
+        at its end, as the twin's MoveL) [assumed: the TCP's orientation turns evenly from start to end]."""
+        T_cir = (wobj or self.wobj).to_base(cir) * tool.tframe.to_se3().inverse()
+        yield from self._move("linear", target, spd, zn, wobj, tool, via=np.array(T_cir.translation))
+
     def take_over_reference(self) -> None:
         """A standing external reference (EGM's last path correction) ends: the planner rests where it left the
         robot, so the next move starts there without a jump."""
@@ -202,7 +209,7 @@ class IRC5:
             self.planner.hold(q, self.now)
 
     def _move(self, kind: str, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None,
-              tool: ToolData, keep_reference: bool = False):
+              tool: ToolData, keep_reference: bool = False, via: np.ndarray | None = None):
         if not self.motors_on:
             raise RapidError("ERR_MOTIONSUP", "motors are off")
         if not keep_reference:
@@ -224,7 +231,7 @@ class IRC5:
         except KinematicsError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc)) from exc
         try:
-            release = self.planner.submit(kind, T, sol.q, spd, zn, self.now)
+            release = self.planner.submit(kind, T, sol.q, spd, zn, self.now, via=via)
         except MotionError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc), EventCode.CORNER_PATH) from exc
         self.counters["moves"] += 1

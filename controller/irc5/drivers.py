@@ -145,3 +145,72 @@ def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=N
     if seconds is not None:
         _time_limit(c, seconds)
     c.running = False
+
+
+# ---------------------------------------------------------------------- a system of several tasks
+#: the longest the wall-clock driver of a system sleeps: an interrupt a client raises (a signal set over RWS)
+#: is served within this [assumed; the controller's own latency is 5-120 ms, kernel facts section 3]
+SYSTEM_SLEEP_S = 0.004
+
+
+def run_system_wall(system, seconds: float | None = None, clock=None, served=None, until=None,
+                    start: bool = False) -> str:
+    """Run a `controller.irc5.system.System` on the wall clock: its background tasks from the start, its NORMAL
+    tasks when ``start`` (or when an RWS client starts them: ``served``, a `controller.rws.server.RwsController`,
+    whose requests are done under its lock, between two steps). Without ``served`` the run ends when no NORMAL
+    task executes any more; with it, at ``seconds`` (None: until stopped). Returns why it ended."""
+    import contextlib
+
+    from controller.transport.files import WallClock
+
+    clock = clock or WallClock()
+    t0 = clock.now()
+    lock = served.lock if served is not None else contextlib.nullcontext()
+    if served is not None:
+        served.now = lambda: clock.now() - t0
+    c = system.c
+    with lock:
+        c.now = 0.0
+        if not c.motors_on:
+            c.set_motors(True)
+        system.start_background(0.0)
+        system.step(0.0)  # the background tasks come to their first wait before a normal task starts (power-on)
+        if start:
+            system.start(0.0)
+    while True:
+        now = clock.now() - t0
+        if seconds is not None and now >= seconds:
+            with lock:
+                _time_limit(c, seconds)
+            return "time limit"
+        with lock:
+            wake = system.step(now)
+            if until is not None and (why := until(system, now)):
+                _limit(c, now, why)
+                return why
+            if served is None and not system.executing:
+                return "the normal tasks ended"
+        left = wake - (clock.now() - t0)
+        clock.sleep(max(0.0, min(left, SYSTEM_SLEEP_S)))
+
+
+def run_system_simulated(system, seconds: float, start: bool = True) -> str:
+    """Run a system in simulated time (as fast as the host can): each step at the next wake of a task. Ends when
+    no NORMAL task executes, or at ``seconds``."""
+    c = system.c
+    c.now = 0.0
+    if not c.motors_on:
+        c.set_motors(True)
+    system.start_background(0.0)
+    system.step(0.0)  # the background tasks come to their first wait before a normal task starts (power-on)
+    if start:
+        system.start(0.0)
+    now = 0.0
+    while True:
+        wake = system.step(now)
+        if not system.executing:
+            return "the normal tasks ended"
+        if wake > seconds:
+            _time_limit(c, seconds)
+            return "time limit"
+        now = max(now, wake)

@@ -54,6 +54,7 @@ class Event:
     title: str
     description: str
     severity: str = "info"  # info, warning, error
+    args: tuple = ()  # the event's arguments (ErrWrite: header, reason, RL2-RL4), as RWS lists them
 
     def line(self) -> str:
         return f"{self.seq:6d} {self.t:10.4f} {self.severity:7s} {self.code:5d} {self.title}: {self.description}"
@@ -71,6 +72,7 @@ class EventLog:
 
     def __post_init__(self):
         self._fd = -1
+        self.listeners: list = []  # f(event), after each event (IError interrupts, the system outputs)
         if self.path is not None:
             from controller.transport.safedir import LinkError, SafeDir
 
@@ -86,9 +88,12 @@ class EventLog:
             except OSError as exc:
                 raise LinkError(f"event log {self.path} cannot be opened: {exc.strerror}") from None
 
-    def add(self, t: float, code: int, title: str, description: str, severity: str = "info") -> Event:
-        ev = Event(len(self.events) + 1, t, code, title, description, severity)
+    def add(self, t: float, code: int, title: str, description: str, severity: str = "info",
+            args: tuple = ()) -> Event:
+        ev = Event(len(self.events) + 1, t, code, title, description, severity, tuple(args))
         self.events.append(ev)
+        for f in list(self.listeners):
+            f(ev)
         (log.warning if severity != "info" else log.info)("%s", ev.line())
         if self._fd >= 0:
             try:

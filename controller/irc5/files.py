@@ -63,6 +63,26 @@ def read_str(dev: IODev, delim: str = ":", remove_cr: bool = False) -> str:
     return s
 
 
+#: a file opened \\Read\\Bin is read at most this far [assumed: the controller's limit is its disk's]
+MAX_BIN_BYTES = 64_000_000
+
+
+class BinDev:
+    """A file opened ``\\Read\\Bin``: its bytes and a read position (ReadRawBytes, ReadBin)."""
+
+    def __init__(self, data: bytes):
+        self.data = data
+        self.pos = 0
+
+    def read_bytes(self, n: int) -> bytes:
+        b = self.data[self.pos:self.pos + n]
+        self.pos += len(b)
+        return b
+
+    def close(self) -> None:
+        self.data = b""
+
+
 class RapidFiles:
     """The controller's disk as RAPID's file instructions see it: one directory."""
 
@@ -122,6 +142,21 @@ class RapidFiles:
             raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc}") from None
         except OSError as exc:
             raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
+
+    def open_bin(self, name: str) -> BinDev:
+        """``Open ... \\Read\\Bin``: the file's bytes (never through a symlink, at most `MAX_BIN_BYTES`)."""
+        self.path(name)
+        try:
+            raw, size = self.sd.read(name, MAX_BIN_BYTES)
+        except (UnsafeFile, LinkError) as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc}") from exc
+        except FileNotFoundError:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: no such file") from None
+        except OSError as exc:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {exc.strerror}") from exc
+        if size > MAX_BIN_BYTES:
+            raise RapidError("ERR_FILEOPEN", f"Open {name}: {size} bytes; the twin reads at most {MAX_BIN_BYTES}")
+        return BinDev(bytes(raw))
 
     def open(self, name: str) -> IODev:
         """``Open ... \\Read``: never through a symlink, and at most `MAX_FRAME_BYTES` are read.

@@ -87,8 +87,13 @@ def state(*items) -> dict:
 class RwsController:
     """What RWS serves: the emulated controller, its program, its home folder and signals; ``lock`` guards it."""
 
-    def __init__(self, c, home: Path, loader=None):
+    def __init__(self, c, home: Path, loader=None, system=None, devices: dict | None = None, now=None):
         self.c, self.home = c, Path(home)
+        # a controller built from a system folder (controller.irc5.system.System): its tasks, signals and devices
+        # ($RAMDISK, $TEMP: folders) are served by controller.rws.system_routes; now() is the controller's clock
+        self.system = system
+        self.devices = {"$HOME": self.home, **{k: Path(v) for k, v in (devices or {}).items()}}
+        self.now = now or (lambda: self.c.now)
         self.loader = loader  # path -> (() -> a fresh run of that module): set by twin consumer
         self.lock = threading.RLock()
         self.requests: list[str] = []  # "start" / "stop" / "resetpp" for the driver
@@ -99,7 +104,22 @@ class RwsController:
     @property
     def task(self):
         """The RAPID interpreter's task of the running program (`controller.rapid.lang.interp.Task`), if any."""
+        if self.system is not None:
+            r = self.system.motion_run or self.system.runs[0]
+            return r.task
         return getattr(self.c, "rapid_task", None)
+
+    def task_named(self, name: str):
+        """A task by name (a system's), or the one program's T_ROB1; a 404 otherwise."""
+        if self.system is not None:
+            try:
+                return self.system.run(name).task
+            except KeyError:
+                raise RwsError(404, f"unknown task {name[:40]!r}: the controller has "
+                               f"{', '.join(r.config.name for r in self.system.runs)}") from None
+        if name.upper() != "T_ROB1":
+            raise RwsError(404, f"unknown task {name[:40]!r}: the controller has T_ROB1")
+        return self.task
 
     # ------------------------------------------------------------------ resources
     def execution(self):
@@ -115,12 +135,13 @@ class RwsController:
         if self.task is None:
             raise RwsError(404, "no program is loaded")
         parts = [p for p in path.split("/") if p]
-        if not parts or parts[0].upper() != "T_ROB1":
-            raise RwsError(404, f"unknown task in {path!r}: the controller has T_ROB1")
+        if not parts:
+            raise RwsError(404, f"no task in {path[:80]!r}: RAPID/<task>/[<module>/]<name>")
+        task = self.task_named(parts[0])
         name = parts[-1].lower()
-        cell = self.task.globals.get(name)
+        cell = task.globals.get(name) if task is not None else None
         if cell is None:
-            raise RwsError(404, f"symbol {parts[-1]!r} not found in T_ROB1", -1073442809)
+            raise RwsError(404, f"symbol {parts[-1][:40]!r} not found in {parts[0][:40]}", -1073442809)
         return cell
 
     def get_symbol(self, path: str):
@@ -184,10 +205,13 @@ class RwsController:
         items = []
         for e in reversed(self.c.events.events):
             ts = time.strftime("%Y-%m-%d T  %H:%M:%S", time.localtime(self.started_wall + e.t))
-            items.append({"_type": "elog-message-li", "_title": f"/rw/elog/0/{e.seq}",
-                          "msgtype": {"info": "1", "warning": "2", "error": "3"}[e.severity], "code": str(int(e.code)),
-                          "tstamp": ts, "title": e.title, "desc": e.description, "conseqs": "", "causes": "",
-                          "actions": "", "argc": "0"})
+            item = {"_type": "elog-message-li", "_title": f"/rw/elog/0/{e.seq}",
+                    "msgtype": {"info": "1", "warning": "2", "error": "3"}[e.severity], "code": str(int(e.code)),
+                    "tstamp": ts, "title": e.title, "desc": e.description, "conseqs": "", "causes": "",
+                    "actions": "", "argc": str(len(e.args))}
+            if e.args:
+                item["argv"] = [{"type": "STRING", "value": str(a)} for a in e.args]
+            items.append(item)
         return state(*items)
 
     MAX_MODULE_BYTES = 2_000_000
@@ -235,14 +259,16 @@ class RwsController:
         self.requests.append(("loadmod", module))
 
     # ------------------------------------------------------------------ files
-    def home_path(self, rel: str) -> Path:
-        """A plain file name in the home folder (no separators, no '..', no symlink), or a 403/404."""
+    def home_path(self, rel: str, home: Path | None = None) -> Path:
+        """A plain file name in the home folder (or ``home``: a device's) (no separators, no '..', no symlink), or
+        a 403/404."""
+        home = self.home if home is None else home
         name = unquote(rel)
         if name in ("", "."):
-            return self.home
+            return home
         if "/" in name or "\\" in name or name in ("..",) or name.startswith(".") or "\x00" in name:
-            raise RwsError(403, f"{rel[:80]!r}: the file service reaches plain file names in $HOME only")
-        p = self.home / name
+            raise RwsError(403, f"{rel[:80]!r}: the file service reaches plain file names of its devices only")
+        p = home / name
         if p.is_symlink():
             raise RwsError(403, f"{name}: symbolic links are refused")
         return p
@@ -364,7 +390,12 @@ class _Handler(BoundedHandler):
             module = None
             if path == "rw/rapid/tasks/T_ROB1" and self.command == "POST" and "loadmod" in query.get("action", []):
                 module = self.server.ctrl.read_module(form.get("modulepath", ""))  # outside the lock
+            self._body = body
             with self.server.ctrl.lock:
+                from controller.rws import system_routes
+
+                if self.server.ctrl.system is not None and system_routes.route(self, self.server.ctrl, path, query, form):
+                    return
                 self._route(path, query, body, form, module)
         except RwsError as exc:
             self._error(exc)
@@ -585,23 +616,25 @@ class _Handler(BoundedHandler):
             return False
         return True
 
-    def _files(self, rel: str, body: bytes, q: dict):
-        """The file service on the controller's home, which may be the shared handshake folder: through
-        `controller.transport.safedir.SafeDir` (regular files only, never a link, a FIFO or a device)."""
+    def _files(self, rel: str, body: bytes, q: dict, home: Path | None = None):
+        """The file service on the controller's home (or ``home``, a device's folder), which may be the shared
+        handshake folder: through `controller.transport.safedir.SafeDir` (regular files only, never a link, a
+        FIFO or a device)."""
         from controller.transport.safedir import LinkError, SafeDir
 
         ctrl: RwsController = self.server.ctrl
-        p = ctrl.home_path(rel)
+        folder = ctrl.home if home is None else Path(home)
+        p = ctrl.home_path(rel, folder)
         m = self.command
         try:
-            sd = SafeDir(ctrl.home)
+            sd = SafeDir(folder)
         except LinkError as exc:
             raise RwsError(500, str(exc)) from None
         try:
             if m == "GET":
-                if p == ctrl.home:
+                if p == folder:
                     items = [{"_type": "fs-file" if c.is_file() else "fs-dir", "_title": c.name}
-                             for c in sorted(ctrl.home.iterdir()) if not c.is_symlink()]
+                             for c in sorted(folder.iterdir()) if not c.is_symlink()]
                     return self._reply(200, state(*items))
                 try:
                     data = sd.read_limited(p.name, MAX_BODY_BYTES)
@@ -609,7 +642,7 @@ class _Handler(BoundedHandler):
                     raise RwsError(404, f"{rel}: no such file") from None
                 return self._reply(200, raw=data, content_type="application/octet-stream")
             if m == "PUT":
-                if p == ctrl.home:
+                if p == folder:
                     raise RwsError(403, "a file name is needed")
                 sd.replace(p.name, body)
                 return self._reply(201)

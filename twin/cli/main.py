@@ -116,7 +116,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("consumer", help="run the emulated IRC5 (the thesis's RAPID program) on the wall clock "
                        "against a handshake directory")
-    p.add_argument("--dir", required=True, help="the handshake directory (semaphores and buffer)")
+    p.add_argument("--dir", default=None, help="the handshake directory (semaphores and buffer); with --system, the "
+                   "folder of the controller's RAMDISK/, TEMP/ and events.log (default out/system)")
+    p.add_argument("--system", default=None, metavar="DIR",
+                   help="a controller built from a system folder (SYS.cfg, EIO.cfg and the modules in HOME/ or beside "
+                   "them), its tasks started by an RWS client (or at once without --rws): the handshake options do "
+                   "not apply")
+    p.add_argument("--start", action="store_true", help="with --system --rws: start the NORMAL tasks at once (cycle "
+                   "forever) instead of waiting for a client's start")
     p.add_argument("--buffer", default="Coordinates.txt",
                    help="buffer file name (default Coordinates.txt, the RAPID program's; the MATLAB writes Coordenadas.txt)")
     p.add_argument("--strict", action="store_true", help="the strict program: validate frames, skip bad ones")

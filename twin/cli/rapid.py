@@ -21,10 +21,17 @@ def add_parser(sub) -> None:
     p = sub.add_parser("rapid", help="load, check and run RAPID modules on the emulated IRC5")
     rs = p.add_subparsers(dest="rapid_command", metavar="{check,run,list}", required=True)
     c = rs.add_parser("check", help="load and check RAPID modules (one task); one line per error, exit 1 on any")
-    c.add_argument("files", nargs="+", help="module files (.mod, .sys, .prg) or built-in module names")
+    c.add_argument("files", nargs="*", help="module files (.mod, .sys, .prg) or built-in module names; with --system, "
+                   "each is checked as a task of that system would hold it (its shared modules and signals)")
+    c.add_argument("--system", default=None, metavar="DIR", help="a system folder (SYS.cfg, EIO.cfg, the modules): "
+                   "check every task it configures")
+    c.add_argument("--task", default=None, help="with --system and files: the task the files are added to (default "
+                   "the motion task)")
     c.set_defaults(func=cmd_check)
     r = rs.add_parser("run", help="run PROC main on the wall clock against the emulated robot")
-    r.add_argument("files", nargs="+", help="module files (.mod, .sys, .prg) or built-in module names")
+    r.add_argument("files", nargs="*", help="module files (.mod, .sys, .prg) or built-in module names")
+    r.add_argument("--system", default=None, metavar="DIR", help="run a system folder's tasks (SYS.cfg, EIO.cfg, the "
+                   "modules) until its NORMAL tasks end (cycle once); RAMDISK/ and TEMP/ are made in --dir")
     r.add_argument("--dir", default="out/rapid", help="the controller's file devices HOME: and pc1: (default out/rapid)")
     r.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: until the program ends)")
     r.add_argument("--socket-port", type=num(0, 65535, int), default=None,
@@ -41,10 +48,56 @@ def _sources(files):
     return [module_path(f) if f in MODULES else Path(f) for f in files]
 
 
+def _check_system(args) -> int:
+    from controller.irc5.system import System, check_names, load_system
+    from controller.rapid.lang.interp import load
+    from controller.rapid.lang.parser import LoadError
+
+    try:
+        cfg = load_system(args.system)
+        if not args.files:
+            from controller.irc5 import IRC5
+
+            system = System(cfg, IRC5(), mounts=None)
+            for w in system.warnings:
+                print(w)
+            for r in system.runs:
+                p = system.programs[r.config.name]
+                print(f"ok: task {r.config.name}: {len(p.modules)} module(s) ({', '.join(m.name for m in p.modules)})")
+            print(f"ok: {len(cfg.tasks)} task(s), {len(cfg.signals)} signal(s)")
+            return 0
+        extra = check_names(cfg)
+        tname = args.task or next((t.name for t in cfg.tasks if t.motion), cfg.tasks[0].name)
+        try:
+            t = cfg.task(tname)
+        except KeyError:
+            print(f"--task {tname}: the system's tasks are {', '.join(x.name for x in cfg.tasks)}", file=sys.stderr)
+            return 2
+        mods = list(cfg.shared) + list(t.modules)
+        have = {m.resolve() for m in mods}
+        mods += [f for f in _sources(args.files) if f.resolve() not in have]
+        prog = load(mods, extra=extra)
+        for w in prog.warnings or []:
+            print(w)
+        print(f"ok: task {t.name} with {', '.join(Path(f).name for f in args.files)}: {len(prog.modules)} module(s) "
+              f"({', '.join(m.name for m in prog.modules)})")
+        return 0
+    except LoadError as exc:
+        for d in exc.diagnostics:
+            print(d)
+        print(f"{len(exc.diagnostics)} error(s): it does not load", file=sys.stderr)
+        return 1
+
+
 def cmd_check(args) -> int:
     from controller.rapid.lang.interp import load
     from controller.rapid.lang.parser import LoadError
 
+    if args.system:
+        return _check_system(args)
+    if not args.files:
+        print("twin rapid check: give module files, or --system DIR", file=sys.stderr)
+        return 2
     try:
         prog = load(_sources(args.files))
     except LoadError as exc:
@@ -52,6 +105,8 @@ def cmd_check(args) -> int:
             print(d)
         print(f"{len(exc.diagnostics)} error(s): the task does not load", file=sys.stderr)
         return 1
+    for w in prog.warnings or []:
+        print(w)
     n_r = sum(len(m.routines) for m in prog.modules)
     n_d = sum(len(m.data) for m in prog.modules)
     print(f"ok: {len(prog.modules)} module(s) ({', '.join(m.name for m in prog.modules)}), {n_r} routine(s), "
@@ -59,11 +114,43 @@ def cmd_check(args) -> int:
     return 0
 
 
+def _run_system(args) -> int:
+    from controller.irc5 import EventCode
+    from controller.irc5.drivers import run_system_wall
+    from controller.rapid.lang.parser import LoadError
+    from twin.cli.system import build, describe, print_system_summary
+
+    try:
+        c, system, devices, ev = build(args.system, args.dir, args.events)
+    except LoadError as exc:
+        for d in exc.diagnostics:
+            print(d, file=sys.stderr)
+        return 1
+    system.cycle = "once"
+    print(f"emulated IRC5 from {args.system}: {describe(system)}; events to {ev}; Ctrl-C stops", file=sys.stderr,
+          flush=True)
+    try:
+        why = run_system_wall(system, seconds=args.seconds, start=True)
+    except KeyboardInterrupt:
+        c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
+        why = "Ctrl-C"
+    finally:
+        system.close()
+    print_system_summary(system, why)
+    return 1 if any(r.state == "error" for r in system.runs) else 0
+
+
 def cmd_run(args) -> int:
     from controller.irc5 import IRC5, EventCode, run_wall
     from controller.programs.modules import mounts_for
     from controller.rapid.lang.interp import load
     from controller.rapid.lang.parser import LoadError
+
+    if args.system:
+        return _run_system(args)
+    if not args.files:
+        print("twin rapid run: give module files, or --system DIR", file=sys.stderr)
+        return 2
 
     try:
         prog = load(_sources(args.files))

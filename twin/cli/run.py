@@ -13,6 +13,14 @@ def cmd_consumer(args) -> int:
     from controller.transport.files import LinkError
     from controller.transport.watch import LinkWatch
 
+    if getattr(args, "system", None):
+        from twin.cli.system import cmd_consumer_system
+
+        return cmd_consumer_system(args)
+    if not args.dir:
+        from twin.errors import ConfigError
+
+        raise ConfigError("twin consumer needs --dir (the handshake directory), or --system DIR")
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
     name = args.program or ("thesis-strict" if args.strict else "thesis")

@@ -99,6 +99,7 @@ class Assign(Node):
 class ProcCall(Node):
     name: str
     args: list
+    late: object | None = None  # %"name"% : the expression that names the procedure at run time
 
     @property
     def key(self) -> str:
@@ -169,6 +170,14 @@ class Label(Node):
     name: str
 
 
+@dataclass
+class Connect(Node):
+    """``CONNECT intno WITH trap;``: the interrupt number (a variable) bound to a trap routine."""
+
+    target: Ref
+    trap: str
+
+
 # ---------------------------------------------------------------------- declarations
 @dataclass
 class DataDecl(Node):
@@ -232,6 +241,7 @@ class Module(Node):
     routines: list
     records: list
     source: str = ""  # the file's name, for messages
+    aliases: list = field(default_factory=list)  # [(name, base type)]: ALIAS base name;
 
     @property
     def key(self) -> str:

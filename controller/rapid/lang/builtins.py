@@ -88,6 +88,8 @@ def match_args(sig: Sig, args):
 
 
 BUILTINS: dict[str, Sig] = {}
+#: predefined data the chapter modules add (name -> (type, value)), merged by `predefined_data`
+PREDEFINED: dict[str, tuple] = {}
 
 
 def builtin(name, kind, params=(), returns=None, waits=False):
@@ -125,6 +127,7 @@ def predefined_data() -> dict:
         d[name.lower()] = ("zonedata", V.from_zone(z))
     for name, num in ERR_NUMBERS.items():
         d[name] = ("errnum", float(num))
+    d.update(PREDEFINED)
     return d
 
 
@@ -149,25 +152,6 @@ _MOVE = [P("ToPoint", "robtarget"), P("ID", "num", optional=True), P("Speed", "s
          P("Corr", "switch", optional=True, switch=True)]
 
 
-def _move(kind):
-    def impl(task, a):
-        target = V.to_robtarget(a["topoint"])
-        spd = V.to_speed(a["speed"])
-        if "v" in a:
-            spd = type(spd)(a["v"], spd.v_ori, spd.v_leax, spd.v_reax)
-        zn = V.to_zone(a["zone"])
-        wobj = wobj_arg(a)
-        tool = V.to_tool(a["tool"])
-        # what a later CRobT drops of this move (the twin's account): nothing after a fine point, which is reached
-        task.last_target = None if zn.is_fine else target
-        c = task.c
-        yield from (c.move_j if kind == "joint" else c.move_l)(target, spd, zn, wobj, tool)
-    return impl
-
-
-builtin("MoveJ", "proc", _MOVE, waits=True)(_move("joint"))
-builtin("MoveL", "proc", _MOVE, waits=True)(_move("linear"))
-not_emulated("MoveC", "proc", [P("CirPoint", "robtarget")] + _MOVE, why="circular paths are not planned; use MoveL")
 def _joints_rad(rec: V.Rec):
     import numpy as np
 
@@ -177,21 +161,6 @@ def _joints_rad(rec: V.Rec):
 def wobj_arg(a) -> WobjData:
     """A routine's \\WObj argument, or wobj0 (the base frame) without it."""
     return V.to_wobj(a["wobj"]) if "wobj" in a else WobjData()
-
-
-@builtin("MoveAbsJ", "proc", [P("ToJointPos", "jointtarget"), P("ID", "num", optional=True), P("Speed", "speeddata"),
-                              P("V", "num", optional=True), P("T", "num", optional=True), P("Zone", "zonedata"),
-                              P("Z", "num", optional=True), P("Tool", "tooldata"), P("WObj", "wobjdata", optional=True),
-                              P("Conc", "switch", optional=True, switch=True),
-                              P("NoEOffs", "switch", optional=True, switch=True)], waits=True)
-def _move_abs_j(task, a):
-    """A joint move to joint angles: the emulation moves to their forward kinematics with their confdata, which
-    the inverse kinematics takes back to the same angles [assumed: equivalent without external axes]."""
-    tool, wobj = V.to_tool(a["tool"]), wobj_arg(a)
-    target = task.c.crobt(wobj, tool, q=_joints_rad(a["tojointpos"]))
-    zn = V.to_zone(a["zone"])
-    task.last_target = None if zn.is_fine else target
-    yield from task.c.move_j(target, V.to_speed(a["speed"]), zn, wobj, tool)
 
 
 @builtin("CalcRobT", "func", [P("Joint_target", "jointtarget"), P("Tool", "tooldata"), P("WObj", "wobjdata", optional=True)],
@@ -249,14 +218,6 @@ def _crobt(task, a):
     p = task.c.crobt(wobj, tool)
     task.on_crobt(p)
     return V.from_robtarget(p)
-
-
-@builtin("CJointT", "func", [P("TaskRef", "anytype", optional=True), P("TaskName", "string", optional=True)],
-         "jointtarget")
-def _cjointt(task, a):
-    q = task.c.measure()
-    deg = [math.degrees(x) for x in q]
-    return V.Rec("jointtarget", [V.Rec("robjoint", deg[:6]), V.Rec("extjoint", [9e9] * 6)])
 
 
 for _name in ("ConfJ", "ConfL"):
@@ -322,7 +283,10 @@ def _errwrite(task, a):
     code, sev = ((EventCode.USER_WARNING, "warning") if "w" in a else (EventCode.USER_INFO, "info") if "i" in a
                  else (EventCode.USER_ERROR, "error"))
     reason = " ".join(a[k] for k in ("reason", "rl2", "rl3", "rl4") if k in a)
-    task.c.events.add(task.c.now, code, a["header"], reason, sev)
+    # the event's arguments, as RWS gives them: the header, the reason and RL2-RL4 [code: abb_motion_program_exec
+    # reads them so]
+    args = (a["header"], a["reason"]) + tuple(a.get(k, "") for k in ("rl2", "rl3", "rl4"))
+    task.c.events.add(task.c.now, code, a["header"], reason, sev, args=args)
     if sev == "warning" and a["header"] == "Frame skipped":
         task.c.frame_skipped()
 
@@ -366,7 +330,10 @@ def _open(task, a):
     path = a["object"] + ("/" + a["file"] if "file" in a else "")
     files, name = task.resolve(path)
     if "write" in a or "append" in a:
-        dev = task.open_write(files, name, append="append" in a)
+        dev = task.open_write(files, name, append="append" in a, binary="bin" in a)
+    elif "bin" in a:
+        dev = files.open_bin(name)
+        task.open_objects.append(dev)
     else:
         dev = files.open(name)
         task.on_open(files, name, dev)
@@ -460,17 +427,6 @@ def _str_to_val(task, a):
 @builtin("ValToStr", "func", [P("Val", "anytype")], "string")
 def _val_to_str(task, a):
     return _str(task, V.format_value(a["val"]))
-
-
-@builtin("NumToStr", "func", [P("Val", "num"), P("Dec", "num")], "string")
-def _num_to_str(task, a):
-    dec = _whole(a["dec"], "NumToStr's Dec")
-    if dec < 0:
-        raise RapidError("ERR_ARGVALUE", "NumToStr's Dec must be >= 0")
-    f = 10.0 ** dec
-    x = math.floor(abs(a["val"]) * f + 0.5) / f * (1 if a["val"] >= 0 else -1)  # half away from zero [assumed]
-    s = f"{x:.{dec}f}"
-    return _str(task, s)
 
 
 @builtin("StrLen", "func", [P("Str", "string")], "num")
@@ -777,4 +733,12 @@ def _socket_status(task, a):
     return v.obj.status if isinstance(v.obj, SocketState) else SOCKET_STATES["socket_closed"]
 
 
-from controller.rapid.lang import egm_builtins as _egm_builtins  # noqa: E402,F401 - registers the EGM instructions
+# the chapters of the manual, each registering its instructions and functions
+from controller.rapid.lang import egm_builtins as _egm_builtins  # noqa: E402,F401
+from controller.rapid.lang import interrupts as _interrupts  # noqa: E402,F401
+from controller.rapid.lang import iosignals as _iosignals  # noqa: E402,F401
+from controller.rapid.lang import motion as _motion  # noqa: E402,F401
+from controller.rapid.lang import multitask as _multitask  # noqa: E402,F401
+from controller.rapid.lang import rawbytes as _rawbytes  # noqa: E402,F401
+from controller.rapid.lang import rmq as _rmq  # noqa: E402,F401
+from controller.rapid.lang import strings as _strings  # noqa: E402,F401

@@ -49,15 +49,26 @@ class _Scope:
 
 
 class Checker:
-    def __init__(self, program):
+    def __init__(self, program, extra: dict | None = None):
         self.program = program
         self.diags: list[Diagnostic] = []
         self.records = dict(V.RECORDS)
-        self.globals: dict[str, tuple[str, str, str]] = {}
+        # the system's names (I/O signals, and what other tasks share): key -> (type, storage, spelling)
+        self.globals: dict[str, tuple[str, str, str]] = dict(extra or {})
         self.routines: dict[str, ast.Routine] = {}
+        self.warnings: list[Diagnostic] = []
 
     def error(self, module, node, message: str) -> None:
         self.diags.append(Diagnostic(module.source or module.name, node.line, node.col, message))
+
+    def unresolved(self, module, node, what: str, err: str, near: str) -> None:
+        """A call of a routine no module of the task declares: the task links, and the call raises ``err`` when it
+        runs [assumed: the kernel manual has ERR_REFUNKPRC "at linking time or at run time", and
+        abb_motion_program_exec calls its optional EGM module's routines so]. A name close to one of RAPID's own
+        routines is a typo, an error (see the callers)."""
+        self.warnings.append(Diagnostic(module.source or module.name, node.line, node.col,
+                                        f"warning: no {what} {node.name!r} in the task (unresolved reference: the "
+                                        f"call raises {err} when it runs){near}"))
 
     # ------------------------------------------------------------------ types
     def known_type(self, t: str) -> bool:
@@ -73,8 +84,11 @@ class Checker:
             for rec in m.records:
                 self.records[rec.name.lower()] = [(n.lower(), t.lower()) for t, n in rec.fields]
         for m in self.program.modules:
+            for name, base in m.aliases:
+                if not self.known_type(base):
+                    self.error(m, m, f"ALIAS {base} {name}: {base} is not a data type")
             for d in m.data:
-                if d.key in self.globals:
+                if d.key in self.globals and self.globals[d.key][1] != "signal":
                     self.error(m, d, f"{d.name} is declared twice in the task: rename one")
                 if not self.known_type(d.type):
                     self.type_error(m, d, d.type)
@@ -199,6 +213,20 @@ class Checker:
         elif isinstance(st, ast.Goto):
             if st.label.lower() not in getattr(s, "labels", set()):
                 self.error(m, st, f"GOTO {st.label}: no label {st.label}: in this routine")
+        elif isinstance(st, ast.Connect):
+            info = s.lookup(st.target.name)
+            if info is None:
+                self.undeclared(st.target, s)
+            elif info[0] != "intnum" and V.canonical(info[0]) != "num":
+                self.error(m, st.target, f"CONNECT needs an intnum variable; {info[2]} is a {info[0]}")
+            elif info[1] not in ("var", "param-var", "param-inout") and not info[1].startswith("task"):
+                self.error(m, st.target, f"CONNECT {info[2]}: an interrupt number is a VAR (ERR_CNTNOTVAR); "
+                           f"{info[2]} is a {info[1].upper()}")
+            r = self.routines.get(st.trap.lower())
+            if r is None or r.kind != "trap":
+                traps = [x.name for x in self.routines.values() if x.kind == "trap"]
+                what = "no routine" if r is None else f"a {r.kind.upper()}, not a TRAP"
+                self.error(m, st, f"CONNECT ... WITH {st.trap}: {what}{closest(st.trap, traps)}")
 
     def cond(self, e, s, what: str) -> None:
         t = self.expr(e, s)
@@ -212,6 +240,14 @@ class Checker:
     def proc_call(self, st: ast.ProcCall, s: _Scope) -> None:
         m = s.module
         k = st.key
+        if st.late is not None:  # %"name"%: the procedure is found when the call runs
+            t = self.expr(st.late, s)
+            if t and t != "string":
+                self.error(m, st, f"a late-bound call %...% names its procedure with a string; this is a {t}")
+            for a in st.args:
+                if a.expr is not None:
+                    self.expr(a.expr, s)
+            return
         r = self.routines.get(k)
         if r is not None:
             if r.kind != "proc":
@@ -224,8 +260,13 @@ class Checker:
             if s.lookup(st.name) is not None:
                 self.error(m, st, f"{st.name} is data, not an instruction; to assign it write {st.name} := ...;")
             else:
-                names = [b.name for b in BUILTINS.values() if b.kind == "proc"] + [x.name for x in self.routines.values()]
-                self.error(m, st, f"unknown instruction {st.name!r}{closest(st.name, names)}")
+                names = [b.name for b in BUILTINS.values() if b.kind == "proc"]
+                near = closest(st.name, names)
+                if near:  # a misspelt instruction of RAPID's
+                    self.error(m, st, f"unknown instruction {st.name!r}{near}")
+                else:
+                    self.unresolved(m, st, "procedure", "ERR_REFUNKPRC",
+                                    closest(st.name, [x.name for x in self.routines.values()]))
             for a in st.args:
                 if a.expr is not None:
                     self.expr(a.expr, s)
@@ -266,8 +307,21 @@ class Checker:
             info = s.lookup(a.expr.name)
             if info is not None and info[1] == "const":
                 self.error(m, a, f"{routine}: {a.expr.name} is a constant; the argument {p.name} is written: pass a VAR")
-        t = self.expr(a.expr, s)
         want = V.canonical(p.type)
+        if want in V.SIGNAL_TYPES:
+            named = isinstance(a.expr, ast.Ref) and not a.expr.selectors
+            info = s.lookup(a.expr.name) if named else None
+            if named and info is None:  # a signal of another configuration: linked, ERR_SIG_NAME when it runs
+                self.warnings.append(Diagnostic(m.source or m.name, a.line, a.col,
+                                                f"warning: {routine}: no signal {a.expr.name!r} is configured (EIO.cfg): "
+                                                "the instruction raises ERR_SIG_NAME when it runs [assumed]"))
+            elif info is None or info[0] not in V.SIGNAL_TYPES:
+                self.error(m, a, f"{routine}: the argument {p.name} is a {want}: give the name of a configured "
+                           "signal (EIO.cfg)")
+            elif info[0] != want and not (want, info[0]) in V.SIGNAL_READS:
+                self.error(m, a, f"{routine}: the argument {p.name} is a {want}; {info[2]} is a {info[0]}")
+            return
+        t = self.expr(a.expr, s)
         if t and want not in ("anytype", "switch") and not _compatible(want, t):
             self.error(m, a, f"{routine}: the argument {p.name} is a {want}; this is a {t}")
 
@@ -311,7 +365,8 @@ class Checker:
                 self.error(m, e, f"a string holds at most {V.STRING_MAX} characters; this one has {len(e.value)}")
             return "string"
         if isinstance(e, ast.Ref):
-            return self.ref_type(e, s)
+            t = self.ref_type(e, s)
+            return "num" if t in V.SIGNAL_TYPES else t
         if isinstance(e, ast.Aggregate):
             for x in e.items:
                 self.expr(x, s)
@@ -381,9 +436,12 @@ class Checker:
             if info is not None:
                 self.error(m, e, f"{e.name} is data, not a function")
             else:
-                names = [b.name for b in BUILTINS.values() if b.kind == "func"] + \
-                        [x.name for x in self.routines.values() if x.kind == "func"]
-                self.error(m, e, f"unknown function {e.name!r}{closest(e.name, names)}")
+                near = closest(e.name, [b.name for b in BUILTINS.values() if b.kind == "func"])
+                if near:
+                    self.error(m, e, f"unknown function {e.name!r}{near}")
+                else:
+                    self.unresolved(m, e, "function", "ERR_REFUNKFUN",
+                                    closest(e.name, [x.name for x in self.routines.values() if x.kind == "func"]))
             for a in e.args:
                 if a.expr is not None:
                     self.expr(a.expr, s)
@@ -426,5 +484,9 @@ def _text(e) -> str:
     return "..."
 
 
-def check_program(program) -> list[Diagnostic]:
-    return Checker(program).run()
+def check_program(program, extra: dict | None = None) -> list[Diagnostic]:
+    """The errors of the program; its warnings (unresolved references) go to ``program.warnings``."""
+    ch = Checker(program, extra)
+    diags = ch.run()
+    program.warnings = ch.warnings
+    return diags

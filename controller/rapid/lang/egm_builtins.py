@@ -87,8 +87,8 @@ def _activate(task, a, names):
     return s
 
 
-_ACT = [P("EGMid", "egmident", "var"), P("Tool", "tooldata", optional=True), P("WObj", "wobjdata", optional=True),
-        P("TLoad", "loaddata", optional=True)]
+_ACT = [P("EGMid", "egmident", "var"), P("StreamStart", "switch", optional=True, switch=True),
+        P("Tool", "tooldata", optional=True), P("WObj", "wobjdata", optional=True), P("TLoad", "loaddata", optional=True)]
 _TAIL = [P("LpFilter", "num", optional=True), P("SampleRate", "num", optional=True),
          P("MaxPosDeviation", "num", optional=True), P("MaxSpeedDeviation", "num", optional=True)]
 
@@ -121,6 +121,8 @@ def _act_pose(task, a):
 def _run(names):
     def impl(task, a):
         ident = a["egmid"].get()
+        if "nowaitcond" in a:
+            raise RapidError("ERR_NOT_EMULATED", "\\NoWaitCond (a run that goes on beside the program) is not emulated")
         cond = a.get("condtime", 1.0)
         ramp = a.get("rampintime", 0.0)
         gain = a.get("poscorrgain", 1.0)
@@ -133,7 +135,7 @@ def _run(names):
     return impl
 
 
-_RUN_TAIL = [P("CondTime", "num", optional=True), P("RampInTime", "num", optional=True),
+_RUN_TAIL = [P("NoWaitCond", "switch", optional=True, switch=True), P("CondTime", "num", optional=True), P("RampInTime", "num", optional=True),
              P("RampOutTime", "num", optional=True), P("Offset", "pose", optional=True),
              P("PosCorrGain", "num", optional=True)]
 builtin("EGMRunJoint", "proc", [P("EGMid", "egmident", "var"), P("Mode", "egmstopmode")]
@@ -180,5 +182,12 @@ def _egm_move_l(task, a):
                                  V.to_zone(a["zone"]), wobj, V.to_tool(a["tool"]))
 
 
-not_emulated("EGMMoveC", "proc", [P("EGMid", "egmident", "var")], why="circular paths are not planned; use EGMMoveL")
+not_emulated("EGMMoveC", "proc", [P("EGMid", "egmident", "var"), P("CirPoint", "robtarget"), P("ToPoint", "robtarget"),
+                                  P("Speed", "speeddata"), P("Zone", "zonedata"), P("Tool", "tooldata"),
+                                  P("WObj", "wobjdata", optional=True), P("NoCorr", "switch", optional=True, switch=True)],
+             why="path correction on a circle; use EGMMoveL")
+not_emulated("EGMStreamStart", "proc", [P("EGMid", "egmident", "var"), P("SampleRate", "num", optional=True)],
+             why="EGM position streaming without a motion (the twin streams while EGM moves the robot)")
+not_emulated("EGMStreamStop", "proc", [P("EGMid", "egmident", "var")],
+             why="EGM position streaming without a motion (the twin streams while EGM moves the robot)")
 

@@ -20,6 +20,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from controller.errors import RapidDataError
 from controller.irc5.controller import IRC5, NUM_MAX, RapidError, Wait
 from controller.irc5.events import EventCode
 from controller.irc5.files import RapidFiles
@@ -27,6 +28,7 @@ from controller.rapid.lang import ast
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import BUILTINS, match_args, predefined_data, routine_sig
 from controller.rapid.lang.errors import ERR_BY_NUMBER, errno_of
+from controller.rapid.lang.multitask import ExitCycle
 from controller.rapid.lang.parser import LoadError, parse_text, read_module_file
 
 MAX_RETRIES = 4  # system parameter "No Of Retry" [doc: default 4]
@@ -154,10 +156,21 @@ class Mounts:
 
 
 class _WriteDev:
-    """A file a program writes (``Open ... \\Write`` / ``\\Append``), on a descriptor `RapidFiles.open_write` gave."""
+    """A file a program writes (``Open ... \\Write`` / ``\\Append``), on a descriptor `RapidFiles.open_write` gave;
+    ``\\Bin`` adds WriteRawBytes, WriteBin and WriteStrBin (bytes as they are)."""
 
-    def __init__(self, fd: int):
+    def __init__(self, fd: int, binary: bool = False):
         self.f = os.fdopen(fd, "a", encoding="latin-1", newline="")
+        if binary:
+            self.write_bytes = self._write_bytes
+
+    def _write_bytes(self, b: bytes) -> None:
+        try:
+            self.f.flush()
+            self.f.buffer.write(b)
+            self.f.buffer.flush()
+        except OSError as exc:
+            raise RapidError("ERR_FILEACC", f"Write: {exc.strerror}") from None
 
     def write(self, s: str) -> None:
         try:
@@ -175,6 +188,7 @@ class _WriteDev:
 class Program:
     modules: list
     sources: dict = None  # file name -> its lines (for the program pointer)
+    warnings: list = None  # the check's warnings (unresolved references)
 
     @property
     def name(self) -> str:
@@ -187,13 +201,16 @@ class Program:
                     return r
         return None
 
-    def task(self, c: IRC5, mounts: Mounts | None = None, out=None, link=None) -> "Task":
-        return Task(self, c, mounts or Mounts({}), out, link)
+    def task(self, c: IRC5, mounts: Mounts | None = None, out=None, link=None, shared=None,
+             name: str = "T_ROB1") -> "Task":
+        return Task(self, c, mounts or Mounts({}), out, link, shared, name)
 
 
-def load(sources, check: bool = True) -> Program:
+def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | None = None) -> Program:
     """Modules from ``sources`` (paths, or ``(text, name)`` pairs), parsed and checked: a `Program`, or a
-    `LoadError` with every diagnostic of every module."""
+    `LoadError` with every diagnostic of every module. ``extra`` (name -> (type, storage, spelling)) is what
+    the system adds to the task's names (its I/O signals); ``parsed`` (name -> modules) reuses modules already
+    parsed (a shared module, parsed once for all tasks)."""
     from controller.rapid.lang.check import check_program
 
     modules, diags, texts = [], [], {}
@@ -201,24 +218,50 @@ def load(sources, check: bool = True) -> Program:
         try:
             text, name = (src if isinstance(src, tuple) else read_module_file(src))
             texts[name] = text.splitlines()
-            modules.extend(parse_text(text, name))
+            if parsed is not None and name in parsed:
+                modules.extend(parsed[name])
+            else:
+                mods = parse_text(text, name)
+                modules.extend(mods)
+                if parsed is not None:
+                    parsed[name] = mods
         except LoadError as exc:
             diags.extend(exc.diagnostics)
     if diags:
         raise LoadError(diags)
+    resolve_aliases(modules)
     prog = Program(modules, texts)
     if check:
-        problems = check_program(prog)
+        problems = check_program(prog, extra)
         if problems:
             raise LoadError(problems)
     return prog
 
 
+def resolve_aliases(modules) -> None:
+    """``ALIAS num level;``: every use of the alias's name as a type becomes its base type."""
+    aliases = {name.lower(): base for m in modules for name, base in m.aliases}
+    if not aliases:
+        return
+    for m in modules:
+        for d in m.data:
+            d.type = aliases.get(d.type.lower(), d.type)
+        for r in m.routines:
+            if r.rtype:
+                r.rtype = aliases.get(r.rtype.lower(), r.rtype)
+            for p in r.params:
+                p.type = aliases.get(p.type.lower(), p.type)
+            for d in r.decls:
+                d.type = aliases.get(d.type.lower(), d.type)
+
+
 class _Frame:
-    __slots__ = ("routine", "module", "locals", "errno", "in_handler", "retries", "args_present")
+    __slots__ = ("routine", "module", "locals", "errno", "in_handler", "retries", "args_present", "fetched", "handled")
 
     def __init__(self, routine, module):
         self.routine, self.module = routine, module
+        self.fetched = None  # id(Call node) -> the value of a FUNC run before its expression (`Task._prefetch`)
+        self.handled = None  # the error the ERROR handler is taking (RAISE; passes it on as it is)
         self.locals: dict[str, Cell | LRef] = {}
         self.errno = 0.0
         self.in_handler = False
@@ -231,8 +274,33 @@ class Task:
 
     StopSignal = ProgramExit
 
-    def __init__(self, program: Program, c: IRC5, mounts: Mounts, out, link):
+    def __init__(self, program: Program, c: IRC5, mounts: Mounts, out, link, shared=None, name: str = "T_ROB1"):
+        from controller.rapid.lang.shared import Shared
+
         self.program, self.c, self.mounts, self.link = program, c, mounts, link
+        self.name = name
+        self.shared = shared if shared is not None else Shared()
+        if name.upper() not in self.shared.tasks:
+            self.shared.add_task(name, self, motion=True)
+        else:
+            self.shared.tasks[name.upper()] = self
+        self.is_motion = self.shared.motion_task is not None and self.shared.motion_task.upper() == name.upper()
+        self.pointer = "main"
+        self._at = c.at if self.is_motion else self._set_pointer
+        # interrupts (controller.rapid.lang.interrupts): intno -> trap key; the queue of raised ones
+        self.traps: dict[float, str] = {}
+        self.pending: list = []  # [(intno, trapdata)], FIFO
+        self.int_enabled = True  # IEnable / IDisable
+        self.asleep: set = set()  # ISleep'd interrupt numbers
+        self.in_trap = False
+        self.in_expr = 0  # FUNCs being evaluated in an expression: no trap runs inside one
+        self.timers: list = []  # [[t, intno, period or None]]: ITimer, triggers on the path
+        self.trap_data = None  # the trapdata of the trap running (GetTrapData)
+        self.intno_now = 0.0  # INTNO
+        self.error_subs: dict[float, tuple] = {}  # IError: intno -> (domain, type)
+        self.rmq_subs: dict[tuple, float] = {}  # IRMQMessage: (datatype, dims) -> intno
+        self.rmq_current = None  # the message RMQGetMessage took in this trap
+        self.exit_cycle = False
         self.out = out if out is not None else c.tp
         self.predefined = predefined_data()
         # constants: one cell each, read in place (a CONST is never written, and values are copied when stored)
@@ -252,10 +320,21 @@ class Task:
                 self.records[rec.name.lower()] = [(n.lower(), t.lower()) for t, n in rec.fields]
             for r in m.routines:
                 self.routines[r.key] = (r, m)
+        pers = self.shared.pers
         for m in program.modules:
             frame = _Frame(None, m)
             for d in m.data:
-                self.globals[d.key] = self._declare(d, frame)
+                if d.storage == "pers" and d.key in pers:  # PERS shared by name with the other tasks [doc]
+                    cell = pers[d.key]
+                    if cell.type != V.canonical(d.type):
+                        raise RapidError("ERR_SYM_ACCESS", f"PERS {d.name} is a {d.type} in task {name} and a "
+                                         f"{cell.type} in another task: a persistent has one type")
+                    self.globals[d.key] = cell
+                    continue
+                cell = self._declare(d, frame)
+                self.globals[d.key] = cell
+                if d.storage == "pers":
+                    pers[d.key] = cell
 
     # ------------------------------------------------------------------ hooks of the station
     def tpwrite(self, s: str | None) -> None:
@@ -280,8 +359,8 @@ class Task:
     def resolve(self, path: str):
         return self.mounts.resolve(path)
 
-    def open_write(self, files: RapidFiles, name: str, append: bool):
-        dev = _WriteDev(files.open_write(name, append))
+    def open_write(self, files: RapidFiles, name: str, append: bool, binary: bool = False):
+        dev = _WriteDev(files.open_write(name, append), binary)
         self.open_objects.append(dev)
         return dev
 
@@ -321,6 +400,9 @@ class Task:
         if self.link is not None and hasattr(self.link, "report"):
             self.link.report(self.c, p, self.c.counters["frames"])
 
+    def _set_pointer(self, where: str) -> None:
+        self.pointer = where
+
     # ------------------------------------------------------------------ running
     def run(self, entry: str = "main"):
         """The program from ``entry`` (PROC main): a generator of `Wait`s for the drivers."""
@@ -333,7 +415,12 @@ class Task:
             while True:
                 if not isinstance(w, _Tick):
                     self.steps = 0
-                yield w
+                if self.timers or self.pending:
+                    yield from self._serve_wait(w)
+                else:
+                    yield w
+                    if self.pending or self.timers:
+                        yield from self._serve_wait(w, resumed=True)
                 w = next(gen)
         except StopIteration:
             return
@@ -341,6 +428,48 @@ class Task:
             raise p.err from None
         except ProgramExit:
             return
+        except ExitCycle:
+            self.exit_cycle = True
+            return
+
+    def ready(self) -> bool:
+        """An interrupt waits to run its trap: a driver resumes the task now, not at its wait's end."""
+        return bool(self.pending) and self.int_enabled and not self.in_trap
+
+    def _serve_wait(self, w, resumed: bool = False):
+        """The wait ``w``, during which the task's traps run as their interrupts come [doc: a trap may run any
+        time during a waiting instruction or a move]; timed interrupts (ITimer, triggers) wake it early."""
+        from controller.rapid.lang.interrupts import fire_timers
+
+        while True:
+            if not resumed:
+                due = min((tm[0] for tm in self.timers), default=None)
+                yield Wait(due) if due is not None and due < w.until else w
+            resumed = False
+            fire_timers(self, self.c.now)
+            if self.ready():
+                yield from self._deliver()
+            if self.c.now >= w.until:
+                return
+
+    def _deliver(self):
+        """Run the traps of the interrupts raised, in their order (FIFO), between two instructions."""
+        while self.pending and self.int_enabled and not self.in_trap:
+            intno, data = self.pending.pop(0)
+            key = self.traps.get(intno)
+            if key is None:  # deleted after it was raised
+                continue
+            r, m = self.routines[key]
+            self.in_trap = True
+            self.trap_data, self.intno_now, self.rmq_current = data, intno, None
+            saved = self.steps
+            try:
+                yield from self._call(r, m, [], None, r)
+            except _Propagate as p:
+                raise p.err from None
+            finally:
+                self.in_trap = False
+                self.steps = saved
 
     def literal(self, text: str, type_name: str):
         """A value of ``type_name`` from RAPID text (StrToVal of a record)."""
@@ -413,10 +542,26 @@ class Task:
             return self.globals[k]
         if k == "errno":
             return Cell(frame.errno, "num", "const", name)
+        if k == "intno":
+            return Cell(self.intno_now, "num", "const", name)
         cell = self.predefined_cells.get(k)
         if cell is not None:
             return cell
+        sig = self.shared.io.signals.get(k)
+        if sig is not None:
+            return SignalCell(sig)
         raise RapidError("ERR_REFUNKDAT", f"{name} is not declared")
+
+    def signal(self, expr, want: str):
+        """The signal an argument names (a signal-typed parameter: SetDO's Signal)."""
+        if not isinstance(expr, ast.Ref) or expr.selectors:
+            raise RapidError("ERR_NO_ALIASIO_DEF", f"a {want} argument is a signal's name")
+        sig = self.shared.io.signals.get(expr.key)
+        if sig is None:
+            raise RapidError("ERR_SIG_NAME", f"no signal {expr.name!r} is configured (EIO.cfg)")
+        if sig.rapid_type != want:
+            raise RapidError("ERR_ARGVALUE", f"{expr.name} is a {sig.rapid_type}; a {want} was expected")
+        return sig
 
     def _place(self, ref: ast.Ref, frame: _Frame) -> LRef:
         base = self._lookup(ref.name, frame)
@@ -544,6 +689,8 @@ class Task:
             key = p.name.lower()
             if p.switch:
                 out[key] = True
+            elif p.type in V.SIGNAL_TYPES:
+                out[key] = self.signal(a.expr, p.type)
             elif key == "cond":
                 out[key] = None
                 self.lazy["cond"] = (a.expr, frame)
@@ -556,8 +703,54 @@ class Task:
                 out[key] = self._coerce(v, p.type) if p.type != "anytype" else v
         return out
 
+    def _prefetch(self, e, fr: _Frame):
+        """Run the user FUNCs an expression calls, children first and left to right, as the statement's steps
+        (generators: such a FUNC may move the robot or wait, as abb_motion_program_exec's do [code]); `eval` then
+        takes their values from ``fr.fetched``. Both operands of AND and OR are evaluated, as `_binop` does."""
+        if isinstance(e, ast.Call):
+            for a in e.args:
+                if a.expr is not None and _has_ucall(a.expr, self.routines):
+                    yield from self._prefetch(a.expr, fr)
+            if e.key in self.routines:
+                r, m = self.routines[e.key]
+                if r.kind != "func":
+                    raise RapidError("ERR_CALLPROC", f"{r.name} is a {r.kind.upper()}, not a FUNC")
+                gen = self._call(r, m, e.args, fr, e)
+                ticks = 0  # statements without a wait, in thousands: an endless loop is stopped as in eval
+                try:
+                    w = next(gen)
+                    while True:
+                        if isinstance(w, _Tick):  # statements without a wait run at once, as in an expression
+                            ticks += 1
+                            if ticks * TICK_STATEMENTS >= FUNC_STATEMENT_LIMIT:
+                                raise RapidError("ERR_EXECPHR", f"FUNC {r.name} ran {FUNC_STATEMENT_LIMIT} statements "
+                                                 "without returning or waiting (an endless loop?) [assumed limit]")
+                        else:
+                            ticks = 0
+                            yield w
+                        w = next(gen)
+                except StopIteration as stop:
+                    v = stop.value
+                except _Propagate as p:
+                    raise p.err from None
+                if fr.fetched is None:
+                    fr.fetched = {}
+                fr.fetched[id(e)] = v
+        elif isinstance(e, ast.BinOp):
+            for x in (e.left, e.right):
+                if _has_ucall(x, self.routines):
+                    yield from self._prefetch(x, fr)
+        elif isinstance(e, ast.UnOp):
+            yield from self._prefetch(e.operand, fr)
+        elif isinstance(e, ast.Aggregate):
+            for x in e.items:
+                if _has_ucall(x, self.routines):
+                    yield from self._prefetch(x, fr)
+
     def _call_function(self, e: ast.Call, frame):
         k = e.key
+        if frame.fetched and id(e) in frame.fetched:
+            return frame.fetched.pop(id(e))
         if k == "present":
             if len(e.args) != 1 or not isinstance(e.args[0].expr, ast.Ref):
                 raise RapidError("ERR_ARGNAME", "Present needs one optional parameter")
@@ -568,6 +761,7 @@ class Task:
                 raise RapidError("ERR_CALLPROC", f"{r.name} is a PROC, not a FUNC")
             gen = self._call(r, m, e.args, frame, e)
             ticks = 0
+            self.in_expr += 1
             try:
                 while True:
                     w = next(gen)
@@ -584,10 +778,15 @@ class Task:
                 return stop.value
             except _Propagate as p:
                 raise p.err from None
+            finally:
+                self.in_expr -= 1
         sig = BUILTINS.get(k)
         if sig is None or sig.kind != "func":
             raise RapidError("ERR_REFUNKFUN", f"{e.name} is not a function")
-        return sig.impl(self, self._bind_builtin(sig, e.args, frame, e))
+        try:
+            return sig.impl(self, self._bind_builtin(sig, e.args, frame, e))
+        except RapidDataError as exc:
+            raise _data_error(exc) from None
 
     def _call(self, r: ast.Routine, m: ast.Module, args, caller: _Frame | None, node):
         """Run a user routine; returns its value (FUNC). Errors leave it as `_Propagate`."""
@@ -631,7 +830,7 @@ class Task:
     # ------------------------------------------------------------------ statements
     def _pointer(self, s, fr: _Frame) -> None:
         src = self.source_line(fr.module, s.line)
-        self.c.at(f"{fr.module.name}/{fr.routine.name if fr.routine else '-'} line {s.line}: {src}")
+        self._at(f"{fr.module.name}/{fr.routine.name if fr.routine else '-'} line {s.line}: {src}")
 
     def source_line(self, m: ast.Module, line: int) -> str:
         lines = self.sources.get(m.source)
@@ -641,6 +840,8 @@ class Task:
         i, n = 0, len(stmts)
         while i < n:
             s = stmts[i]
+            if self.pending and self.int_enabled and not self.in_trap and not self.in_expr:
+                yield from self._deliver()  # traps run between instructions [doc]
             self.steps += 1
             if self.steps >= TICK_STATEMENTS:
                 self.steps = 0
@@ -671,6 +872,7 @@ class Task:
             if num not in wanted:
                 raise _Propagate(err)
         fr.errno = num
+        fr.handled = err
         fr.in_handler = True
         try:
             yield from self._block(r.error, fr)
@@ -690,8 +892,10 @@ class Task:
         if isinstance(s, ast.Assign):
             self._pointer(s, fr)
             place = self._place(s.target, fr)
-            if place.cell.storage in ("const", "in-const") or place.cell.storage == "loop":
+            if place.cell.storage in ("const", "in-const", "signal") or place.cell.storage == "loop":
                 raise RapidError("ERR_SYM_ACCESS", f"{s.target.name} is a {place.cell.storage.upper()}: it cannot be assigned")
+            if _has_ucall(s.expr, self.routines):
+                yield from self._prefetch(s.expr, fr)
             v = self.eval(s.expr, fr)
             cur = place.get()
             place.set(self._coerce(v, cur.type if isinstance(cur, V.Rec) else _type_of(cur)) if not isinstance(cur, (V.ObjectValue, V.Arr)) else V.copy_value(v))
@@ -703,6 +907,8 @@ class Task:
         if isinstance(s, ast.If):
             for cond, body in s.branches:
                 self._pointer(s, fr)
+                if _has_ucall(cond, self.routines):
+                    yield from self._prefetch(cond, fr)
                 if self._bool(self.eval(cond, fr), "IF"):
                     yield from self._block(body, fr)
                     return
@@ -716,6 +922,8 @@ class Task:
                     self.steps = 0
                     yield _Tick(self.c.now + TICK_STATEMENTS * STATEMENT_S)
                 self._pointer(s, fr)
+                if _has_ucall(s.cond, self.routines):
+                    yield from self._prefetch(s.cond, fr)
                 if not self._bool(self.eval(s.cond, fr), "WHILE"):
                     return
                 yield from self._block(s.body, fr)
@@ -742,6 +950,8 @@ class Task:
             return
         if isinstance(s, ast.Test):
             self._pointer(s, fr)
+            if _has_ucall(s.expr, self.routines):
+                yield from self._prefetch(s.expr, fr)
             v = self.eval(s.expr, fr)
             for values, body in s.cases:
                 if any(_equal(v, self.eval(x, fr)) for x in values):
@@ -752,13 +962,17 @@ class Task:
             return
         if isinstance(s, ast.Return):
             self._pointer(s, fr)
+            if s.expr is not None and _has_ucall(s.expr, self.routines):
+                yield from self._prefetch(s.expr, fr)
             raise _Return(self.eval(s.expr, fr) if s.expr is not None else None)
         if isinstance(s, ast.Raise):
             self._pointer(s, fr)
             if s.expr is None:
                 if not fr.in_handler:
                     raise RapidError("ERR_ILLRAISE", "RAISE without a number outside an ERROR handler")
-                again = RapidError(ERR_BY_NUMBER.get(int(fr.errno), f"ERRNO {int(fr.errno)}"), "raised again to the caller")
+                again = fr.handled  # the error itself goes on to the caller, with its message and event code
+                if again is None:
+                    again = RapidError(ERR_BY_NUMBER.get(int(fr.errno), f"ERRNO {int(fr.errno)}"), "raised again")
                 again.errno = fr.errno
                 raise _Propagate(again)
             n = self._num(self.eval(s.expr, fr), "RAISE's error number")
@@ -782,6 +996,12 @@ class Task:
             raise _Goto(s.label.lower(), s)
         if isinstance(s, ast.Label):
             return
+        if isinstance(s, ast.Connect):
+            self._pointer(s, fr)
+            from controller.rapid.lang.interrupts import connect
+
+            connect(self, self._place(s.target, fr), s.trap)
+            return
         raise RapidError("ERR_ARGVALUE", f"cannot execute {type(s).__name__}")
 
     @staticmethod
@@ -792,6 +1012,16 @@ class Task:
 
     def _proc_call(self, s: ast.ProcCall, fr: _Frame):
         k = s.key
+        for a in s.args:
+            if a.expr is not None and _has_ucall(a.expr, self.routines):
+                yield from self._prefetch(a.expr, fr)
+        if s.late is not None:  # %"name"%: the procedure named by the string, found now
+            name = self.eval(s.late, fr)
+            if not isinstance(name, str):
+                raise RapidError("ERR_ARGVALUE", f"a late-bound call names its procedure with a string, got {_type_of(name)}")
+            k = name.lower()
+            if k not in self.routines and k not in BUILTINS:
+                raise RapidError("ERR_REFUNKPRC", f"%{name!r}%: the task has no procedure {name}")
         if k in self.routines:
             r, m = self.routines[k]
             if r.kind != "proc":
@@ -805,9 +1035,67 @@ class Task:
         if sig is None or sig.kind != "proc":
             raise RapidError("ERR_REFUNKPRC", f"{s.name} is not a procedure")
         a = self._bind_builtin(sig, s.args, fr, s)
-        res = sig.impl(self, a)
-        if sig.waits and res is not None:
-            yield from res
+        try:
+            res = sig.impl(self, a)
+            if sig.waits and res is not None:
+                yield from res
+        except RapidDataError as exc:  # a value the robot's data refuses (a quaternion of norm 0, ...)
+            raise _data_error(exc) from None
+
+
+def _data_error(exc) -> RapidError:
+    """A `RapidDataError` of the robot's data (``"ERR_ILLQUAT: ..."``) as the RAPID error it names."""
+    text = str(exc)
+    name, sep, rest = text.partition(": ")
+    if sep and name.startswith("ERR_") and name.isupper():
+        return RapidError(name, rest)
+    return RapidError("ERR_ARGVALUE", text)
+
+
+def _has_ucall(e, routines) -> bool:
+    """Whether an expression may call a user routine: a call of a name that is not a predefined function (memoised
+    on the node, which a shared module's tasks share: the answer does not depend on a task's routines)."""
+    try:
+        return e._uc
+    except AttributeError:
+        pass
+    if isinstance(e, ast.Call):
+        v = e.key not in BUILTINS or any(a.expr is not None and _has_ucall(a.expr, routines) for a in e.args)
+    elif isinstance(e, ast.BinOp):
+        v = _has_ucall(e.left, routines) or _has_ucall(e.right, routines)
+    elif isinstance(e, ast.UnOp):
+        v = _has_ucall(e.operand, routines)
+    elif isinstance(e, ast.Aggregate):
+        v = any(_has_ucall(x, routines) for x in e.items)
+    else:
+        v = False
+    try:
+        e._uc = v
+    except AttributeError:
+        pass
+    return v
+
+
+class SignalCell:
+    """A configured signal named in an expression: it reads as its value (a num) and cannot be assigned."""
+
+    __slots__ = ("sig",)
+    storage = "signal"
+
+    def __init__(self, sig):
+        self.sig = sig
+
+    @property
+    def value(self) -> float:
+        return self.sig.value
+
+    @property
+    def type(self) -> str:
+        return "num"
+
+    @property
+    def name(self) -> str:
+        return self.sig.name
 
 
 def _type_of(v) -> str:

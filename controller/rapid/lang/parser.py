@@ -247,6 +247,17 @@ class _ToAst(Transformer):
     def pcall(self, meta, c):
         return ast.ProcCall(*_tok(c[0]), str(c[0]), c[1] if len(c) > 1 else [])
 
+    def late_pcall(self, meta, c):
+        name = c[0].value if isinstance(c[0], ast.Str) else "%late%"
+        return ast.ProcCall(*_pos(meta), name, c[1] if len(c) > 1 else [], late=c[0])
+
+    def connect_stmt(self, meta, c):
+        return ast.Connect(*_pos(meta), c[1], str(c[3]))
+
+    def alias_decl(self, meta, c):
+        c = [x for x in c if not (isinstance(x, Token) and x.type in ("LOCAL", "ALIAS"))]
+        return ("alias", str(c[1]), str(c[0]))
+
     def if_stmt(self, meta, c):
         branches = [(c[1], c[3])]
         orelse = None
@@ -435,6 +446,8 @@ class _ToAst(Transformer):
                 m.routines.append(x)
             elif isinstance(x, ast.Record):
                 m.records.append(x)
+            elif isinstance(x, tuple) and x[0] == "alias":
+                m.aliases.append((x[1], x[2]))
         return m
 
     def start(self, meta, c):

@@ -22,8 +22,13 @@ ATOMIC = {"num": 0.0, "dnum": 0.0, "bool": False, "string": ""}
 ALIASES = {"errnum": "num", "intnum": "num", "tpnum": "num", "triggmode": "num", "identno": "num",
            "errdomain": "num", "errtype": "num", "socketstatus": "num", "opnum": "num", "byte": "num",
            "egmident": "num", "egmstopmode": "num", "egmframetype": "num", "egmstate": "num",
-           "mecunit": "string"}
-OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir")
+           "mecunit": "string", "inttypes": "num", "pathframe": "num", "syncident": "string",
+           "taskid": "string", "rmqslot": "num",
+           "aiotrigg": "num", "dionum": "num", "errstr": "string", "cirpathmode": "num"}
+#: I/O signals (EIO.cfg): a name of one of these types reads as its value in an expression
+SIGNAL_TYPES = ("signaldi", "signaldo", "signalai", "signalao", "signalgi", "signalgo")
+SIGNAL_READS: set = set()  # (parameter type, signal type) pairs accepted besides equal types
+OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir", "rawbytes", "rmqmessage", "trapdata", "triggdata") + SIGNAL_TYPES
 
 RECORDS: dict[str, list[tuple[str, str]]] = {
     "pos": [("x", "num"), ("y", "num"), ("z", "num")],
@@ -39,6 +44,9 @@ RECORDS: dict[str, list[tuple[str, str]]] = {
     "wobjdata": [("robhold", "bool"), ("ufprog", "bool"), ("ufmec", "string"), ("uframe", "pose"), ("oframe", "pose")],
     "speeddata": [("v_tcp", "num"), ("v_ori", "num"), ("v_leax", "num"), ("v_reax", "num")],
     "egm_minmax": [("min", "num"), ("max", "num")],
+    "tasks": [("taskname", "string")],
+    "rmqheader": [("datatype", "string"), ("ndim", "num"), ("dim1", "num"), ("dim2", "num"), ("dim3", "num"),
+                  ("dim4", "num"), ("dim5", "num")],
     "zonedata": [("finep", "bool"), ("pzone_tcp", "num"), ("pzone_ori", "num"), ("pzone_eax", "num"),
                  ("zone_ori", "num"), ("zone_leax", "num"), ("zone_reax", "num")],
 }

@@ -83,7 +83,7 @@ CORPUS = {
     "a missing file": (m('VAR iodev f;\nOpen "HOME:/missing.txt", f \\Read;'), "ERR_FILEOPEN"),
     "a path out of the folder": (m('VAR iodev f;\nOpen "HOME:/../../escape.txt", f \\Write;'), "ERR_FILEACC"),
     "an absolute path": (m('RemoveFile "/etc/hostname";'), "ERR_FILEACC"),
-    "MoveC is refused by name": (m("MoveC p, p, v100, z5, tool0;", data="VAR robtarget p;"), "ERR_NOT_EMULATED"),
+    "MoveC to an orient of norm 0": (m("MoveC p, p, v100, z5, tool0;", data="VAR robtarget p;"), "ERR_ILLQUAT"),
 }
 
 
