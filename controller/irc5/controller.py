@@ -117,6 +117,8 @@ class IRC5:
         self.egm_reference: Callable[[float], np.ndarray] | None = None  # set while EGM streams (controller.egm)
         self.egm = None  # controller.egm.robot.EgmRobot, made by the first EGM instruction
         self.uc_devices: dict[str, tuple[str, int]] = {}  # UDP unicast devices by name: (host, port)
+        self.conf_joint = True  # ConfJ \\On (the default): a MoveJ keeps its target's confdata
+        self.conf_linear = True  # ConfL \\On
         self.tp: list[str] = []  # the teach pendant's lines (TPWrite)
         self.tp_echo: Callable[[str], None] | None = None  # and where else they go (twin consumer: stdout)
 
@@ -221,7 +223,9 @@ class IRC5:
                              f"is outside the world zone {self.world_zone}", EventCode.WORLD_ZONE)
         q_now = self.planner.sample(self.now)[0]
         try:
-            sol = self.kin.solve(T, q_now, conf=target.robconf)
+            # ConfJ/ConfL \\Off: any configuration, the nearest one [doc: the robot may change its configuration]
+            check_conf = self.conf_joint if kind == "joint" else self.conf_linear
+            sol = self.kin.solve(T, q_now, conf=target.robconf if check_conf else None)
         except OutsideReachError as exc:
             raise RapidError("ERR_OUTSIDE_REACH", str(exc), EventCode.OUTSIDE_REACH) from exc
         except JointLimitError as exc:

@@ -153,6 +153,19 @@ def run_wall_served(c: IRC5, make_program, seconds: float | None = None, clock=N
 SYSTEM_SLEEP_S = 0.004
 
 
+def _power_on(system, start: bool) -> None:
+    """The controller's start: motors on, the background tasks started and come to their first wait before a
+    normal task starts (as at power-on), the NORMAL tasks too when ``start``."""
+    c = system.c
+    c.now = 0.0
+    if not c.motors_on:
+        c.set_motors(True)
+    system.start_background(0.0)
+    system.step(0.0)
+    if start:
+        system.start(0.0)
+
+
 def run_system_wall(system, seconds: float | None = None, clock=None, served=None, until=None,
                     start: bool = False) -> str:
     """Run a `controller.irc5.system.System` on the wall clock: its background tasks from the start, its NORMAL
@@ -170,13 +183,7 @@ def run_system_wall(system, seconds: float | None = None, clock=None, served=Non
         served.now = lambda: clock.now() - t0
     c = system.c
     with lock:
-        c.now = 0.0
-        if not c.motors_on:
-            c.set_motors(True)
-        system.start_background(0.0)
-        system.step(0.0)  # the background tasks come to their first wait before a normal task starts (power-on)
-        if start:
-            system.start(0.0)
+        _power_on(system, start)
     while True:
         now = clock.now() - t0
         if seconds is not None and now >= seconds:
@@ -198,13 +205,7 @@ def run_system_simulated(system, seconds: float, start: bool = True) -> str:
     """Run a system in simulated time (as fast as the host can): each step at the next wake of a task. Ends when
     no NORMAL task executes, or at ``seconds``."""
     c = system.c
-    c.now = 0.0
-    if not c.motors_on:
-        c.set_motors(True)
-    system.start_background(0.0)
-    system.step(0.0)  # the background tasks come to their first wait before a normal task starts (power-on)
-    if start:
-        system.start(0.0)
+    _power_on(system, start)
     now = 0.0
     while True:
         wake = system.step(now)

@@ -53,3 +53,22 @@ class FrameSource(Protocol):
     def release(self, c) -> None: ...
 
     def report(self, c, p, frames: int) -> None: ...
+
+
+class ProgramLink(Protocol):
+    """What an interpreted RAPID program (`controller.rapid.lang.interp.Task`) asks of the transport it runs
+    beside, every member optional (the Task reads each with a default, so a program may run with no link):
+
+    - ``names``: the handshake's file names (`controller.transport.files.LinkNames`): opening ``names.buffer``
+      counts a frame (its text appended to ``received``), finding ``names.semaphore_a`` stamps its latency;
+    - ``received``: the frames' texts, in order;
+    - ``socket_frames``: True when every SocketReceive is a frame (the thesis-socket program);
+    - ``expects(what)``: how long (real s) a socket poll may block because a frame is on its way (0 keeps a
+      simulated run deterministic);
+    - ``on_ack(text)``: the program answered on its socket (SocketSend);
+    - ``report(c, p, frames)``: the robot's position after each CRobT, for a producer's feedback;
+    - ``egm_settle``: how EGM's run waits for its first target (`controller.egm.robot`).
+    A controller built from a system folder (`controller.irc5.system`) runs its tasks with no link.
+    """
+
+    received: list[str]

@@ -101,6 +101,9 @@ def test_the_clients_program_runs_and_its_log_holds_the_targets(controller):
     r = np.linalg.norm(arc[:, :2] - [80.0, 50.0], axis=1)
     assert np.max(np.abs(r - 30.0)) < 0.05 and np.max(np.abs(arc[:, 2] - 250.0)) < 0.05
     assert np.max(arc[:, 1]) > 79.0, "the arc passes through the circle point (80, 80), not the chord"
+    events = client.abb_client.read_event_log()
+    begun = [e for e in events if e.code == 80003 and e.args and e.args[0] == "Motion Program Begin"]
+    assert begun and begun[0].args[1] == "Motion Program Begin", "ErrWrite's header and reason are its arguments"
 
 
 def test_an_unreachable_target_comes_back_as_the_clients_error_and_the_next_program_runs(controller):
@@ -129,3 +132,29 @@ def test_every_thirdparty_module_checks_without_an_error():
         errors = [ln for ln in r.stdout.splitlines() if ln and not ln.startswith("ok:") and "warning:" not in ln]
         assert errors == [], errors
     assert Path(AMPE / "motion_program_logger.mod").is_file()
+
+
+def test_rws_serves_the_systems_tasks_and_signals_with_their_access(controller):
+    """abb-robot-client's RWS class (the client's own transport) on the resources of a system."""
+    client, _ = controller
+    rws = client.abb_client
+    tasks = rws.get_tasks()
+    assert set(tasks) == {"T_ROB1", "logger", "error_reporter"}
+    assert tasks["T_ROB1"].motiontask and tasks["T_ROB1"].type_ == "norm"
+    assert tasks["logger"].type_ == "semi" and tasks["logger"].excstate == "started", "a background task runs"
+    assert rws.get_execution_state().ctrlexecstate == "stopped" and rws.get_controller_state() == "motoron"
+    # -Access "All": a client writes it; the default access: only RAPID does (403 from the twin, one line)
+    rws.set_analog_io("motion_program_seqno_command", 7)
+    assert rws.get_analog_io("motion_program_seqno_command") == 7.0
+    rws.set_analog_io("motion_program_seqno_command", 0)
+    with pytest.raises(Exception, match="Access"):
+        rws.set_analog_io("motion_program_current_cmd_num", 5)
+    with pytest.raises(Exception, match="digital signal: 0 or 1"):
+        rws.set_digital_io("motion_program_log_motion", 1) or rws._do_post(
+            "rw/iosystem/signals/Local/DRV_1/motion_program_log_motion?action=set", {"lvalue": "2"})
+    assert rws.get_digital_io("motion_program_log_motion") == 1, "EIO.cfg's -Default 1"
+    with pytest.raises(Exception, match="not found"):
+        rws.get_analog_io("no_such_signal")
+    with pytest.raises(Exception, match="only NORMAL tasks"):
+        rws.deactivate_task("logger")
+    assert rws.get_ramdisk_path() == "$RAMDISK"

@@ -114,32 +114,6 @@ def cmd_check(args) -> int:
     return 0
 
 
-def _run_system(args) -> int:
-    from controller.irc5 import EventCode
-    from controller.irc5.drivers import run_system_wall
-    from controller.rapid.lang.parser import LoadError
-    from twin.cli.system import build, describe, print_system_summary
-
-    try:
-        c, system, devices, ev = build(args.system, args.dir, args.events)
-    except LoadError as exc:
-        for d in exc.diagnostics:
-            print(d, file=sys.stderr)
-        return 1
-    system.cycle = "once"
-    print(f"emulated IRC5 from {args.system}: {describe(system)}; events to {ev}; Ctrl-C stops", file=sys.stderr,
-          flush=True)
-    try:
-        why = run_system_wall(system, seconds=args.seconds, start=True)
-    except KeyboardInterrupt:
-        c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
-        why = "Ctrl-C"
-    finally:
-        system.close()
-    print_system_summary(system, why)
-    return 1 if any(r.state == "error" for r in system.runs) else 0
-
-
 def cmd_run(args) -> int:
     from controller.irc5 import IRC5, EventCode, run_wall
     from controller.programs.modules import mounts_for
@@ -147,7 +121,9 @@ def cmd_run(args) -> int:
     from controller.rapid.lang.parser import LoadError
 
     if args.system:
-        return _run_system(args)
+        from twin.cli.system import cmd_rapid_run_system
+
+        return cmd_rapid_run_system(args)
     if not args.files:
         print("twin rapid run: give module files, or --system DIR", file=sys.stderr)
         return 2

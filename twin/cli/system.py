@@ -22,6 +22,11 @@ def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool =
     d = Path(out_dir) if out_dir else Path("out") / "system"
     ramdisk, temp = d / "RAMDISK", d / "TEMP"
     for f in (ramdisk, temp):
+        if f.is_symlink() or (f.exists() and not f.is_dir()):
+            from twin.errors import ConfigError
+
+            raise ConfigError(f"{f} is a link or not a folder: the controller's {f.name}: is a folder of its own "
+                              "(give another --dir)")
         f.mkdir(parents=True, exist_ok=True)
         for old in f.iterdir():  # a RAM disk does not survive a restart; nor does TEMP: [assumed for TEMP:]
             if old.is_file() and not old.is_symlink():
@@ -45,10 +50,8 @@ def describe(system) -> str:
     return "; ".join(parts)
 
 
-def cmd_consumer_system(args) -> int:
-    """``twin consumer --system DIR [--rws HOST:PORT]``."""
-    from controller.irc5 import EventCode
-    from controller.irc5.drivers import run_system_wall
+def _built(args):
+    """`build` for a command, its load errors and warnings printed: ``(c, system, devices)`` or None."""
     from controller.rapid.lang.parser import LoadError
 
     try:
@@ -57,24 +60,54 @@ def cmd_consumer_system(args) -> int:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)
         print(f"{len(exc.diagnostics)} error(s): the system does not load", file=sys.stderr)
-        return 1
+        return None
     for w in system.warnings:
         print(w, file=sys.stderr)
     print(f"emulated IRC5 from {args.system}: {describe(system)}; {len(system.io.signals)} signal(s); "
           f"RAMDISK: {devices['$RAMDISK']}; events to {ev}; Ctrl-C stops", flush=True)
+    return c, system, devices
+
+
+def cmd_rapid_run_system(args) -> int:
+    """``twin rapid run --system DIR``: the NORMAL tasks once, on the wall clock."""
+    built = _built(args)
+    if built is None:
+        return 1
+    c, system, _ = built
+    system.cycle = "once"
+    return _run(args, c, system, served=None)
+
+
+def cmd_consumer_system(args) -> int:
+    """``twin consumer --system DIR [--rws HOST:PORT]``."""
+    built = _built(args)
+    if built is None:
+        return 1
+    c, system, devices = built
+    served = None
+    if args.rws:
+        from controller.rws.server import RwsController
+
+        served = RwsController(c, system.cfg.home, system=system, devices=devices)
+    return _run(args, c, system, served)
+
+
+def _run(args, c, system, served) -> int:
+    from controller.irc5 import EventCode
+    from controller.irc5.drivers import run_system_wall
+
     rws = None
     try:
-        if args.rws:
-            from controller.rws.server import DEFAULT_PASSWORD, RwsController, RwsServer
+        if served is not None:
+            from controller.rws.server import DEFAULT_PASSWORD, RwsServer
             from twin.cli.run import read_password
 
             password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
-            served = RwsController(c, system.cfg.home, system=system, devices=devices)
             rws = RwsServer(served, *args.rws, password=password, max_connections=args.rws_max_connections,
                             timeout_s=args.rws_timeout_s, idle_s=args.rws_idle_s).start()
             print(f"RWS on http://{rws.host}:{rws.port}/ (tasks {', '.join(r.config.name for r in system.runs)}; "
                   f"$HOME is {system.cfg.home})", flush=True)
-            why = run_system_wall(system, seconds=args.seconds, served=served, start=args.start)
+            why = run_system_wall(system, seconds=args.seconds, served=served, start=getattr(args, "start", False))
         else:
             why = run_system_wall(system, seconds=args.seconds, start=True)
     except KeyboardInterrupt:

@@ -220,9 +220,19 @@ def _crobt(task, a):
     return V.from_robtarget(p)
 
 
-for _name in ("ConfJ", "ConfL"):
+def _conf(attr):
+    def impl(task, a):
+        """``\\On`` (the default): the move keeps its target's confdata (ERR_ROBLIMIT when it cannot); ``\\Off``: the
+        nearest configuration is taken [doc]."""
+        if "on" in a and "off" in a:
+            raise RapidError("ERR_ARGVALUE", "give \\On or \\Off, not both")
+        setattr(task.c, attr, "off" not in a)
+    return impl
+
+
+for _name, _attr in (("ConfJ", "conf_joint"), ("ConfL", "conf_linear")):
     builtin(_name, "proc", [P("On", "switch", optional=True, switch=True),
-                            P("Off", "switch", optional=True, switch=True)])(lambda task, a: None)
+                            P("Off", "switch", optional=True, switch=True)])(_conf(_attr))
 builtin("SingArea", "proc", [P("Wrist", "switch", optional=True, switch=True),
                              P("LockAxis4", "switch", optional=True, switch=True),
                              P("Off", "switch", optional=True, switch=True)])(lambda task, a: None)

@@ -270,7 +270,9 @@ class _Frame:
 
 
 class Task:
-    """One program bound to a controller: its data, its routines' frames, its devices and output."""
+    """One program bound to a controller: its data, its routines' frames, its devices and output; ``link`` is the
+    transport it runs beside (`controller.transport.base.ProgramLink`, every member optional), ``shared`` what
+    it shares with the other tasks of its controller (`controller.rapid.lang.shared.Shared`)."""
 
     StopSignal = ProgramExit
 
@@ -463,11 +465,18 @@ class Task:
             self.in_trap = True
             self.trap_data, self.intno_now, self.rmq_current = data, intno, None
             saved = self.steps
+            gen = self._call(r, m, [], None, r)
             try:
-                yield from self._call(r, m, [], None, r)
+                for w in gen:
+                    if not isinstance(w, _Tick):  # [assumed, as issue 25 has it: a trap runs to its end at once]
+                        raise RapidError("ERR_TRAP_WAIT", f"TRAP {r.name} waits (a WaitTime, a move, a wait for a "
+                                         "signal): a trap routine runs between two instructions and cannot wait; "
+                                         "set a flag for the task's own code to wait on")
+                    yield w
             except _Propagate as p:
                 raise p.err from None
             finally:
+                gen.close()
                 self.in_trap = False
                 self.steps = saved
 

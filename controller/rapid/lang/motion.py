@@ -25,9 +25,6 @@ def _motion_task(task, what: str) -> None:
     if not task.is_motion:
         raise RapidError("ERR_NORUNUNIT", f"{what}: task {task.name} is not the motion task "
                          f"({task.shared.motion_task}): only it moves the robot")
-    if task.in_trap:
-        raise RapidError("ERR_TRAP_MOVE", f"{what} in a TRAP: a trap routine cannot move the robot (the twin has "
-                         "no StorePath/RestoPath)")
 
 
 def _extax(rec: V.Rec, what: str) -> None:

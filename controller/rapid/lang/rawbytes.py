@@ -17,7 +17,7 @@ import struct
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, builtin
+from controller.rapid.lang.builtins import PREDEFINED, P, builtin
 
 RAWBYTES_MAX = 1024
 #: inttypes (\IntX:=...): name -> (bytes, signed) [doc: the eight integer types]; their values as RAPID
@@ -26,6 +26,8 @@ INTTYPES = {"usint": (1, False), "uint": (2, False), "udint": (4, False), "ulint
             "sint": (1, True), "int": (2, True), "dint": (4, True), "lint": (8, True)}
 INTTYPE_BY_NUM = {float(i + 1): name for i, name in enumerate(INTTYPES)}
 INTTYPE_CONSTS = {name: float(i + 1) for i, name in enumerate(INTTYPES)}
+PREDEFINED.update({name: ("inttypes", v) for name, v in INTTYPE_CONSTS.items()})
+PREDEFINED["eof_bin"] = ("num", -1.0)  # ReadBin's value at the end of the file [doc]
 
 
 class RawBytes:

@@ -84,6 +84,50 @@ CORPUS = {
     "a path out of the folder": (m('VAR iodev f;\nOpen "HOME:/../../escape.txt", f \\Write;'), "ERR_FILEACC"),
     "an absolute path": (m('RemoveFile "/etc/hostname";'), "ERR_FILEACC"),
     "MoveC to an orient of norm 0": (m("MoveC p, p, v100, z5, tool0;", data="VAR robtarget p;"), "ERR_ILLQUAT"),
+    # issue 25: the constructs of other people's RAPID, used wrongly
+    "a trap that waits": (m("CONNECT i WITH t;\nITimer \\Single, 0.05, i;\nWaitTime 1;", data="VAR intnum i;",
+                            routines="TRAP t\nWaitTime 0.1;\nENDTRAP"), "ERR_TRAP_WAIT"),
+    "an interrupt used before CONNECT": (m("ISleep i;", data="VAR intnum i;"), "ERR_UNKINO"),
+    "CONNECT twice": (m("CONNECT i WITH t;\nCONNECT i WITH t;", data="VAR intnum i;",
+                        routines="TRAP t\nENDTRAP"), "ERR_ALRDYCNT"),
+    "CONNECT to a PROC": (m("CONNECT i WITH p;", data="VAR intnum i;", routines="PROC p()\nENDPROC"),
+                          "not a TRAP"),
+    "CONNECT a CONST": (m("CONNECT i WITH t;", data="CONST intnum i := 0;", routines="TRAP t\nENDTRAP"),
+                        "ERR_CNTNOTVAR"),
+    "a rawbytes read past its end": (m("VAR rawbytes r;\nVAR num x;\nPackRawBytes 1, r, 1 \\Float4;\n"
+                                       "UnpackRawBytes r, 3, x \\Float4;"), "ERR_OUTOFBND"),
+    "a rawbytes packed with two formats": (m("VAR rawbytes r;\nPackRawBytes 1, r, 1 \\Float4 \\Hex1;"),
+                                           "exactly one of"),
+    "a USINT of 300": (m("VAR rawbytes r;\nPackRawBytes 300, r, 1 \\IntX:=USINT;"), "outside USINT"),
+    "a rawbytes packed after a gap": (m("VAR rawbytes r;\nPackRawBytes 1, r, 9 \\Float4;"), "leaves a gap"),
+    "an ASCII length of 100": (m("VAR rawbytes r;\nVAR string s;\nPackRawBytes \"ab\", r, 1 \\ASCII;\n"
+                                 "UnpackRawBytes r, 1, s \\ASCII:=100;"), "0 to 80"),
+    "ReadRawBytes of a text file": (m('VAR iodev f;\nVAR rawbytes r;\nOpen "HOME:/events.log", f \\Read;\n'
+                                      "ReadRawBytes f, r;"), "not opened \\Read\\Bin"),
+    "a queue that does not exist": (m('VAR rmqslot s;\nRMQFindSlot s, "RMQ_nobody";'), "ERR_RMQ_NAME"),
+    "RMQGetMessage outside a trap": (m("VAR rmqmessage msg;\nRMQGetMessage msg;"), "ERR_RMQ_INVALID"),
+    "IRMQMessage without a queue": (m("VAR num x;\nCONNECT i WITH t;\nIRMQMessage x, i;", data="VAR intnum i;",
+                                      routines="TRAP t\nENDTRAP"), "has no message queue"),
+    "a signal no EIO.cfg configures": (m("SetDO do_nothing, 1;"), "ERR_SIG_NAME"),
+    "ITimer of 0 s": (m("CONNECT i WITH t;\nITimer 0, i;", data="VAR intnum i;", routines="TRAP t\nENDTRAP"),
+                      "must be > 0"),
+    "GetTrapData outside a trap": (m("VAR trapdata d;\nGetTrapData d;"), "used in a TRAP"),
+    "a late-bound call of nothing": (m('%"nowhere"%;'), "ERR_REFUNKPRC"),
+    "a call to a module that is not loaded": (m("motion_program_absent_routine;"), "ERR_REFUNKPRC"),
+    "MoveC on a line": (m("MoveJ p1, v1000, fine, tool0;\nMoveC p2, p3, v100, fine, tool0;",
+                          data="CONST robtarget p1 := [[400,0,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n"
+                               "CONST robtarget p2 := [[400,50,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n"
+                               "CONST robtarget p3 := [[400,100,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];"),
+                        "do not define a circle"),
+    "MoveAbsJ with an external axis": (m("MoveAbsJ [[0,0,0,0,30,0],[45,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;"),
+                                       "ERR_EXTAX"),
+    "WaitSyncTask with a task that is not there": (m("WaitSyncTask s, l;", data='VAR syncident s;\n'
+                                                     'PERS tasks l{2} := [["T_ROB1"],["T_ROB9"]];'), "ERR_TASKNAME"),
+    "CJointT of another task": (m('VAR jointtarget j;\nj := CJointT(\\TaskName:="T_ROB9");'), "ERR_TASKNAME"),
+    "an ALIAS of no type": (b"MODULE Bad\nALIAS nothing level;\nPROC main()\nENDPROC\nENDMODULE\n",
+                            "is not a data type"),
+    "BookErrNo past 90": (m("FOR i FROM 1 TO 91 DO\nBookErrNo e;\nENDFOR", data="VAR errnum e;"),
+                          "ERR_ERRNO_BOOKED"),
 }
 
 
