@@ -93,6 +93,7 @@ class UnOp(Node):
 class Assign(Node):
     target: Ref
     expr: object
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
 
 @dataclass
@@ -100,6 +101,7 @@ class ProcCall(Node):
     name: str
     args: list
     late: object | None = None  # %"name"% : the expression that names the procedure at run time
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
     @property
     def key(self) -> str:
@@ -111,12 +113,14 @@ class If(Node):
     branches: list  # [(condition, [statements])]
     orelse: list | None  # statements of ELSE, or None
     compact: bool = False
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
 
 @dataclass
 class While(Node):
     cond: object
     body: list
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
 
 @dataclass
@@ -133,11 +137,13 @@ class Test(Node):
     expr: object
     cases: list  # [([values], [statements])]
     default: list | None
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
 
 @dataclass
 class Return(Node):
     expr: object | None
+    uc: bool = False  # may call a user FUNC (set at load: controller.rapid.lang.interp.mark_calls)
 
 
 @dataclass

@@ -690,9 +690,17 @@ def _socket_accept(task, a):
                                 P("NoOfBytes", "num", optional=True)], waits=True)
 def _socket_send(task, a):
     s = _sock(a)
-    if "str" not in a:
-        raise RapidError("ERR_NOT_EMULATED", "SocketSend: only \\Str is emulated")
-    data = a["str"].encode("latin-1")
+    if "rawdata" in a:  # a rawbytes as it is (its valid length, or \\NoOfBytes of it) [doc]
+        v = a["rawdata"]
+        if not isinstance(v, V.ObjectValue) or v.type != "rawbytes":
+            raise RapidError("ERR_ARGVALUE", "SocketSend \\RawData takes a rawbytes")
+        data = bytes(v.obj.data) if v.obj is not None else b""
+        text = None
+    elif "str" in a:
+        data = a["str"].encode("latin-1")
+        text = a["str"]
+    else:
+        raise RapidError("ERR_NOT_EMULATED", "SocketSend: \\Str and \\RawData are emulated (\\Data is not)")
     if "noofbytes" in a:
         data = data[:int(a["noofbytes"])]
     while data:
@@ -702,7 +710,8 @@ def _socket_send(task, a):
         except OSError as exc:
             raise RapidError("ERR_SOCK_CLOSED", f"SocketSend: {exc.strerror}") from exc
         data = data[n:]
-    task.on_socket_send(a["str"])
+    if text is not None:
+        task.on_socket_send(text)
 
 
 @builtin("SocketReceive", "proc", [P("Socket", "socketdev", "var"), P("Str", "string", "var", optional=True),
@@ -711,10 +720,11 @@ def _socket_send(task, a):
                                    P("Time", "num", optional=True)], waits=True)
 def _socket_receive(task, a):
     s = _sock(a)
-    if "str" not in a:
-        raise RapidError("ERR_NOT_EMULATED", "SocketReceive: only \\Str is emulated")
-    n = int(a.get("readnoofbytes", SOCKET_STR_MAX))
-    n = max(1, min(n, SOCKET_STR_MAX))
+    if "str" not in a and "rawdata" not in a:
+        raise RapidError("ERR_NOT_EMULATED", "SocketReceive: \\Str and \\RawData are emulated (\\Data is not)")
+    most = SOCKET_STR_MAX if "str" in a else 1024  # a string holds 80 characters, a rawbytes 1024 bytes [doc]
+    n = int(a.get("readnoofbytes", most))
+    n = max(1, min(n, most))
     yield from _wait_ready(task, s.sock, "SocketReceive", a.get("time", SOCKET_DEFAULT_TIME_S))
     try:
         data = s.sock.recv(n)
@@ -723,10 +733,15 @@ def _socket_receive(task, a):
     if not data:
         s.status = SOCKET_STATES["socket_closed"]
         raise RapidError("ERR_SOCK_CLOSED", "SocketReceive: the peer closed the connection")
-    text = data.decode("latin-1")
-    a["str"].set(text)
     if "norecbytes" in a:
         a["norecbytes"].set(float(len(data)))
+    if "rawdata" in a:
+        from controller.rapid.lang.rawbytes import raw
+
+        raw(a["rawdata"]).data[:] = data
+        return
+    text = data.decode("latin-1")
+    a["str"].set(text)
     task.on_socket_receive(text)
 
 

@@ -230,12 +230,45 @@ def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | 
     if diags:
         raise LoadError(diags)
     resolve_aliases(modules)
+    mark_calls(modules)
     prog = Program(modules, texts)
     if check:
         problems = check_program(prog, extra)
         if problems:
             raise LoadError(problems)
     return prog
+
+
+def mark_calls(modules) -> None:
+    """``st.uc`` on every statement: whether its expressions may call a user FUNC (which then runs as the
+    statement's steps, `Task._prefetch`); set once at load, so a statement pays one attribute read for it."""
+    def walk(stmts):
+        for st in stmts or ():
+            if isinstance(st, ast.Assign):
+                st.uc = _has_ucall(st.expr, None)
+            elif isinstance(st, ast.ProcCall):
+                st.uc = any(a.expr is not None and _has_ucall(a.expr, None) for a in st.args)
+            elif isinstance(st, ast.If):
+                st.uc = any(_has_ucall(cond, None) for cond, _ in st.branches)
+                for _, body in st.branches:
+                    walk(body)
+                walk(st.orelse)
+            elif isinstance(st, ast.While):
+                st.uc = _has_ucall(st.cond, None)
+                walk(st.body)
+            elif isinstance(st, ast.For):
+                walk(st.body)
+            elif isinstance(st, ast.Test):
+                st.uc = _has_ucall(st.expr, None)
+                for _, body in st.cases:
+                    walk(body)
+                walk(st.default)
+            elif isinstance(st, ast.Return):
+                st.uc = st.expr is not None and _has_ucall(st.expr, None)
+    for m in modules:
+        for r in m.routines:
+            for part in (r.body, r.error, r.backward, r.undo):
+                walk(part)
 
 
 def resolve_aliases(modules) -> None:
@@ -269,6 +302,26 @@ class _Frame:
         self.args_present: set[str] = set()
 
 
+class _TaskState:
+    """A task's interrupts and system data beyond its hot flags (`Task.pending`, `int_enabled`, ...)."""
+
+    __slots__ = ("traps", "asleep", "trap_data", "intno_now", "error_subs", "rmq_subs", "rmq_current", "exit_cycle",
+                 "signal_subs", "timed_outputs", "sysdata")
+
+    def __init__(self):
+        self.traps: dict[float, str] = {}  # intno -> the trap's key (CONNECT)
+        self.asleep: set = set()  # ISleep'd interrupt numbers
+        self.trap_data = None  # the trapdata of the trap running (GetTrapData)
+        self.intno_now = 0.0  # INTNO
+        self.error_subs: dict[float, tuple] = {}  # IError: intno -> (domain, type, id)
+        self.rmq_subs: dict[tuple, float] = {}  # IRMQMessage: (datatype, dims) -> intno
+        self.rmq_current = None  # the message RMQGetMessage took in this trap
+        self.exit_cycle = False
+        self.signal_subs: dict = {}  # ISignal*: intno -> [unsubscribe]
+        self.timed_outputs: list = []  # [(t, signal, value)]: TriggIO, PulseDO, SetDO \SDelay
+        self.sysdata: dict = {}  # SetSysData, GripLoad, CirPathMode
+
+
 class Task:
     """One program bound to a controller: its data, its routines' frames, its devices and output; ``link`` is the
     transport it runs beside (`controller.transport.base.ProgramLink`, every member optional), ``shared`` what
@@ -289,20 +342,14 @@ class Task:
         self.is_motion = self.shared.motion_task is not None and self.shared.motion_task.upper() == name.upper()
         self.pointer = "main"
         self._at = c.at if self.is_motion else self._set_pointer
-        # interrupts (controller.rapid.lang.interrupts): intno -> trap key; the queue of raised ones
-        self.traps: dict[float, str] = {}
+        # interrupts (controller.rapid.lang.interrupts): the hot flags here, the rest in `irq` (a Task keeps under
+        # 30 attributes: beyond, CPython's instance dicts stop sharing keys and every attribute read slows)
         self.pending: list = []  # [(intno, trapdata)], FIFO
         self.int_enabled = True  # IEnable / IDisable
-        self.asleep: set = set()  # ISleep'd interrupt numbers
         self.in_trap = False
         self.in_expr = 0  # FUNCs being evaluated in an expression: no trap runs inside one
         self.timers: list = []  # [[t, intno, period or None]]: ITimer, triggers on the path
-        self.trap_data = None  # the trapdata of the trap running (GetTrapData)
-        self.intno_now = 0.0  # INTNO
-        self.error_subs: dict[float, tuple] = {}  # IError: intno -> (domain, type)
-        self.rmq_subs: dict[tuple, float] = {}  # IRMQMessage: (datatype, dims) -> intno
-        self.rmq_current = None  # the message RMQGetMessage took in this trap
-        self.exit_cycle = False
+        self.irq = _TaskState()
         self.out = out if out is not None else c.tp
         self.predefined = predefined_data()
         # constants: one cell each, read in place (a CONST is never written, and values are copied when stored)
@@ -431,7 +478,7 @@ class Task:
         except ProgramExit:
             return
         except ExitCycle:
-            self.exit_cycle = True
+            self.irq.exit_cycle = True
             return
 
     def ready(self) -> bool:
@@ -458,12 +505,12 @@ class Task:
         """Run the traps of the interrupts raised, in their order (FIFO), between two instructions."""
         while self.pending and self.int_enabled and not self.in_trap:
             intno, data = self.pending.pop(0)
-            key = self.traps.get(intno)
+            key = self.irq.traps.get(intno)
             if key is None:  # deleted after it was raised
                 continue
             r, m = self.routines[key]
             self.in_trap = True
-            self.trap_data, self.intno_now, self.rmq_current = data, intno, None
+            self.irq.trap_data, self.irq.intno_now, self.irq.rmq_current = data, intno, None
             saved = self.steps
             gen = self._call(r, m, [], None, r)
             try:
@@ -552,7 +599,7 @@ class Task:
         if k == "errno":
             return Cell(frame.errno, "num", "const", name)
         if k == "intno":
-            return Cell(self.intno_now, "num", "const", name)
+            return Cell(self.irq.intno_now, "num", "const", name)
         cell = self.predefined_cells.get(k)
         if cell is not None:
             return cell
@@ -718,7 +765,7 @@ class Task:
         takes their values from ``fr.fetched``. Both operands of AND and OR are evaluated, as `_binop` does."""
         if isinstance(e, ast.Call):
             for a in e.args:
-                if a.expr is not None and _has_ucall(a.expr, self.routines):
+                if a.expr is not None and _has_ucall(a.expr, None):
                     yield from self._prefetch(a.expr, fr)
             if e.key in self.routines:
                 r, m = self.routines[e.key]
@@ -747,13 +794,13 @@ class Task:
                 fr.fetched[id(e)] = v
         elif isinstance(e, ast.BinOp):
             for x in (e.left, e.right):
-                if _has_ucall(x, self.routines):
+                if _has_ucall(x, None):
                     yield from self._prefetch(x, fr)
         elif isinstance(e, ast.UnOp):
             yield from self._prefetch(e.operand, fr)
         elif isinstance(e, ast.Aggregate):
             for x in e.items:
-                if _has_ucall(x, self.routines):
+                if _has_ucall(x, None):
                     yield from self._prefetch(x, fr)
 
     def _call_function(self, e: ast.Call, frame):
@@ -903,7 +950,7 @@ class Task:
             place = self._place(s.target, fr)
             if place.cell.storage in ("const", "in-const", "signal") or place.cell.storage == "loop":
                 raise RapidError("ERR_SYM_ACCESS", f"{s.target.name} is a {place.cell.storage.upper()}: it cannot be assigned")
-            if _has_ucall(s.expr, self.routines):
+            if s.uc:
                 yield from self._prefetch(s.expr, fr)
             v = self.eval(s.expr, fr)
             cur = place.get()
@@ -916,7 +963,7 @@ class Task:
         if isinstance(s, ast.If):
             for cond, body in s.branches:
                 self._pointer(s, fr)
-                if _has_ucall(cond, self.routines):
+                if s.uc and _has_ucall(cond, None):
                     yield from self._prefetch(cond, fr)
                 if self._bool(self.eval(cond, fr), "IF"):
                     yield from self._block(body, fr)
@@ -931,7 +978,7 @@ class Task:
                     self.steps = 0
                     yield _Tick(self.c.now + TICK_STATEMENTS * STATEMENT_S)
                 self._pointer(s, fr)
-                if _has_ucall(s.cond, self.routines):
+                if s.uc:
                     yield from self._prefetch(s.cond, fr)
                 if not self._bool(self.eval(s.cond, fr), "WHILE"):
                     return
@@ -959,7 +1006,7 @@ class Task:
             return
         if isinstance(s, ast.Test):
             self._pointer(s, fr)
-            if _has_ucall(s.expr, self.routines):
+            if s.uc:
                 yield from self._prefetch(s.expr, fr)
             v = self.eval(s.expr, fr)
             for values, body in s.cases:
@@ -971,7 +1018,7 @@ class Task:
             return
         if isinstance(s, ast.Return):
             self._pointer(s, fr)
-            if s.expr is not None and _has_ucall(s.expr, self.routines):
+            if s.uc:
                 yield from self._prefetch(s.expr, fr)
             raise _Return(self.eval(s.expr, fr) if s.expr is not None else None)
         if isinstance(s, ast.Raise):
@@ -1021,9 +1068,10 @@ class Task:
 
     def _proc_call(self, s: ast.ProcCall, fr: _Frame):
         k = s.key
-        for a in s.args:
-            if a.expr is not None and _has_ucall(a.expr, self.routines):
-                yield from self._prefetch(a.expr, fr)
+        if s.uc:
+            for a in s.args:
+                if a.expr is not None and _has_ucall(a.expr, None):
+                    yield from self._prefetch(a.expr, fr)
         if s.late is not None:  # %"name"%: the procedure named by the string, found now
             name = self.eval(s.late, fr)
             if not isinstance(name, str):
@@ -1062,12 +1110,9 @@ def _data_error(exc) -> RapidError:
 
 
 def _has_ucall(e, routines) -> bool:
-    """Whether an expression may call a user routine: a call of a name that is not a predefined function (memoised
-    on the node, which a shared module's tasks share: the answer does not depend on a task's routines)."""
-    try:
-        return e._uc
-    except AttributeError:
-        pass
+    """Whether an expression may call a user routine: a call of a name that is not a predefined function (the
+    answer does not depend on a task's routines: a shared module's nodes serve every task). Nothing is stored on
+    the nodes (an attribute added to some instances only would slow every attribute read of their class)."""
     if isinstance(e, ast.Call):
         v = e.key not in BUILTINS or any(a.expr is not None and _has_ucall(a.expr, routines) for a in e.args)
     elif isinstance(e, ast.BinOp):
@@ -1078,10 +1123,6 @@ def _has_ucall(e, routines) -> bool:
         v = any(_has_ucall(x, routines) for x in e.items)
     else:
         v = False
-    try:
-        e._uc = v
-    except AttributeError:
-        pass
     return v
 
 

@@ -56,23 +56,23 @@ class ErrInfo:
 def connect(task, ref, trap_name: str) -> None:
     """``CONNECT ref WITH trap``."""
     cur = ref.get()
-    if cur in task.traps:
-        raise RapidError("ERR_ALRDYCNT", f"the interrupt variable is connected already (to {task.traps[cur]}): "
+    if cur in task.irq.traps:
+        raise RapidError("ERR_ALRDYCNT", f"the interrupt variable is connected already (to {task.irq.traps[cur]}): "
                          "IDelete it first")
     key = trap_name.lower()
     r = task.routines.get(key)
     if r is None or r[0].kind != "trap":
         raise RapidError("ERR_REFUNKTRP", f"CONNECT ... WITH {trap_name}: the task has no TRAP {trap_name}")
-    if len(task.traps) >= INTERRUPTS_PER_TASK:
+    if len(task.irq.traps) >= INTERRUPTS_PER_TASK:
         raise RapidError("ERR_INOMAX", f"more than {INTERRUPTS_PER_TASK} interrupts in task {task.name}")
     n = task.shared.new_intno()
-    task.traps[n] = key
+    task.irq.traps[n] = key
     ref.set(n)
 
 
 def post(task, intno: float, data=None) -> None:
     """Raise interrupt ``intno`` of ``task``: queued for its trap, unless it sleeps or is unknown."""
-    if intno not in task.traps or intno in task.asleep:
+    if intno not in task.irq.traps or intno in task.irq.asleep:
         return
     task.pending.append((intno, data))
 
@@ -97,21 +97,21 @@ def fire_timers(task, now: float) -> None:
 
 def _intno(task, a, key="interrupt") -> float:
     n = a[key]
-    if n not in task.traps:
+    if n not in task.irq.traps:
         raise RapidError("ERR_UNKINO", f"interrupt number {V.format_num(n)} is not connected (CONNECT it first)")
     return n
 
 
 def _forget(task, n: float) -> None:
-    task.traps.pop(n, None)
+    task.irq.traps.pop(n, None)
     task.pending[:] = [p for p in task.pending if p[0] != n]
     task.timers[:] = [t for t in task.timers if t[1] != n]
-    task.error_subs.pop(n, None)
-    for k in [k for k, v in task.rmq_subs.items() if v == n]:
-        del task.rmq_subs[k]
-    for off in task.__dict__.setdefault("signal_subs", {}).pop(n, []):
+    task.irq.error_subs.pop(n, None)
+    for k in [k for k, v in task.irq.rmq_subs.items() if v == n]:
+        del task.irq.rmq_subs[k]
+    for off in task.irq.signal_subs.pop(n, []):
         off()
-    task.asleep.discard(n)
+    task.irq.asleep.discard(n)
 
 
 # ---------------------------------------------------------------------- instructions
@@ -124,12 +124,12 @@ def _idelete(task, a):
 
 @builtin("ISleep", "proc", [P("Interrupt", "intnum")])
 def _isleep(task, a):
-    task.asleep.add(_intno(task, a))
+    task.irq.asleep.add(_intno(task, a))
 
 
 @builtin("IWatch", "proc", [P("Interrupt", "intnum")])
 def _iwatch(task, a):
-    task.asleep.discard(_intno(task, a))
+    task.irq.asleep.discard(_intno(task, a))
 
 
 @builtin("IDisable", "proc", [])
@@ -160,7 +160,7 @@ def _isignal(kind: str):
         n = _intno(task, a)
         sig = a["signal"]
         single = "single" in a or "singlesafe" in a
-        subs = task.__dict__.setdefault("signal_subs", {})
+        subs = task.irq.signal_subs
         if kind in ("di", "do", "gi", "go"):
             want = a["triggvalue"] if kind in ("di", "do") else None
 
@@ -186,7 +186,7 @@ def _isignal(kind: str):
 
 
 def _unsubscribe(task, n):
-    for off in task.__dict__.setdefault("signal_subs", {}).pop(n, []):
+    for off in task.irq.signal_subs.pop(n, []):
         off()
 
 
@@ -211,7 +211,7 @@ def _ierror(task, a):
     """An interrupt for each event of the domain and type the controller logs (an error that stops a task, an
     ErrWrite) [doc: IError]."""
     n = _intno(task, a)
-    task.error_subs[n] = (a["errordomain"], a["errortype"], a.get("errorid"))
+    task.irq.error_subs[n] = (a["errordomain"], a["errortype"], a.get("errorid"))
 
 
 def on_event(shared, ev) -> None:
@@ -222,7 +222,7 @@ def on_event(shared, ev) -> None:
     # [assumed: the controller's lines are short; a module joins them with its own text into 80 characters]
     lines = tuple(textwrap.wrap(ev.description, ERR_LINE)[:5])
     for task in list(shared.tasks.values()):
-        for n, (d, t, eid) in list(task.error_subs.items()):
+        for n, (d, t, eid) in list(task.irq.error_subs.items()):
             if (d == 0.0 or d == domain) and (t == 0.0 or t == etype) and (eid is None or eid == number):
                 post(task, n, ErrInfo(domain, number, etype, ev.title[:ERR_LINE], lines))
 
@@ -231,7 +231,7 @@ def on_event(shared, ev) -> None:
 def _get_trap_data(task, a):
     if not task.in_trap:
         raise RapidError("ERR_ARGVALUE", "GetTrapData is used in a TRAP routine")
-    a["trapevent"].set(V.ObjectValue("trapdata", task.trap_data))
+    a["trapevent"].set(V.ObjectValue("trapdata", task.irq.trap_data))
 
 
 @builtin("ReadErrData", "proc", [P("TrapEvent", "trapdata"), P("ErrorDomain", "errdomain", "var"),
@@ -320,13 +320,13 @@ def arm_triggers(task, triggers, seg) -> None:
 
 def _schedule_output(task, at, sig, value) -> None:
     """An output set at time ``at`` by the path (TriggIO): a timer of the task's own that sets it."""
-    outs = task.__dict__.setdefault("timed_outputs", [])
+    outs = task.irq.timed_outputs
     outs.append((at, sig, value))
     task.timers.append([at, -1.0, None])  # wakes the task at ``at``; the set is done by fire_outputs
 
 
 def fire_outputs(task, now: float) -> None:
-    outs = task.__dict__.get("timed_outputs")
+    outs = task.irq.timed_outputs
     if not outs:
         return
     due = [o for o in outs if o[0] <= now]

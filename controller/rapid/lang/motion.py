@@ -151,7 +151,7 @@ def _grip_load(task, a):
     mass = a["load"].values[0]
     if mass < 0:
         raise RapidError("ERR_ARGVALUE", f"GripLoad: a mass is >= 0 kg, got {V.format_num(mass)}")
-    task.__dict__["grip_load"] = V.copy_value(a["load"])
+    task.irq.sysdata["grip_load"] = V.copy_value(a["load"])
 
 
 @builtin("CirPathMode", "proc", [P(m, "switch", optional=True, switch=True) for m in
@@ -161,7 +161,7 @@ def _cirpathmode(task, a):
     if len(modes) > 1:
         raise RapidError("ERR_ARGVALUE", "CirPathMode takes one of \\PathFrame, \\ObjectFrame, \\CirPointOri, "
                          "\\Wrist45, \\Wrist46, \\Wrist56")
-    task.__dict__["cirpathmode"] = modes[0] if modes else "pathframe"
+    task.irq.sysdata["cirpathmode"] = modes[0] if modes else "pathframe"
 
 
 @builtin("SetSysData", "proc", [P("SourceObject", "anytype"), P("ObjectName", "string", optional=True)])
@@ -170,7 +170,7 @@ def _set_sys_data(task, a):
     v = a["sourceobject"]
     if not isinstance(v, V.Rec) or v.type not in ("tooldata", "wobjdata", "loaddata"):
         raise RapidError("ERR_ARGVALUE", "SetSysData takes a tooldata, wobjdata or loaddata")
-    task.__dict__.setdefault("sysdata", {})[v.type] = V.copy_value(v)
+    task.irq.sysdata[v.type] = V.copy_value(v)
 
 
 @builtin("GetSysData", "proc", [P("DestObject", "anytype", "var"), P("ObjectName", "string", "var", optional=True)])
@@ -178,7 +178,7 @@ def _get_sys_data(task, a):
     cur = a["destobject"].get()
     if not isinstance(cur, V.Rec) or cur.type not in ("tooldata", "wobjdata", "loaddata"):
         raise RapidError("ERR_ARGVALUE", "GetSysData takes a tooldata, wobjdata or loaddata variable")
-    have = task.__dict__.get("sysdata", {}).get(cur.type)
+    have = task.irq.sysdata.get(cur.type)
     if have is None:
         have = task.predefined[{"tooldata": "tool0", "wobjdata": "wobj0", "loaddata": "load0"}[cur.type]][1]
     a["destobject"].set(V.copy_value(have))

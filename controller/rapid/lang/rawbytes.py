@@ -17,7 +17,7 @@ import struct
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import PREDEFINED, P, builtin
+from controller.rapid.lang.builtins import PREDEFINED, P, builtin, not_emulated
 
 RAWBYTES_MAX = 1024
 #: inttypes (\IntX:=...): name -> (bytes, signed) [doc: the eight integer types]; their values as RAPID
@@ -252,3 +252,10 @@ def _read_bin(task, a):
     """One byte, or EOF_BIN (-1) at the end of the file [doc]."""
     b = _bin_dev(a, False).read_bytes(1)
     return float(b[0]) if b else -1.0
+
+
+not_emulated("WriteAnyBin", "proc", [P("IODevice", "iodev", "var"), P("Data", "anytype")],
+             why="its byte format is the controller's own and not documented; use PackRawBytes and WriteRawBytes")
+not_emulated("ReadAnyBin", "proc", [P("IODevice", "iodev", "var"), P("Data", "anytype", "var"),
+                                    P("Time", "num", optional=True)],
+             why="its byte format is the controller's own and not documented; use ReadRawBytes and UnpackRawBytes")

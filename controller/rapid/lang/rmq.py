@@ -77,7 +77,7 @@ def send(task, slot: float, value, userdef: float = -1.0) -> RmqMessage:
     q.messages.append(msg)
     receiver = task.shared.tasks.get(q.task.upper())
     if receiver is not None:
-        n = receiver.rmq_subs.get(msg.key)
+        n = receiver.irq.rmq_subs.get(msg.key)
         if n is not None:
             post(receiver, n)
     return msg
@@ -136,7 +136,7 @@ def _get_message(task, a):
     m = _take(task, q) if q is not None else None
     if m is None:
         raise RapidError("ERR_RMQ_NOMSG", "RMQGetMessage: the queue is empty")
-    task.rmq_current = m
+    task.irq.rmq_current = m
     a["message"].set(V.ObjectValue("rmqmessage", m))
 
 
@@ -188,7 +188,7 @@ def _irmq(task, a):
     key = shape(a["interruptdatatype"].get())
     if task.shared.queue_of(task.name) is None:
         raise RapidError("ERR_RMQ_INVALID", f"IRMQMessage: task {task.name} has no message queue (-RmqType \"None\")")
-    task.rmq_subs[key] = n
+    task.irq.rmq_subs[key] = n
     q = task.shared.queue_of(task.name)
     for m in q.messages:  # messages already waiting raise it too [doc: a message to a stopped task raises on start]
         if m.key == key:

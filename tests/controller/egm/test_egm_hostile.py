@@ -46,17 +46,28 @@ def test_hostile_datagrams_are_named_events_and_the_robot_stays_in_its_limits(tm
                 if joints is not None:
                     answer(joints)
 
+        def logged(what, bound_s=30.0):
+            """Listen (the robot's cycles go on) until ``what`` is in the event log: one hostile datagram at a time,
+            so none shares a 4 ms cycle with the next (where only the newest is read), whatever the host's load."""
+            t_end = time.monotonic() + bound_s
+            log = tmp_path / "events.log"
+            while not (log.is_file() and what in log.read_text()):
+                assert time.monotonic() < t_end, f"{what!r} never came to the event log"
+                listen(0.004)
+
         listen(0.3)
         q0 = np.array(feedback[-1])
         sensor.sendto(b"\xff\x00garbage, not protobuf\x13\x37", robot)  # malformed
-        listen(0.05)
+        logged("not an EgmSensor message")
         answer([1.0, 2.0])  # the wrong number of joints
-        listen(0.05)
+        logged("2 joint values")
         answer([float("nan")] * 6)  # not finite
+        logged("6 joint values")
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:  # an unknown sender
             m = egm_pb2.EgmSensor()
             m.planned.joints.joints.extend([90.0] * 6)
             stranger.sendto(m.SerializeToString(), robot)
+        logged("not the sensor")
         listen(0.3, q0)
         answer(q0 + 1.0, n=10000)  # a burst
         listen(0.5, q0 + 1.0)
