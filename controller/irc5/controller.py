@@ -61,6 +61,21 @@ class Wait:
     until: float
 
 
+class MoveWait(Wait):
+    """A move instruction's wait: until the controller's current release of the move (`IRC5.release_at`), which
+    StopMove holds (for ever) and StartMove sets anew; read each time a driver asks."""
+
+    def __init__(self, c: "IRC5"):  # noqa: D107 - the field ``until`` is the property below
+        object.__setattr__(self, "c", c)
+
+    @property
+    def until(self) -> float:  # type: ignore[override]
+        return self.c.release_at
+
+    def __repr__(self) -> str:
+        return f"MoveWait(until={self.until})"
+
+
 @dataclass(frozen=True)
 class WorldZone:
     """A box (mm, in the base) the TCP must stay in; a target outside it is refused."""
@@ -117,6 +132,9 @@ class IRC5:
         self.egm_reference: Callable[[float], np.ndarray] | None = None  # set while EGM streams (controller.egm)
         self.egm = None  # controller.egm.robot.EgmRobot, made by the first EGM instruction
         self.uc_devices: dict[str, tuple[str, int]] = {}  # UDP unicast devices by name: (host, port)
+        self.release_at = 0.0  # when the move being executed releases the program (MoveWait); inf while StopMove holds it
+        self.resume_move = None  # what StartMove submits again after a StopMove: the held move's plan arguments
+        self.last_plan = None  # the last move's plan arguments (kind, flange pose, joints, speed, zone, circle point)
         self.conf_joint = True  # ConfJ \\On (the default): a MoveJ keeps its target's confdata
         self.conf_linear = True  # ConfL \\On
         self.tp: list[str] = []  # the teach pendant's lines (TPWrite)
@@ -240,7 +258,33 @@ class IRC5:
             raise RapidError("ERR_ROBLIMIT", str(exc), EventCode.CORNER_PATH) from exc
         self.counters["moves"] += 1
         self.stamp("move planned", self.planner.segments[-1] if self.planner.segments else None)
-        yield Wait(release)
+        self.release_at, self.resume_move = release, None
+        self.last_plan = (kind, T, sol.q, spd, zn, via)
+        yield Wait(release)  # as it always was: one wait, unless a StopMove comes during it
+        # StopMove holds the instruction (inf); StartMove planned the rest (later); 1 ns: a driver's clock arithmetic
+        while self.now + 1e-9 < self.release_at:
+            yield MoveWait(self)
+
+    def stop_move(self) -> None:
+        """StopMove: the robot stops on its path; the move instruction waits until StartMove [doc]."""
+        if self.planner.idle(self.now):
+            return
+        self.planner.stop(self.now)
+        self.resume_move = self.last_plan
+        self.release_at = math.inf
+
+    def start_move(self) -> None:
+        """StartMove: the held move goes on to its target from where the robot stopped [assumed: the twin plans it
+        anew from there, a joint or linear move as programmed]."""
+        args, self.resume_move = self.resume_move, None
+        if args is None:
+            return
+        kind, T, q_goal, spd, zn, via = args
+        try:
+            self.release_at = self.planner.submit(kind, T, q_goal, spd, zn, self.now, via=via)
+        except MotionError as exc:
+            self.release_at = self.now
+            raise RapidError("ERR_ROBLIMIT", f"StartMove: {exc}", EventCode.CORNER_PATH) from exc
 
     def frame_read(self) -> None:
         """The program has read a frame's buffer and closed it: counted and stamped ("buffer read")."""

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.irc5.cfg import CfgFile, Instance, read_cfg
-from controller.irc5.controller import IRC5, RapidError
+from controller.irc5.controller import IRC5, RapidError, Wait
 from controller.irc5.events import EventCode
 from controller.irc5.io import ACCESS, SIGNAL_KINDS, IOSystem, Signal
 from controller.rapid.lang.parser import Diagnostic, LoadError
@@ -236,7 +236,7 @@ class TaskRun:
     config: TaskConfig
     task: object = None  # controller.rapid.lang.interp.Task
     gen: object = None  # its generator while it executes
-    wake: float = 0.0
+    wait: Wait = Wait(0.0)  # what it waits for (its end read each time: a move's can change)
     state: str = "ready"  # ready (program pointer at the entry), running, stopped, error
     active: bool = True  # the task selection panel (RWS activate/deactivate): NORMAL tasks only
     fault: RapidError | None = None
@@ -345,7 +345,7 @@ class System:
     def _start(self, r: TaskRun, now: float) -> None:
         if r.gen is None:
             r.gen = r.task.run(r.config.entry)
-        r.state, r.wake = "running", now
+        r.state, r.wait = "running", Wait(now)
         self.c.events.add(now, EventCode.PROGRAM_START, "Program started", f"task {r.config.name}, "
                           f"{r.config.entry} ({r.config.type.lower()})")
 
@@ -381,13 +381,12 @@ class System:
             for r in self.runs:
                 if r.state != "running" or r.gen is None:
                     continue
-                if r.wake > now and not r.task.ready():
+                if r.wait.until > now and not r.task.ready():  # read each time: a MoveWait's end moves
                     continue
                 c.now = now
                 progressed = True
                 try:
-                    w = next(r.gen)
-                    r.wake = w.until
+                    r.wait = next(r.gen)
                 except StopIteration:
                     self._cycle_end(r, now)
                 except RapidError as err:
@@ -397,7 +396,8 @@ class System:
             if not progressed:
                 break
         self._sysout()
-        return min((r.wake for r in self.runs if r.state == "running" and r.gen is not None), default=float("inf"))
+        return min((r.wait.until for r in self.runs if r.state == "running" and r.gen is not None),
+                   default=float("inf"))
 
     def _cycle_end(self, r: TaskRun, now: float) -> None:
         if r.normal and self.cycle == "once":
@@ -409,7 +409,7 @@ class System:
                               f"{r.config.entry} returned (cycle once)")
         else:
             r.gen = r.task.run(r.config.entry)
-            r.wake = now
+            r.wait = Wait(now)
 
     def _fault(self, r: TaskRun, err: RapidError, now: float) -> None:
         r.gen = None

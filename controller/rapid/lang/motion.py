@@ -137,12 +137,14 @@ def _wait_rob(task, a):
 @builtin("StopMove", "proc", [P("Quick", "switch", optional=True, switch=True),
                               P("AllMotionTasks", "switch", optional=True, switch=True)])
 def _stop_move(task, a):
-    """The robot stops on its path; StartMove goes on [assumed: the twin stops and the rest of the move is lost,
-    the program pointer stays where it is]."""
-    task.c.planner.stop(task.c.now)
+    """The robot stops on its path and the move instruction being executed waits; StartMove goes on to its
+    target [doc]. Used from a trap or another task (the motion task itself is in its move)."""
+    task.c.stop_move()
 
 
-builtin("StartMove", "proc", [P("AllMotionTasks", "switch", optional=True, switch=True)])(lambda task, a: None)
+@builtin("StartMove", "proc", [P("AllMotionTasks", "switch", optional=True, switch=True)])
+def _start_move(task, a):
+    task.c.start_move()
 
 
 @builtin("GripLoad", "proc", [P("Load", "loaddata")])

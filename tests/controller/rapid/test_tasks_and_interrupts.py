@@ -301,3 +301,37 @@ def test_confl_off_lets_a_move_take_another_configuration(tmp_path):
     out, c = run_module(module("ConfL \\Off;\nMoveL p, v500, fine, tool0;\nTPWrite \"there\";", data=target), tmp_path)
     assert out == ["there"] and np.linalg.norm(np.array(c.kin.forward(c.measure()).translation) * 1000
                                                - [400, 0, 300]) < 0.01
+
+
+def test_stopmove_holds_the_move_and_startmove_takes_it_to_its_target(tmp_path):
+    """A helper task stops the robot mid-move and starts it again: the move instruction waits meanwhile, and the
+    robot ends at the programmed target."""
+    a = """
+    MODULE a
+      VAR clock c;
+      PROC main()
+        ClkStart c;
+        MoveAbsJ [[60,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1000, fine, tool0;
+        TPWrite "move ended at " \\Num:=Round(ClkRead(c) \\Dec:=1);
+        TPWrite "joint 1 " \\Num:=Round(CJointT().robax.rax_1 \\Dec:=3);
+      ENDPROC
+    ENDMODULE
+    """
+    b = """
+    MODULE b
+      PROC helper_main()
+        WaitTime 0.2;
+        StopMove;
+        TPWrite "stopped";
+        WaitTime 2;
+        TPWrite "starting";
+        StartMove;
+      ENDPROC
+    ENDMODULE
+    """
+    folder = make_system(tmp_path, TWO_TASKS, TWO_MODULES, {"shared.sys": SHARED, "a.mod": a, "b.mod": b})
+    out, system, _ = run_system(folder)
+    assert out[:2] == ["stopped", "starting"], out
+    t_end = float(out[2].split()[-1])
+    assert t_end > 2.2, f"the move instruction waited for StartMove: {out}"
+    assert out[3] == "joint 1 60", out
