@@ -121,7 +121,10 @@ def viewer_holds(browser: Chromium, url: str | None, expected: dict, tmp_path: P
         k += 1
         f = tmp_path / f"viewer-{k}.rrd"
         f.write_bytes(__import__("base64").b64decode(data))
-        held = rows_by_archetype(f)
+        try:
+            held = rows_by_archetype(f)
+        except ValueError:  # the viewer's store holds no recording yet (only its blueprint): not yet
+            continue
         if held == expected:
             break
     return held
