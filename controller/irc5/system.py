@@ -93,7 +93,7 @@ def _str_attr(cfg, inst, name, diags, required=False, choices=None, default=None
     return v
 
 
-def _module_path(folder: Path, home: Path, spec: str, cfg, inst, diags) -> Path | None:
+def _module_path(home: Path, spec: str, cfg, inst, diags) -> Path | None:
     """``HOME:/x.mod`` (or ``HOME:x.mod``) as a file of the HOME folder; other devices are refused."""
     dev, sep, rest = spec.partition(":")
     if not sep or dev.upper() != "HOME":
@@ -150,7 +150,7 @@ def load_system(folder: Path | str) -> SystemConfig:
         spec = _str_attr(sys_cfg, inst, "File", diags, required=True)
         if spec is None:
             continue
-        p = _module_path(folder, home, spec, sys_cfg, inst, diags)
+        p = _module_path(home, spec, sys_cfg, inst, diags)
         if p is None:
             continue
         if inst.get("Shared") is True:

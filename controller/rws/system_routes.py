@@ -19,10 +19,6 @@ DEVICE_VARS = ("$RAMDISK", "$TEMP", "$HOME")
 TASK_TYPE_RWS = {"NORMAL": "norm", "STATIC": "stat", "SEMISTATIC": "semi"}
 
 
-def _state(*items) -> dict:
-    return {"_links": {}, "_embedded": {"_state": list(items)}}
-
-
 def _task_item(r, i: int) -> dict:
     exc = {"running": "started", "ready": "ready", "stopped": "stopped", "error": "stopped"}[r.state]
     return {"_type": "rap-task-li", "_title": r.config.name, "name": r.config.name,
@@ -34,7 +30,7 @@ def _task_item(r, i: int) -> dict:
 
 def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
     """Serve ``path`` when it is one of a system's resources; False to let the server's own routes take it."""
-    from controller.rws.server import RwsError
+    from controller.rws.server import RwsError, state
 
     system = ctrl.system
     m = handler.command
@@ -42,7 +38,7 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
     now = ctrl.now()
     if path == "rw/rapid/execution":
         if m == "GET":
-            handler._reply(200, _state({"_type": "rap-execution", "_title": "execution",
+            handler._reply(200, state({"_type": "rap-execution", "_title": "execution",
                                         "ctrlexecstate": "running" if system.executing else "stopped",
                                         "cycle": system.cycle}))
             return True
@@ -67,7 +63,7 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
             return True
         return False
     if path == "rw/rapid/tasks" and m == "GET":
-        handler._reply(200, _state(*(_task_item(r, i) for i, r in enumerate(system.runs))))
+        handler._reply(200, state(*(_task_item(r, i) for i, r in enumerate(system.runs))))
         return True
     if path.startswith("rw/rapid/tasks/") and m == "POST" and action in ("activate", "deactivate"):
         name = path.split("/")[3] if len(path.split("/")) > 3 else ""
@@ -90,7 +86,7 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
             names = ", ".join(s.name for s in system.io.signals.values()) or "none"
             raise RwsError(404, f"signal {name[:40]!r} not found: the controller has {names[:400]}")
         if m == "GET":
-            handler._reply(200, _state({"_type": "ios-signal-li", "_title": sig.name, "name": sig.name,
+            handler._reply(200, state({"_type": "ios-signal-li", "_title": sig.name, "name": sig.name,
                                         "type": sig.kind, "lvalue": f"{sig.value:g}", "lstate": "not simulated"}))
             return True
         if m == "POST" and action == "set":
@@ -111,7 +107,7 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
         return False
     if path in ("ctrl/$RAMDISK", "ctrl/$TEMP", "ctrl/$HOME") and m == "GET":
         var = path.split("/", 1)[1]
-        handler._reply(200, _state({"_type": "ctrl-env-var", "_title": var, "_value": var}))
+        handler._reply(200, state({"_type": "ctrl-env-var", "_title": var, "_value": var}))
         return True
     for var in ("$RAMDISK", "$TEMP"):
         prefix = "fileservice/" + var

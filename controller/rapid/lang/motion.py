@@ -56,7 +56,7 @@ def _triggers(a) -> list:
 
 def _last_segment(task, before: int):
     pl = task.c.planner
-    return pl.segments[-1] if pl.segments and len(pl.segments) > 0 and pl.segments[-1] is not before else None
+    return pl.segments[-1] if pl.segments and pl.segments[-1] is not before else None
 
 
 def _move(kind: str, circular: bool = False, trigg: bool = False):

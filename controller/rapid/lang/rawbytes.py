@@ -199,17 +199,13 @@ def _bin_dev(a, write: bool):
     return dev
 
 
-@builtin("WriteRawBytes", "proc", [P("IODevice", "anytype", "var"), P("RawData", "rawbytes", "var"),
+@builtin("WriteRawBytes", "proc", [P("IODevice", "iodev", "var"), P("RawData", "rawbytes", "var"),
                                    P("NoOfBytes", "num", optional=True)])
 def _write_raw(task, a):
     r = raw(a["rawdata"])
     n = a.get("noofbytes", float(len(r.data)))
     if n != int(n) or not 0 <= n <= len(r.data):
         raise RapidError("ERR_OUTOFBND", f"\\NoOfBytes {V.format_num(n)}: the rawbytes holds {len(r.data)}")
-    dev = a["iodevice"].get().obj
-    if hasattr(dev, "send_bytes"):  # a socket
-        dev.send_bytes(bytes(r.data[:int(n)]))
-        return
     _bin_dev(a, True).write_bytes(bytes(r.data[:int(n)]))
 
 
