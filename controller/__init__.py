@@ -33,6 +33,7 @@ _EXPORTS = {
     "WallClock": "controller.transport.files",
     "format_frame": "controller.transport.files",
     "parse_frame": "controller.transport.files",
+    "parse_pose_frame": "controller.transport.files",
     "Feedback": "controller.transport.base",
     "FrameSink": "controller.transport.base",
     "FrameSource": "controller.transport.base",

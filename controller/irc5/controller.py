@@ -93,6 +93,9 @@ _RAPID_NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 #: RAPID's num is a 32-bit float: a literal beyond this does not convert.
 NUM_MAX = 3.4028234663852886e38
+#: A move's target with |axis 5| below this is near the wrist singularity (axes 4 and 6 aligned): event 50026 when a
+#: move enters the band [assumed: the twin's threshold; ABB does not publish its own].
+WRIST_SINGULAR_DEG = 5.0
 
 
 class IRC5:
@@ -137,6 +140,7 @@ class IRC5:
         self.last_plan = None  # the last move's plan arguments (kind, flange pose, joints, speed, zone, circle point)
         self.conf_joint = True  # ConfJ \\On (the default): a MoveJ keeps its target's confdata
         self.conf_linear = True  # ConfL \\On
+        self.near_singular = False  # the last move's target was inside the wrist's singular band (WRIST_SINGULAR_DEG)
         self.tp: list[str] = []  # the teach pendant's lines (TPWrite)
         self.tp_echo: Callable[[str], None] | None = None  # and where else they go (twin consumer: stdout)
 
@@ -252,6 +256,7 @@ class IRC5:
             raise RapidError("ERR_ROBLIMIT", str(exc), EventCode.NOT_COMPATIBLE) from exc
         except KinematicsError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc)) from exc
+        self._wrist_events(q_now, sol, check_conf)
         try:
             release = self.planner.submit(kind, T, sol.q, spd, zn, self.now, via=via)
         except MotionError as exc:
@@ -264,6 +269,23 @@ class IRC5:
         # StopMove holds the instruction (inf); StartMove planned the rest (later); 1 ns: a driver's clock arithmetic
         while self.now + 1e-9 < self.release_at:
             yield MoveWait(self)
+
+    def _wrist_events(self, q_now: np.ndarray, sol, check_conf: bool) -> None:
+        """Name what a move does to the wrist: another quarter turn of axis 4 or 6 (only possible with ConfJ/ConfL
+        \\Off), and entering the singular band of axis 5. The move itself is joint-interpolated, never a jump."""
+        if not check_conf:
+            before, after = self.kin.confdata(q_now), sol.conf
+            if before[1:3] != after[1:3]:
+                self.events.add(self.now, EventCode.CONFIG_CHANGE, "Axis configuration change",
+                                f"cf4 {before[1]} -> {after[1]}, cf6 {before[2]} -> {after[2]} "
+                                f"(axis 4 {math.degrees(q_now[3]):.1f} -> {math.degrees(sol.q[3]):.1f} deg, "
+                                f"axis 6 {math.degrees(q_now[5]):.1f} -> {math.degrees(sol.q[5]):.1f} deg)")
+        near = abs(math.degrees(sol.q[4])) < WRIST_SINGULAR_DEG
+        if near and not self.near_singular:
+            self.events.add(self.now, EventCode.CLOSE_TO_SINGULARITY, "Close to singularity",
+                            f"axis 5 at {math.degrees(sol.q[4]):.2f} deg (within {WRIST_SINGULAR_DEG:g} deg of the "
+                            f"wrist singularity: axes 4 and 6 aligned)", "warning")
+        self.near_singular = near
 
     def stop_move(self) -> None:
         """StopMove: the robot stops on its path; the move instruction waits until StartMove [doc]."""

@@ -21,6 +21,7 @@ class EventCode(enum.IntEnum):
     MOTORS_ON = 10011
     EXECUTION_ERROR = 40000
     CORNER_PATH = 50024
+    CLOSE_TO_SINGULARITY = 50026  # [likely: ABB's "Close to singularity"] a move's target with axis 5 near zero
     JOINT_OUT_OF_RANGE = 50027
     OUTSIDE_REACH = 50050
     NOT_COMPATIBLE = 50080
@@ -41,6 +42,7 @@ class EventCode(enum.IntEnum):
     TIME_LIMIT = 90023  # the run reached --seconds
     LINK_RECOVERED = 90024  # the consumer found the handshake stopped mid-way at its start, and finished it
     FRAME_LIMIT = 90025  # the run reached --max-frames: that many frames taken and their moves ended
+    CONFIG_CHANGE = 90030  # a move with ConfJ/ConfL \Off ends in another quarter turn of axis 4 or 6 (cf4, cf6)
 
     def __format__(self, spec: str) -> str:  # the number, in logs and files
         return format(int(self), spec)

@@ -29,6 +29,7 @@ MODULES = {
     "thesis": ("thesis.mod", "appendix B with its two load errors corrected (\\Delim:=, pCurrent := CRobT)"),
     "thesis-printed": ("thesis_printed.mod", "appendix B as printed: does not load (twin rapid check shows why)"),
     "thesis-strict": ("thesis_strict.mod", "appendix B with the frame checked in RAPID; a bad frame is skipped"),
+    "thesis-pose": ("thesis_pose.mod", "appendix B's loop with the target's orientation: frames X:Y:Z or X:Y:Z:RX:RY:RZ"),
     "thesis-socket": ("thesis_socket.mod", "appendix B's loop with the frame over TCP (twin run --transport socket)"),
     "egm-joint": ("egm_joint.mod", "EGM position guidance with joint targets from the sensor EGMSensor"),
     "egm-pose": ("egm_pose.mod", "EGM position guidance with pose targets in Wobj_camera from the sensor EGMSensor"),

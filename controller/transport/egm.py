@@ -5,8 +5,11 @@ producer transport for the closed loop (`twin run --transport egm --program egm-
 ``v`` (mm, in Wobj_camera) is added to the robot's position last reported in `EgmRobot`, which makes it an
 absolute target (the absolute-target mode; with the thesis's relative preset it is CRobT + Offs, as the files
 do); `feedback()` is that reported position. Its `process(env)` is the sensor's 4 ms loop under SimPy: read the
-robot's `EgmRobot` datagrams, answer each cycle with an `EgmSensor` holding the target pose (the orientation the
-robot had when EGM started), or the robot's own pose until the vision has a target. `EgmLink` is what the
+robot's `EgmRobot` datagrams, answer each cycle with an `EgmSensor` holding the target pose, or the robot's own pose
+until the vision has a target. A 3-component vector keeps the orientation the robot had when EGM started; a pose
+vector ``(X, Y, Z, RX, RY, RZ)`` (`controller.transport.files.POSE_FIELDS`: ZYX Euler degrees in Wobj_camera) turns
+the orientation the robot reported with the position it was added to: the target's quaternion is
+``OrientZYX(RZ, RY, RX) * q_reported``, scalar first, normalised, in the hemisphere q1 >= 0. `EgmLink` is what the
 controller sees: the UDP unicast device ``EGMSensor`` at the sensor's address, a folder for its file devices.
 Both ends live in one process under SimPy; each says when a datagram is on its way, so the run is deterministic.
 """
@@ -22,6 +25,17 @@ import numpy as np
 from controller.transport.files import format_frame
 
 SETTLE_S = 1.0
+
+
+def turned(q_wxyz, rxyz_deg) -> tuple[float, float, float, float]:
+    """The orientation ``q`` (w, x, y, z) turned by a frame's rotation (RX, RY, RZ: ZYX Euler degrees, in the same
+    frame): ``Rz Ry Rx * q``, unit, scalar first, w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    rx, ry, rz = (float(a) for a in rxyz_deg)
+    r = Rotation.from_euler("ZYX", [rz, ry, rx], degrees=True) * Rotation.from_quat(q_wxyz, scalar_first=True)
+    w, x, y, z = (float(a) for a in r.as_quat(scalar_first=True, canonical=True))
+    return w, x, y, z
 
 
 class EgmLink:
@@ -69,6 +83,8 @@ class EgmSensorSink:
         self.link: EgmLink | None = None
         self.robot_messages = 0
         self._fb_pos: np.ndarray | None = None  # the position feedback() last gave the producer
+        self._fb_orient = None  # and the orientation reported with it
+        self.target_orient = None  # the streamed target's orientation, once a pose vector came (else orient0)
 
     def in_flight(self) -> bool:
         return False
@@ -77,14 +93,19 @@ class EgmSensorSink:
         if self.robot_pos is None:
             return None
         self._fb_pos = self.robot_pos.copy()
+        self._fb_orient = self.robot_orient
         return tuple(float(x) for x in self.robot_pos), self.sent
 
     def send_steps(self, v):
         """No handshake: the vector becomes the streamed target at once (returns its text)."""
         text = format_frame(v, self.digits or None)
         base = self._fb_pos if self._fb_pos is not None else self.robot_pos  # absolute mode: the feedback it used
+        v = np.asarray(v, dtype=float)
         if base is not None:
-            self.target = base + np.asarray(v, dtype=float)
+            self.target = base + v[:3]
+            if v.shape[0] == 6:
+                o = self._fb_orient if self._fb_pos is not None else self.robot_orient
+                self.target_orient = turned(o, v[3:])
         self.sent += 1
         if self.link is not None:
             self.link.received.append(text)
@@ -121,7 +142,7 @@ class EgmSensorSink:
         m.header.seqno = self.replies + 1
         m.header.mtype = 3  # MSGTYPE_CORRECTION
         m.planned.cartesian.pos.x, m.planned.cartesian.pos.y, m.planned.cartesian.pos.z = (float(x) for x in p)
-        o = self.orient0
+        o = self.target_orient if self.target_orient is not None else self.orient0
         m.planned.cartesian.orient.u0, m.planned.cartesian.orient.u1 = o[0], o[1]
         m.planned.cartesian.orient.u2, m.planned.cartesian.orient.u3 = o[2], o[3]
         self.sock.sendto(m.SerializeToString(), self.robot_addr)

@@ -55,7 +55,8 @@ CONSUMER_LOCK = ".twin-consumer.lock"
 
 
 class FrameError(LinkError):
-    """A buffer whose content is not a frame ``X:Y:Z`` of three finite numbers (mm)."""
+    """A buffer whose content is not a frame ``X:Y:Z`` of three finite numbers (mm), or, where a pose is taken,
+    ``X:Y:Z:RX:RY:RZ`` (`POSE_FIELDS`)."""
 
 
 class LinkTimeout(LinkError):
@@ -103,20 +104,21 @@ class LinkNames:
 _NUMBER = re.compile(r"^[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$", re.ASCII)
 
 
-def parse_frame(text: str) -> tuple[float, float, float]:
-    """``X:Y:Z`` (mm) as MATLAB's ``dlmwrite`` writes it: integers, decimals, exponents, a final LF or CRLF.
+#: A pose frame's fields after X:Y:Z (issue 26): the relative rotation as ZYX Euler angles in degrees, in the order
+#: ``RX:RY:RZ`` on the wire and ``OrientZYX(RZ, RY, RX)`` in RAPID, R = Rz(RZ) Ry(RY) Rx(RX), expressed in the same
+#: frame as the position (Wobj_camera, the left camera's) and turning the tool about its TCP:
+#: R_tcp_new = R * R_tcp [the RAPID manual's OrientZYX: rotation about z, then the new y, then the new x].
+POSE_FIELDS = ("X", "Y", "Z", "RX", "RY", "RZ")
 
-    Raises `FrameError` naming what is wrong (empty, field count, a field that is not a number, not
-    finite) and what is accepted.
-    """
-    accepted = "accepted: three finite numbers separated by ':' (e.g. 12:-3.5:1e2), optionally ending in LF or CRLF"
+
+def _fields(text: str, counts: tuple[int, ...], accepted: str) -> list[float]:
     if text.startswith("\ufeff"):
         raise FrameError(f"frame starts with a byte-order mark; {accepted}")
     body = text[:-2] if text.endswith("\r\n") else text[:-1] if text.endswith("\n") else text
     if body.strip() == "":
         raise FrameError(f"frame is empty; {accepted}")
     fields = body.split(":")
-    if len(fields) != 3:
+    if len(fields) not in counts:
         raise FrameError(f"frame has {len(fields)} field(s) {body[:40]!r}; {accepted}")
     out = []
     for i, f in enumerate(fields):
@@ -126,19 +128,42 @@ def parse_frame(text: str) -> tuple[float, float, float]:
         if not math.isfinite(v):
             raise FrameError(f"field {i + 1} {f[:20]!r} is not finite; {accepted}")
         out.append(v)
-    return out[0], out[1], out[2]
+    return out
+
+
+def parse_frame(text: str) -> tuple[float, float, float]:
+    """``X:Y:Z`` (mm) as MATLAB's ``dlmwrite`` writes it: integers, decimals, exponents, a final LF or CRLF.
+
+    Raises `FrameError` naming what is wrong (empty, field count, a field that is not a number, not
+    finite) and what is accepted.
+    """
+    accepted = "accepted: three finite numbers separated by ':' (e.g. 12:-3.5:1e2), optionally ending in LF or CRLF"
+    x, y, z = _fields(text, (3,), accepted)
+    return x, y, z
+
+
+def parse_pose_frame(text: str) -> tuple[float, float, float, float, float, float]:
+    """``X:Y:Z`` or ``X:Y:Z:RX:RY:RZ`` (mm, degrees; `POSE_FIELDS`): six numbers, the rotation zero for a
+    3-field frame. Raises `FrameError` as `parse_frame` does."""
+    accepted = ("accepted: X:Y:Z (mm) or X:Y:Z:RX:RY:RZ (mm, ZYX Euler degrees), finite numbers separated by ':' "
+                "(e.g. 12:-3.5:1e2:0:0:5), optionally ending in LF or CRLF")
+    v = _fields(text, (3, 6), accepted)
+    if len(v) == 3:
+        v += [0.0, 0.0, 0.0]
+    return tuple(v)  # type: ignore[return-value]
 
 
 def format_frame(v, precision: int | None = None) -> str:
-    """Three numbers as a frame ``X:Y:Z`` and a line feed, as ``dlmwrite`` writes one row.
+    """Three numbers (``X:Y:Z``) or six (``X:Y:Z:RX:RY:RZ``, `POSE_FIELDS`) as a frame and a line feed, as
+    ``dlmwrite`` writes one row.
 
     ``precision=None`` writes the shortest text that reads back to the same float (exact); an integer gives
     ``%.{precision}g`` like dlmwrite's ``'precision'`` option (MATLAB's default is 5 significant digits, what
     the thesis's Communication.m writes).
     """
     vals = [float(x) for x in v]
-    if len(vals) != 3 or not all(math.isfinite(x) for x in vals):
-        raise FrameError(f"a frame is three finite numbers, got {v!r}")
+    if len(vals) not in (3, 6) or not all(math.isfinite(x) for x in vals):
+        raise FrameError(f"a frame is three finite numbers (X:Y:Z) or six (X:Y:Z:RX:RY:RZ), got {v!r}")
     if precision is None:
         return ":".join(repr(x) for x in vals) + "\n"
     return ":".join(f"{x:.{precision}g}" for x in vals) + "\n"

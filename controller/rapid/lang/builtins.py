@@ -197,13 +197,14 @@ def _offs(task, a):
                               P("Rx", "num", optional=True), P("Ry", "num", optional=True), P("Rz", "num", optional=True)],
          "robtarget")
 def _reltool(task, a):
-    """The point displaced in its own (tool) frame, then rotated about its axes x, y, z in that order."""
+    """The point displaced in its own (tool) frame, then rotated about its x axis, the new y and the new z
+    [doc: RelTool, "first around the x-axis, then around the new y-axis, and then around the new z-axis"]."""
     from scipy.spatial.transform import Rotation
 
     p = V.to_robtarget(a["point"])
     T = p.pose
     d = Pose((a["dx"], a["dy"], a["dz"]), tuple(Rotation.from_euler(
-        "xyz", [a.get("rx", 0.0), a.get("ry", 0.0), a.get("rz", 0.0)], degrees=True).as_quat(scalar_first=True)))
+        "XYZ", [a.get("rx", 0.0), a.get("ry", 0.0), a.get("rz", 0.0)], degrees=True).as_quat(scalar_first=True)))
     q = T * d
     return V.from_robtarget(RobTarget(q.trans, q.rot, p.robconf, p.extax))
 

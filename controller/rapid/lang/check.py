@@ -402,6 +402,11 @@ class Checker:
                 return "string"
             if a == "pos" or b == "pos":
                 return "pos"
+            if e.op == "*" and (a == "orient" or b == "orient"):  # linking of rotations: orient * orient only
+                for t, x in ((a, e.left), (b, e.right)):
+                    if t and t != "orient":
+                        self.error(m, x, f"* links two orients; this is a {t}")
+                return "orient"
             for t, x in ((a, e.left), (b, e.right)):
                 if t and t not in ("num", "dnum"):
                     self.error(m, x, f"{e.op.upper()} needs numbers; this is a {t}")

@@ -1176,6 +1176,13 @@ def _equal(a, b) -> bool:
     return a == b
 
 
+def _orient_product(a, b):
+    """``a * b``: the rotation b, then a (the quaternions' product), normalised, q1 >= 0."""
+    from controller.rapid.lang.strings import _orient, _quat
+
+    return _orient(_quat(a) * _quat(b))
+
+
 def _pos_op(op, a, b):
     def is_pos(x):
         return isinstance(x, V.Rec) and x.type == "pos"
@@ -1186,4 +1193,10 @@ def _pos_op(op, a, b):
         return V.Rec("pos", [x * b for x in a.values])
     if op == "*" and isinstance(a, float) and is_pos(b):
         return V.Rec("pos", [a * y for y in b.values])
+    if op == "*" and is_pos(a) and is_pos(b):  # the vector product [doc: RAPID's pos * pos]
+        x1, y1, z1 = a.values
+        x2, y2, z2 = b.values
+        return V.Rec("pos", [y1 * z2 - z1 * y2, z1 * x2 - x1 * z2, x1 * y2 - y1 * x2])
+    if op == "*" and all(isinstance(x, V.Rec) and x.type == "orient" for x in (a, b)):
+        return _orient_product(a, b)  # linking of rotations [doc: RAPID's orient * orient]
     raise RapidError("ERR_ARGVALUE", f"{op} is not defined for {_type_of(a)} and {_type_of(b)}")
