@@ -41,6 +41,53 @@ TARGET_BODY = "target"
 TARGET_GEOM = "target_ball"
 
 
+#: What the operator holds: the thesis's white ball (position), or a plate with a fiducial marker (issue 26:
+#: position and orientation).
+TARGET_KINDS = ("ball", "tag")
+
+
+#: The body of the hand that covers part of the tag in the occlusion scenario (a mocap body, out of sight otherwise).
+OCCLUDER_BODY = "occluder"
+
+
+@dataclass(frozen=True)
+class TagTarget:
+    """The pose target: a marker (`vision.markers.MarkerSpec`'s families) printed on a white plate. The tag's frame
+    is the plate's: x right and y up in the printed image, z out of its face; the body's origin is the tag's centre
+    on its face. Defaults [issue 26]: AprilTag 36h11, id 0, 150 mm."""
+
+    family: str = "apriltag_36h11"
+    tag_id: int = 0
+    size_mm: float = 150.0  # the black square's side
+    margin_mm: float = 30.0  # white plate beyond the black square, each side (at least the one-module quiet zone)
+
+    def __post_init__(self):
+        from vision.markers import MarkerError
+
+        try:
+            spec = self.spec()
+        except MarkerError as exc:
+            raise ConfigError(f"scene tag: {exc}") from None
+        module = self.size_mm / (spec.dictionary().markerSize + 2)
+        if not (np.isfinite(self.margin_mm) and module <= self.margin_mm <= 500.0):
+            raise ConfigError(f"scene tag margin_mm must be in [{module:.1f}, 500] mm (at least one module of the "
+                              f"tag, its quiet zone), got {self.margin_mm!r}")
+
+    def spec(self, refine: str = "subpix"):
+        from vision.markers import MarkerSpec
+
+        return MarkerSpec(self.family, int(self.tag_id), float(self.size_mm), refine)
+
+    def cells(self) -> np.ndarray:
+        """The tag's modules as a boolean grid, True where black, row 0 at the top (+y), border included."""
+        import cv2
+
+        spec = self.spec()
+        n = spec.dictionary().markerSize + 2
+        img = cv2.aruco.generateImageMarker(spec.dictionary(), int(self.tag_id), n, borderBits=1)
+        return np.asarray(img) < 128
+
+
 WOBJ_SITE = "wobj_camera"
 
 
@@ -110,6 +157,9 @@ class SceneConfig:
     mjcf: str | None = None  # robot description (an MJCF with robot.toml beside it); None = the shipped IRB 120
     mounting: MountingErrors = field(default_factory=MountingErrors)  # the cameras' real poses on the arc
     operator_hand: bool = False  # the operator's hand and forearm holding the target from the side (twin)
+    target: str = "ball"  # TARGET_KINDS: the thesis's ball, or the marker plate `tag` (issue 26)
+    tag: TagTarget = field(default_factory=TagTarget)
+    occluder: bool = False  # a hand that can cover part of the tag (the operator's occlusion schedule places it)
 
     def __post_init__(self):
         if not 300.0 <= float(self.arc_height_mm) <= 6000.0:
@@ -132,6 +182,12 @@ class SceneConfig:
             raise ConfigError(f"optics must be a C270Optics, got {type(self.optics).__name__}")
         if not isinstance(self.operator_hand, bool):
             raise ConfigError(f"operator_hand must be true or false, got {self.operator_hand!r}")
+        if self.target not in TARGET_KINDS:
+            raise unknown_name("scene target", str(self.target), TARGET_KINDS)
+        if not isinstance(self.tag, TagTarget):
+            raise ConfigError(f"tag must be a TagTarget, got {type(self.tag).__name__}")
+        if self.occluder and self.target != "tag":
+            raise ConfigError("scene occluder covers part of a tag: set target = \"tag\" or drop occluder")
         object.__setattr__(self, "distractors", tuple(self.distractors))
         for d in self.distractors:
             if not isinstance(d, Distractor):

@@ -146,6 +146,10 @@ class OperatorSettings:
     speed_scale: float = 1.0
     tremor_mm: float = 0.0  # amplitude; about 1-2 mm for a real hand
     tremor_hz: tuple[float, float] = (8.0, 12.0)
+    # the pose target's turn (`twin.station.orientation`; a ball has no orientation) and when a hand covers part
+    # of the tag: (start, end) s, or () for never
+    orientation: str = "tilted"
+    occlusion_s: tuple = ()
 
     def __post_init__(self):
         if not (0.05 <= self.speed_scale <= 20.0):
@@ -157,6 +161,14 @@ class OperatorSettings:
             raise ConfigError(f"tremor_hz must be (low, high) with 0 < low <= high <= 50, got {self.tremor_hz!r}")
         if self.name not in REGISTRY and not self.name.lower().endswith(".csv"):
             raise unknown_name("operator", self.name, list(REGISTRY) + ["<file>.csv"])
+        from twin.station.orientation import orientation
+
+        orientation(self.orientation)  # a one-line error for an unknown name
+        occ = tuple(self.occlusion_s)
+        if occ and not (len(occ) == 2 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in occ)
+                        and 0.0 <= occ[0] < occ[1]):
+            raise ConfigError(f"occlusion_s must be [start, end] in s with 0 <= start < end, or [] for never; got {occ!r}")
+        object.__setattr__(self, "occlusion_s", occ)
 
 
 @dataclass
@@ -182,3 +194,13 @@ class Operator:
 
     def p_m(self, t: float) -> np.ndarray:
         return self.p_mm(t) / 1000.0
+
+    def R(self, t: float):
+        """The pose target's rotation at time t (scipy `Rotation`, tag -> left camera)."""
+        from twin.station.orientation import orientation
+
+        return orientation(self.settings.orientation)(t * self.settings.speed_scale)
+
+    def occluded(self, t: float) -> bool:
+        occ = self.settings.occlusion_s
+        return bool(occ) and occ[0] <= t < occ[1]

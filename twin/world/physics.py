@@ -61,7 +61,16 @@ class World:
 
     def pose_target(self, t: float) -> np.ndarray:
         p = self.operator.p_m(t)
-        self.scene.set_target(p)
+        cfg = self.scene.cfg
+        if cfg.target == "tag":
+            R = self.operator.R(t)
+            self.scene.set_target_pose(p, R.as_matrix())
+            if cfg.occluder:
+                from twin.station.orientation import occluder_pose
+
+                self.scene.set_occluder(*(occluder_pose(R, p, cfg.tag.size_mm) if self.operator.occluded(t) else (None,)))
+        else:
+            self.scene.set_target(p)
         return p
 
     def joints(self) -> np.ndarray:

@@ -19,7 +19,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 from controller.robot import RobotDescription
 from twin.errors import ConfigError
-from twin.station.config import BOARD_BODY, BOARD_MARGIN_M, BOARD_SQUARES, BOARD_SQUARE_M, BOARD_TILE_LIFT_M, CAMERA_NAMES, CV_TO_MUJOCO_CAMERA, SceneConfig, TARGET_BODY, TARGET_GEOM, WOBJ_SITE
+from twin.station.config import BOARD_BODY, BOARD_MARGIN_M, BOARD_SQUARES, BOARD_SQUARE_M, BOARD_TILE_LIFT_M, CAMERA_NAMES, CV_TO_MUJOCO_CAMERA, OCCLUDER_BODY, SceneConfig, TARGET_BODY, TARGET_GEOM, TagTarget, WOBJ_SITE
 from twin.station.optics import C270Optics
 
 
@@ -174,13 +174,18 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     target.name = TARGET_BODY
     target.mocap = True
     target.pos = cfg.camL_to_world(np.array(cfg.target_start_mm) / 1000.0)
-    ball = target.add_geom()
-    ball.name = TARGET_GEOM
-    ball.type = mujoco.mjtGeom.mjGEOM_SPHERE
-    ball.size = [cfg.target_diameter_mm / 2000.0, 0.0, 0.0]
-    ball.material = "white_target"
-    ball.contype = ball.conaffinity = 0
-    if cfg.operator_hand:
+    if cfg.target == "tag":
+        _add_tag(spec, target, cfg.tag, cfg.white_emission)
+        if cfg.occluder:
+            _add_occluder(spec)
+    else:
+        ball = target.add_geom()
+        ball.name = TARGET_GEOM
+        ball.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        ball.size = [cfg.target_diameter_mm / 2000.0, 0.0, 0.0]
+        ball.material = "white_target"
+        ball.contype = ball.conaffinity = 0
+    if cfg.operator_hand and cfg.target == "ball":
         r = cfg.target_diameter_mm / 2000.0
         hand = target.add_geom()
         hand.name = "operator_hand"
@@ -239,6 +244,62 @@ def _matte(spec: mujoco.MjSpec, g) -> None:
     name = f"matte_{len(spec.materials)}"
     _plain(spec, name, g.rgba)
     g.material = name
+
+
+#: The tag's black modules stand this far off the plate's face (no depth fight with the white under them), and the
+#: plate is this thick behind its face (m) [assumed: a printed sheet on a board].
+TAG_LIFT_M, TAG_PLATE_M = 0.0003, 0.004
+#: The occluding hand: a box (half sides, m) of skin grey, held this far in front of the tag's face.
+OCCLUDER_HALF_M, OCCLUDER_GAP_M = (0.045, 0.06, 0.012), 0.03
+
+
+def _add_tag(spec: mujoco.MjSpec, body, tag: TagTarget, emission: float) -> None:
+    """The marker plate on the target body: its origin is the tag's centre on its face, x right and y up in the
+    printed image, z out of the face; each row's run of black modules is one thin box."""
+    white = _plain(spec, "tag_white", (0.92, 0.92, 0.92, 1.0))
+    spec.material(white).emission = emission
+    black = _plain(spec, "tag_black", (0.03, 0.03, 0.03, 1.0))
+    s = tag.size_mm / 1000.0
+    half = s / 2.0 + tag.margin_mm / 1000.0
+    plate = body.add_geom()
+    plate.name = "tag_plate"
+    plate.type = mujoco.mjtGeom.mjGEOM_BOX
+    plate.size = [half, half, TAG_PLATE_M / 2.0]
+    plate.pos = [0.0, 0.0, -TAG_PLATE_M / 2.0]
+    plate.material = white
+    plate.contype = plate.conaffinity = 0
+    cells = tag.cells()
+    n = cells.shape[0]
+    m = s / n
+    for r in range(n):
+        c = 0
+        while c < n:
+            if not cells[r, c]:
+                c += 1
+                continue
+            c0 = c
+            while c < n and cells[r, c]:
+                c += 1
+            g = body.add_geom()
+            g.name = f"tag_run_{r}_{c0}"
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.size = [(c - c0) * m / 2.0, m / 2.0, TAG_LIFT_M / 2.0]
+            g.pos = [-s / 2.0 + (c0 + c) * m / 2.0, s / 2.0 - (r + 0.5) * m, TAG_LIFT_M / 2.0]
+            g.material = black
+            g.contype = g.conaffinity = 0
+
+
+def _add_occluder(spec: mujoco.MjSpec) -> None:
+    body = spec.worldbody.add_body()
+    body.name = OCCLUDER_BODY
+    body.mocap = True
+    body.pos = [0.0, 0.0, -5.0]  # out of sight until the operator's schedule puts it over the tag
+    g = body.add_geom()
+    g.name = "occluder_hand"
+    g.type = mujoco.mjtGeom.mjGEOM_BOX
+    g.size = list(OCCLUDER_HALF_M)
+    g.material = "skin"
+    g.contype = g.conaffinity = 0
 
 
 def _add_board(spec: mujoco.MjSpec) -> None:
@@ -310,6 +371,28 @@ class Scene:
     def set_target(self, p_camL_m: np.ndarray) -> None:
         """Put the target ball's centre at a point of the left-camera frame (metres)."""
         self.data.mocap_pos[self.model.body(TARGET_BODY).mocapid[0]] = self.cfg.camL_to_world(p_camL_m)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def set_target_pose(self, p_camL_m: np.ndarray, R_camL_target: np.ndarray | None = None) -> None:
+        """Put the target (its centre; the tag's on its face) at a point of the left-camera frame (metres), turned by
+        ``R_camL_target`` (target -> left camera; None keeps the body's rotation)."""
+        mid = self.model.body(TARGET_BODY).mocapid[0]
+        self.data.mocap_pos[mid] = self.cfg.camL_to_world(p_camL_m)
+        if R_camL_target is not None:
+            R_world_camL = self.cfg._drawnL_in_world[0]
+            self.data.mocap_quat[mid] = Rotation.from_matrix(R_world_camL @ np.asarray(R_camL_target)).as_quat(
+                scalar_first=True)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def set_occluder(self, p_camL_m: np.ndarray | None, R_camL: np.ndarray | None = None) -> None:
+        """Put the occluding hand's centre at a point of the left-camera frame (None: out of sight)."""
+        mid = self.model.body(OCCLUDER_BODY).mocapid[0]
+        if p_camL_m is None:
+            self.data.mocap_pos[mid] = [0.0, 0.0, -5.0]
+        else:
+            self.data.mocap_pos[mid] = self.cfg.camL_to_world(p_camL_m)
+            R = np.eye(3) if R_camL is None else np.asarray(R_camL)
+            self.data.mocap_quat[mid] = Rotation.from_matrix(self.cfg._drawnL_in_world[0] @ R).as_quat(scalar_first=True)
         mujoco.mj_kinematics(self.model, self.data)
 
     def set_board(self, T_camL_board) -> None:
