@@ -27,6 +27,7 @@ from vision.filters import (
     SmootherSettings,
     ThesisFilter,
 )
+from vision.pose import PoseResult, PoseStage, PoseTargetSettings
 from vision.triangulate import METHODS, triangulate
 
 log = logging.getLogger(__name__)
@@ -50,6 +51,9 @@ class PipelineSettings:
     # the frame's text: significant digits of each number, as MATLAB's dlmwrite writes it by default (5, the
     # thesis's); 0 writes the shortest text that reads back to the same double (exact)
     frame_digits: int = 5
+    # the pose target (issue 26): a marker whose position goes through the filters above and whose rotation is
+    # filtered on SO(3) and sent as X:Y:Z:RX:RY:RZ (`vision.pose`); None: the thesis's white ball
+    pose: "PoseTargetSettings | None" = None
 
     def __post_init__(self):
         if not isinstance(self.frame_digits, int) or not 0 <= self.frame_digits <= 17:
@@ -73,6 +77,7 @@ THESIS_STATE_TEXT = {
     State.INITIALISING: "Initialization",
     State.TRIANGULATING: "Triangulating",
     State.OUT_OF_WORKSPACE: "Target out of workspace",
+    State.MARKER_LOST: "Marker lost: the robot holds",
 }
 
 
@@ -85,6 +90,7 @@ class Decision:
     filtered_mm: np.ndarray | None = None
     step_scaled: bool = False  # the step limiter acted
     pixels: tuple | None = None  # (xL, xR) as triangulated (the preset's convention, skew compensation applied)
+    pose: "PoseResult | None" = None  # the pose target's corners, pair pose and filtered orientation (vision.pose)
 
 
 class VisualServoing:
@@ -105,6 +111,8 @@ class VisualServoing:
         self._F = None
         self._last_left: tuple[float, np.ndarray] | None = None
         self._size_ok: tuple | None = None  # the image shapes last checked against the calibration
+        self.pose = PoseStage(rig, settings.pose) if settings.pose is not None else None
+        self._moving = False  # the pose target: the movement has started (the first TRIANGULATING pair)
 
     @property
     def nan_flows(self) -> bool:
@@ -114,6 +122,9 @@ class VisualServoing:
 
     def reset(self) -> None:
         self._last_left = None
+        self._moving = False
+        if self.pose is not None:
+            self.pose.reset()
         self.detector.reset()
         self.filter.reset()
 
@@ -136,6 +147,8 @@ class VisualServoing:
         """One pair. ``robot_mm``: where the robot is expected to be (absolute-target mode only); ``t``: the
         left image's time (s), used by the skew compensation."""
         self._check_size(left, right)
+        if self.pose is not None:
+            return self._pose_step(left, right, robot_mm, t)
         det = self.detector.detect(left, right)
         if det.outcome is Outcome.DETECTED and self.settings.detection.right_mode == "epipolar":
             det = self._epipolar_match(det)
@@ -159,6 +172,23 @@ class VisualServoing:
             return Decision(State.NOT_DETECTED, np.zeros(3), det, raw, pixels=pixels)
         res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
         return Decision(res.state, res.send, det, raw, res.v_filtered, res.step_scaled, pixels)
+
+    def _pose_step(self, left, right, robot_mm, t) -> Decision:
+        """The pose target's pair: its position through the filters, its rotation through `vision.pose`."""
+        m = self.pose.measure(left, right, t)
+        det = Detection(Outcome.DETECTED if m.pose.state != "lost" else Outcome.NOT_DETECTED)
+        if m.pose.state == "lost":
+            return Decision(State.MARKER_LOST, np.zeros(6), det, pose=m)
+        raw = np.asarray(m.pose.t, dtype=float)
+        res = self.filter.step(raw, robot_mm if self.settings.absolute else None)
+        sending = res.state is State.TRIANGULATING
+        self._moving = self._moving or sending
+        if res.send is None:
+            self.pose.turn(m.q_filtered, False, False)
+            return Decision(res.state, None, det, raw, res.v_filtered, res.step_scaled, pose=m)
+        rot = self.pose.turn(m.q_filtered, self._moving, sending and m.rotation_state != "held")
+        send = np.concatenate([np.asarray(res.send, dtype=float), rot])
+        return Decision(res.state, send, det, raw, res.v_filtered, res.step_scaled, pose=m)
 
     def _epipolar_match(self, det: Detection) -> Detection:
         rig = self.rig

@@ -24,6 +24,7 @@ from vision.config import dumps_toml, from_dict, read_toml, to_dict
 from vision.detect import DetectionSettings
 from vision.errors import SettingsError
 from vision.filters import SmootherSettings
+from vision.pose import PoseTargetSettings
 from vision.pipeline import PipelineSettings
 
 #: Named presets. ``thesis``: the MATLAB program as written (appendix A: both images opened, an empty right band
@@ -53,6 +54,8 @@ PRESETS: dict[str, PipelineSettings] = {
         triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
         skew_compensation_s=0.071, frame_digits=0,
     ),
+    # the pose target (issue 26): the thesis's filters for the position, the rotation on SO(3); frames X:Y:Z:RX:RY:RZ
+    "thesis-pose": PipelineSettings(pose=PoseTargetSettings()),
 }
 
 

@@ -88,10 +88,11 @@ class ProducerActor:
         if not self.pipeline.settings.absolute:
             return None
         fb = self.sink.feedback()
+        moves = [v[:3] for v in self.sent]  # a pose frame's rotation fields do not move the position
         if fb is None:
-            return self.home_mm + (np.sum(self.sent, axis=0) if self.sent else 0.0)
+            return self.home_mm + (np.sum(moves, axis=0) if moves else 0.0)
         p, n = fb
-        later = self.sent[n - 1:]
+        later = moves[n - 1:]
         return np.array(p) + (np.sum(later, axis=0) if later else 0.0)
 
     def _capture(self, side: str, t: float):

@@ -33,7 +33,7 @@ def pair(p_mm, rng, extra=()):
 P0 = np.array([-220.0, 175.0, 1500.0])
 
 
-@pytest.mark.parametrize("name", sorted(PRESETS))
+@pytest.mark.parametrize("name", sorted(n for n, s in PRESETS.items() if s.pose is None))  # the ball's presets
 def test_a_sequence_goes_through_the_states(rng, name):
     vs = VisualServoing(RIG, name)
     far = vs.step(*pair(P0 + [400, -300, 0], rng))

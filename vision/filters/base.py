@@ -29,6 +29,7 @@ class State(enum.Enum):
     OUT_OF_WORKSPACE = "out of workspace"
     NOT_DETECTED = "not detected"
     SEVERAL_OBJECTS = "several objects"
+    MARKER_LOST = "marker lost"  # the pose target's tag is in neither image (issue 26): the robot holds
 
 
 #: The filters' states are the vision program's (one enum, kept under the filters' old name).
