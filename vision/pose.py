@@ -12,7 +12,9 @@ position), written as ZYX Euler angles in degrees (`controller.transport.files.P
 turns its tool by it (`thesis-pose`: ``OrientZYX(RZ, RY, RX) * CRobT().rot``), so the tool's orientation change
 since the start follows the target's.
 
-A lost marker (no corners in either image) holds the robot: the pair's state is ``marker lost`` and the frame is
+A restart of the rotation filter (several pairs in a row far from its prediction: a face-on flip corrected, or a
+turn faster than the filter follows) takes the new orientation as the reference without turning the tool: a flip
+of the vision is never a jump of the tool. A lost marker (no corners in either image) holds the robot: the pair's state is ``marker lost`` and the frame is
 all zeros, as a lost ball's; an ambiguous pose without a previous one to choose holds the orientation (the
 position still moves).
 """
@@ -123,6 +125,9 @@ class PoseStage:
             self.q_sent = q.copy()
             return np.zeros(3)
         if not sending:
+            return np.zeros(3)
+        if self.filter.state == "restarted":  # a discontinuity of the vision (a flip corrected, a fast turn): the
+            self.q_sent = q.copy()  # tool keeps its orientation and the new one is the reference, never a jump
             return np.zeros(3)
         r = log(multiply(q, conjugate(self.q_sent)))  # the rotation since, in the camera frame (left-multiplied)
         angle = float(np.degrees(np.linalg.norm(r)))

@@ -98,9 +98,10 @@ def test_a_moving_geom_at_the_static_depth_is_rendered_whole(rng):
 
 
 def _registered():
+    """Every registered scenario, of the pose target's the one that moves most (the occluding hand as well)."""
     from twin.experiment.scenario import REGISTRY
 
-    return sorted(REGISTRY)
+    return sorted(n for n in REGISTRY if not n.startswith("pose-") or n == "pose-occlusion")
 
 
 @pytest.mark.parametrize("name", _registered())

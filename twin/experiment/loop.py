@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import simpy
+from scipy.spatial.transform import Rotation
 
 from controller.irc5 import IRC5, RapidFileSource, run_simpy
 from controller.kinematics import Kinematics
@@ -65,6 +66,10 @@ class RunLog:
     capture: dict = field(default_factory=dict)  # the render mode and, for region, its frame counts
     latency: list = field(default_factory=list)  # the controller's stamps of each frame (IRC5.latency)
     latency_rows: list = field(default_factory=list)  # each frame's stages, made from them once the run is over
+    # the pose target (issue 26): the TCP's and the target's orientations at the sampler's times, unit quaternions
+    # (w, x, y, z) in Wobj_camera / the left-camera frame (empty for the ball)
+    tcp_q: list = field(default_factory=list)
+    target_q: list = field(default_factory=list)
     wall: dict = field(default_factory=lambda: {"render": 0.0, "vision": 0.0, "protocol": 0.0, "motion": 0.0,
                                                "physics": 0.0, "recording": 0.0, "total": 0.0})
 
@@ -82,6 +87,23 @@ def _rig_for_vision(scenario: Scenario, cams: C270Rig):
     from vision.calibration import load_stereo
 
     return load_stereo(cal)
+
+
+def pose_terms(m, R_true) -> dict:
+    """A pose target's cycle for the metrics and the recording: its state, the pair's and the filter's rotation
+    against the truth (geodesic, deg), the corners (px) and the quaternions (w, x, y, z)."""
+    out = {"pose_state": m.pose.state, "rotation_state": m.rotation_state, "cameras": m.pose.cameras,
+           "true_q": R_true.as_quat(scalar_first=True).tolist(),
+           "corners": [None if c is None else np.asarray(c).tolist() for c in m.corners]}
+    if m.pose.R is not None:
+        R_pair = Rotation.from_matrix(m.pose.R)
+        out["pose_q"] = R_pair.as_quat(scalar_first=True).tolist()
+        out["pose_err_deg"] = float(np.degrees((R_pair * R_true.inv()).magnitude()))
+    if m.q_filtered is not None:
+        R_f = Rotation.from_quat(m.q_filtered, scalar_first=True)
+        out["filtered_q"] = [float(v) for v in m.q_filtered]
+        out["filtered_err_deg"] = float(np.degrees((R_f * R_true.inv()).magnitude()))
+    return out
 
 
 def _vision_settings(scenario: Scenario):
@@ -136,6 +158,8 @@ def program_name(scenario: Scenario) -> str:
         return "thesis-socket"
     if scenario.controller.transport == "egm":
         return "egm-pose"
+    if _vision_settings(scenario).pose is not None:
+        return "thesis-pose"  # the frames carry the rotation: the program that applies it
     return "thesis-strict" if scenario.controller.strict else "thesis"
 
 
@@ -256,6 +280,8 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             "sent": None if d.send is None else [float(v) for v in d.send],
             "step_limited": d.step_scaled, "xL": d.detection.xL, "xR": d.detection.xR,
             "blobs": len(d.detection.left_blobs)}
+        if d.pose is not None:  # the pose target: the pair's pose against the truth at the left image's instant
+            cycle.update(pose_terms(d.pose, operator.R(c.t_left)))
         if d.raw_mm is not None and d.pixels is not None and np.all(np.isfinite(d.raw_mm)):
             cycle.update(split.terms(d.raw_mm, d.pixels, operator.p_m(c.t_left), operator.p_m(c.t_right)))
         if recorder is not None:
@@ -270,6 +296,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             cycle["t_sent"] = c.t_sent
         log_.cycles.append(cycle)
 
+    pose_target = vision_settings.pose is not None
     timing = ProducerTiming(skew_s=scenario.cameras.capture.skew_s, processing_s=scenario.timing.processing_s)
     actor = ProducerActor(capture, vs, sink, timing, home_mm=home_mm, on_decision=on_decision, on_cycle=on_cycle)
     env = simpy.Environment()
@@ -286,6 +313,10 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             log_.t.append(env.now)
             log_.tcp_wobj_mm.append((np.asarray(wobj.actInv(tcp)) * 1000.0).tolist())
             log_.target_mm.append(operator.p_mm(env.now).tolist())
+            if pose_target:
+                R_wobj_tcp = np.array(wobj.rotation).T @ world.tcp_rotation_base()
+                log_.tcp_q.append(Rotation.from_matrix(R_wobj_tcp).as_quat(scalar_first=True).tolist())
+                log_.target_q.append(operator.R(env.now).as_quat(scalar_first=True).tolist())
             log_.q.append(world.joints().tolist())
             log_.qd.append(world.joint_speeds().tolist())
             if recorder is not None:

@@ -99,6 +99,51 @@ def latency_summary(rows: list[dict]) -> dict | None:
             "frame_period_ms": q(np.diff(t[:, 0]) * 1000.0) if len(rows) > 1 else None}
 
 
+#: A pose whose rotation is this far from the truth is a flip (issue 26: "flips (error over 10 deg)").
+FLIP_DEG = 10.0
+
+
+def _angles(x) -> dict:
+    x = np.asarray([v for v in x if v is not None], dtype=float)
+    if x.size == 0:
+        return {"median": None, "p95": None, "max": None, "flips": 0, "count": 0}
+    return {"median": float(np.median(x)), "p95": float(np.percentile(x, 95)), "max": float(np.max(x)),
+            "flips": int(np.sum(x > FLIP_DEG)), "count": int(x.size)}
+
+
+def orientation_metrics(log, cycles: list[dict], start: float | None) -> dict:
+    """The pose target's figures (empty for the ball): ``orientation_deg``, the TCP's orientation change since the
+    movement's start against the target's, ``e(t) = angle((R_tcp(t) R_tcp(t0)^T) (R_tgt(t) R_tgt(t0)^T)^T)``
+    (RMS, p95, max; the lag that best explains one by the other, on their rotation vectors), and ``pose_deg``, the
+    vision's rotation error per pair (the pair's pose and the filtered one, against the truth)."""
+    from scipy.spatial.transform import Rotation
+
+    if not getattr(log, "tcp_q", None):
+        return {}
+    pose_cycles = [c for c in cycles if "pose_state" in c]
+    states = Counter(c["pose_state"] for c in pose_cycles)
+    out = {"pose_deg": {"pair": _angles(c.get("pose_err_deg") for c in pose_cycles),
+                        "filtered": _angles(c.get("filtered_err_deg") for c in pose_cycles),
+                        "states": dict(sorted(states.items())),
+                        "detection_rate": (sum(1 for c in pose_cycles if c["cameras"] > 0) / len(pose_cycles)
+                                           if pose_cycles else None)}}
+    t = np.array(log.t)
+    if start is None or not len(t):
+        out["orientation_deg"] = None
+        return out
+    i0 = int(np.searchsorted(t, start))
+    tcp = Rotation.from_quat(np.array(log.tcp_q[i0:]), scalar_first=True)
+    tgt = Rotation.from_quat(np.array(log.target_q[i0:]), scalar_first=True)
+    d_tcp, d_tgt = tcp * tcp[0].inv(), tgt * tgt[0].inv()
+    err = np.degrees((d_tcp * d_tgt.inv()).magnitude())
+    a, b = np.degrees(d_tcp.as_rotvec()), np.degrees(d_tgt.as_rotvec())
+    lag, lag_rms = best_lag(t[i0:], a, b)
+    out["orientation_deg"] = {**_stats(err), "lag_s": lag, "rms_at_lag": lag_rms,
+                              "target_turn_max": float(np.max(np.degrees(d_tgt.magnitude()))),
+                              "tcp_turn_max": float(np.max(np.degrees(d_tcp.magnitude())))}
+    return out
+
+
 def compute(log, irc5, scenario, pending_frame: bool) -> dict:
     t = np.array(log.t)
     tcp = np.array(log.tcp_wobj_mm)
@@ -164,6 +209,7 @@ def compute(log, irc5, scenario, pending_frame: bool) -> dict:
         out["joints"] = {"peak_speed_rad_s": [float(v) for v in np.max(np.abs(qd), axis=0)],
                          "peak_accel_rad_s2": [float(v) for v in (np.max(np.abs(qdd), axis=0) if len(qdd) else np.zeros(6))],
                          "range_rad": [float(v) for v in np.ptp(q, axis=0)]}
+    out.update(orientation_metrics(log, cycles, start))
     out["latency"] = latency_summary(getattr(log, "latency_rows", []))
     out["motion"] = {"moves": irc5.counters["moves"], "corner_paths": irc5.planner.corner_paths,
                      "stop_points": irc5.planner.stop_points,

@@ -159,6 +159,11 @@ GREY_OBJECTS = SceneConfig(operator_hand=True, distractors=(
     Distractor((150.0, -250.0, 1600.0), 150.0, "sphere", grey=0.45, glossy=True)))
 
 
+#: The pose target's station (issue 26): the thesis's, with the AprilTag plate instead of the ball.
+TAG_SCENE = SceneConfig(target="tag")
+POSE_VISION = VisionSettings(preset="thesis-pose")
+
+
 def _fast(s: Scenario) -> Scenario:
     return s.with_(operator=replace(s.operator, speed_scale=4.0))
 
@@ -175,6 +180,15 @@ REGISTRY: dict[str, Scenario] = {
                                       cameras=CameraSettings(capture=CaptureSettings.driver_defaults())),
     "fast-operator": Scenario(name="fast-operator", operator=OperatorSettings("figure-eight", speed_scale=4.0)),
     "tremor": Scenario(name="tremor", operator=OperatorSettings("thesis-demo", tremor_mm=1.5)),
+    # the pose target (issue 26): the tag's orientation guides the tool's (program thesis-pose)
+    "pose-demo": Scenario(name="pose-demo", scene=TAG_SCENE, vision=POSE_VISION,
+                          operator=OperatorSettings("thesis-demo", orientation="wobble")),
+    "pose-rotate-axes": Scenario(name="pose-rotate-axes", scene=TAG_SCENE, vision=POSE_VISION, duration_s=34.0,
+                                 operator=OperatorSettings("hold", orientation="rotate-axes")),
+    "pose-face-on": Scenario(name="pose-face-on", scene=TAG_SCENE, vision=POSE_VISION,
+                             operator=OperatorSettings("hold", orientation="face-on")),
+    "pose-occlusion": Scenario(name="pose-occlusion", scene=SceneConfig(target="tag", occluder=True), vision=POSE_VISION,
+                               operator=OperatorSettings("thesis-demo", orientation="wobble", occlusion_s=(12.0, 15.0))),
 }
 
 

@@ -6,6 +6,7 @@ the arc). A speed scale stretches time; an optional hand tremor (8-12 Hz, 1-2 mm
 - ``thesis-demo``: the target starts away from the initial point, is brought to the thesis's initial
   point [-220, 175, 1500] mm, held, then moved slowly through the workspace (a closed loop inside the
   MATLAB program's box).
+- ``hold``: the same approach, then held at the initial point (the pose scenarios turn the target there).
 - ``figure-eight``: a horizontal figure eight around the initial point, with a gentle depth wave.
 - ``steps``: 100 mm squares (holds at the corners, quick moves between them).
 - ``random-walk``: a smooth seeded random path (sum of random sinusoids) inside the box.
@@ -50,6 +51,13 @@ def thesis_demo(t: float) -> np.ndarray:
     w = 2.0 * math.pi * (t - 5.0) / 24.0
     ramp = _smoothstep((t - 5.0) / 2.0)
     return INITIAL_POINT_MM + ramp * np.array([150.0 * math.sin(w), -120.0 * (1.0 - math.cos(w)), 80.0 * math.sin(2 * w)])
+
+
+def hold(t: float) -> np.ndarray:
+    """The thesis-demo's approach (0-3 s), then held at the initial point: the pose scenarios turn the target there."""
+    if t < 3.0:
+        return _segment(t, 0.0, 3.0, APPROACH_FROM_MM, INITIAL_POINT_MM)
+    return INITIAL_POINT_MM.copy()
 
 
 def figure_eight(t: float) -> np.ndarray:
@@ -132,6 +140,7 @@ def csv_path(path: Path | str) -> Callable[[float], np.ndarray]:
 
 REGISTRY: dict[str, Callable[..., Callable[[float], np.ndarray]]] = {
     "thesis-demo": lambda seed: thesis_demo,
+    "hold": lambda seed: hold,
     "figure-eight": lambda seed: figure_eight,
     "steps": lambda seed: steps,
     "random-walk": lambda seed: RandomWalk(seed),

@@ -81,3 +81,7 @@ class World:
 
     def tcp_base(self) -> np.ndarray:
         return self.data.site_xpos[self.tool0].copy()
+
+    def tcp_rotation_base(self) -> np.ndarray:
+        """tool0's rotation in the base (world) frame, 3 x 3."""
+        return self.data.site_xmat[self.tool0].reshape(3, 3).copy()
