@@ -11,11 +11,18 @@ import pytest
 from controller.transport.files import parse_pose_frame
 from twin.experiment.loop import run, simulate
 from twin.experiment.metrics import compute
-from twin.experiment.scenario import scenario
+from twin.experiment.scenario import VisionSettings, scenario
 
 
-def _run(tmp_path, name, seconds, **kw):
-    sc = scenario(name).with_(duration_s=seconds, **kw)
+def pose_scenario(name: str, seconds: float):
+    """A registered pose scenario for seconds, the vision on the cameras' true calibration (a rendered one at
+    1280 x 960 would cost the suite a calibration of its own; `twin run` uses the rendered one)."""
+    sc = scenario(name)
+    return sc.with_(duration_s=seconds, vision=VisionSettings(sc.vision.preset, "truth"))
+
+
+def _run(tmp_path, name, seconds):
+    sc = pose_scenario(name, seconds)
     m = run(sc, tmp_path / name, record=False, make_plots=False)
     return sc, m
 
@@ -33,7 +40,7 @@ def test_the_tool_turns_with_the_tag(tmp_path):
 
 
 def test_a_hand_over_the_tag_holds_the_robot(tmp_path):
-    sc = scenario("pose-occlusion").with_(duration_s=17.0)
+    sc = pose_scenario("pose-occlusion", 17.0)
     log, irc5, _ = simulate(sc, tmp_path)
     m = compute(log, irc5, sc, pending_frame=False)
     assert m["pose_deg"]["states"].get("lost", 0) >= 10 and m["controller_fault"] is None
@@ -61,3 +68,26 @@ def test_the_face_on_plate_and_each_axis(tmp_path, name):
         assert flips == 0, m["pose_deg"]
     else:
         assert isinstance(flips, int) and m["pose_deg"]["states"].get("ambiguous", 0) > 0
+
+
+def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
+    from tests.twin.rrd import RERUN, entities, rows_by_archetype, values
+
+    if not RERUN.exists():
+        pytest.skip("the rerun command is not installed beside this interpreter")
+    sc = pose_scenario("pose-demo", 6.0)
+    m = run(sc, tmp_path, record=True, make_plots=False)
+    ents = entities(rows_by_archetype(tmp_path / "run.rrd"))
+    v = values(tmp_path / "run.rrd")
+    for path in ("/world/target_frame", "/world/vision_frame", "/world/tcp_frame"):
+        assert "Transform3D" in ents[path] and "Arrows3D" in ents[f"{path}/axes"], path
+    corners = [p for _, p in v["/station/cam_left/image/tag_corners"]["Points2D:positions"] if p]
+    assert len(corners) == m["vision"]["cycles"] and all(len(c) == 4 for c in corners), "four corners every pair"
+    # the seen frame is the true one within the pose's error: their rotations, read back
+    mats = lambda path: {t: np.asarray(r, float).reshape(3, 3).T for t, r in v[path]["Transform3D:mat3x3"] if t}  # noqa: E731
+    seen, true = mats("/world/vision_frame"), mats("/world/target_frame")
+    near = [(a, min(true, key=lambda b: abs(b - a))) for a in seen]
+    pairs = [(seen[a], true[b]) for a, b in near if abs(a - b) < 0.05]
+    assert len(pairs) > 5
+    errs = [np.degrees(np.arccos(np.clip((np.trace(A.T @ B) - 1) / 2, -1, 1))) for A, B in pairs]
+    assert np.median(errs) < 3.0, f"the seen frame is {np.median(errs):.1f} deg from the true one (median)"

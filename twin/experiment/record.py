@@ -144,6 +144,14 @@ class Recorder:
     def _static(self, scenario) -> None:
         rr, rec = self.rr, self.rec
         T = self.wobj_T
+        self.pose_target = scenario.scene.target == "tag"
+        if self.pose_target:  # the frames of the target (true and seen) and of the tool, and the tag's corners
+            rgb = [[255, 0, 0], [0, 200, 0], [0, 0, 255]]
+            for path, length in (("world/target_frame", 0.12), ("world/vision_frame", 0.09), ("world/tcp_frame", 0.12)):
+                rec.log(f"{path}/axes", rr.Arrows3D(vectors=np.eye(3) * length, colors=rgb), static=True)
+            for name in ("cam_left", "cam_right"):
+                rec.log(f"station/{name}/image/tag_corners", rr.Points2D.from_fields(radii=3, colors=[[255, 0, 255]]),
+                        static=True)
         rec.log("world/wobj_camera", rr.Transform3D(translation=np.array(T.translation), mat3x3=np.array(T.rotation)),
                 static=True)
         rec.log("world/wobj_camera/axes", rr.Arrows3D(vectors=np.eye(3) * 0.15, colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]]),
@@ -231,8 +239,10 @@ class Recorder:
                  np.array([[0, (row - d.band_rows) * k, left.shape[1] * k, (2 * d.band_rows + 1) * k]]))
         else:
             keep("station/cam_right/image/band", "boxes2d", t, none4)
-        if self.vision is not None:
+        if self.vision is not None and decision.pose is None:
             self._reprojection(t, cycle)
+        if decision.pose is not None:
+            self._pose(t, decision.pose)
         keep("log/thesis", "text", t, THESIS_STATE_TEXT[decision.state])
         keep("log/vision", "text", t, f"{cycle['state']}; sent {cycle['sent']}")
         for name, img, c in (("cam_left", left, det.xL), ("cam_right", right, det.xR)):
@@ -254,6 +264,20 @@ class Recorder:
         else:
             keep("world/triangulated", "points3d", t, np.zeros((0, 6)))
             keep("station/triangulated", "points3d", t, np.zeros((0, 6)))
+
+    def _pose(self, t: float, m) -> None:
+        """The pose target's cycle: its corners in both images and the vision's pose of it (in the world)."""
+        keep = self._kept.add
+        for name, c in zip(("cam_left", "cam_right"), m.corners):
+            keep(f"station/{name}/image/tag_corners", "points2d", t,
+                 np.zeros((0, 2)) if c is None else (np.asarray(c, float) + 0.5) * self.scale)
+        if m.pose.R is not None and m.q_filtered is not None:
+            from scipy.spatial.transform import Rotation
+
+            R = Rotation.from_quat(m.q_filtered, scalar_first=True).as_matrix()
+            Tw = self.wobj_T
+            keep("world/vision_frame", "transform", t,
+                 (np.asarray(Tw.act(np.asarray(m.pose.t) / 1000.0)), np.array(Tw.rotation) @ R))
 
     def _reprojection(self, t: float, cycle) -> None:
         """The true target through the vision's calibration: a second marker beside the detected centroid, so
@@ -284,6 +308,12 @@ class Recorder:
         keep("world/target_equivalent", "points3d", t, np.array([[*self.wobj_T.act(target), *white]], float))
         keep("station/target", "points3d", t, np.array([[*self.scene.cfg.camL_to_world(target), *white]], float))
         self._trail(t, "tcp_path", d.site_xpos[world.tool0].copy(), [60, 160, 255])
+        if self.pose_target and log_.target_q:
+            from scipy.spatial.transform import Rotation
+
+            Rt = Rotation.from_quat(log_.target_q[-1], scalar_first=True).as_matrix()
+            keep("world/target_frame", "transform", t, (np.asarray(self.wobj_T.act(target)), np.array(self.wobj_T.rotation) @ Rt))
+            keep("world/tcp_frame", "transform", t, (d.site_xpos[world.tool0].copy(), d.site_xmat[world.tool0].reshape(3, 3).copy()))
         self._trail(t, "target_path", np.asarray(self.wobj_T.act(target)), [255, 255, 255])
         if self._t0 is not None:  # the error of displacements since the movement started, as the metrics have it
             if self._i0 is None:
