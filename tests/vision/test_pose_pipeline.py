@@ -66,3 +66,52 @@ def test_a_turn_is_limited_per_frame_and_zyx_is_orientzyx():
         if d.send is not None and k >= 12:
             sent.append(np.degrees(Rotation.from_euler("ZYX", d.send[3:][::-1], degrees=True).magnitude()))
     assert sent and max(sent) <= s.max_turn_deg + 1e-6, f"turns per frame {sent}"
+
+
+def test_twin_vision_on_recorded_pairs_of_a_printed_tag(tmp_path):
+    """The user's case: pairs of a printed 100 mm tag from two webcams in a folder, `twin vision --preset
+    thesis-pose --tag-size-mm 100`; the CSV holds each pair's pose and the six-field frame."""
+    import csv
+    import subprocess
+    import sys
+
+    import cv2
+
+    from vision.calibration import save_yaml
+    from vision.markers import MarkerSpec
+
+    spec = MarkerSpec(size_mm=100.0)
+    R0 = facing(30, 45)
+    for side in ("left", "right"):
+        (tmp_path / "frames" / side).mkdir(parents=True)
+    truth = []
+    for k in range(10):
+        R = Rotation.from_euler("y", 2.0 * k, degrees=True).as_matrix() @ R0
+        p = INITIAL + np.array([3.0 * k, 0.0, 0.0])
+        left, right = _pair(spec, R, p)
+        cv2.imwrite(str(tmp_path / "frames" / "left" / f"f{k:03d}.png"), left)
+        cv2.imwrite(str(tmp_path / "frames" / "right" / f"f{k:03d}.png"), right)
+        truth.append(p)
+    save_yaml(tmp_path / "stereo.yaml", RIG, (1280, 960))
+    cmd = [sys.executable, "-m", "twin.cli", "vision", "--images", str(tmp_path / "frames"), "--calibration",
+           str(tmp_path / "stereo.yaml"), "--out", str(tmp_path / "frames.csv"), "--preset", "thesis-pose"]
+    r = subprocess.run([*cmd, "--tag-size-mm", "100"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "pose target: the tag seen in 10 of 10 pair(s)" in r.stdout
+    with open(tmp_path / "frames.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 10 and all(row["pose_state"] in ("ok", "ambiguous") for row in rows)
+    for row, p in zip(rows, truth):
+        got = np.array([float(row[f"{a}_mm"]) for a in "xyz"])
+        assert np.linalg.norm(got - p) < 15.0, (got, p)
+        assert len(row["corners_left"].split()) == 8
+    assert any(row["sent_rx_deg"] != "" for row in rows)
+    # the wrong size is a wrong depth: the tag's scale gives its distance (the 70 mm baseline pulls it back only a
+    # little: 41 mm of depth per pixel of disparity at 2 m)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    with open(tmp_path / "frames.csv", newline="") as fh:
+        z150 = float(next(csv.DictReader(fh))["z_mm"])
+    assert z150 > 1.3 * INITIAL[2], z150
+    bad = subprocess.run([*cmd[:-1], "thesis", "--tag-size-mm", "100"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "describe a pose target: choose a pose preset" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1

@@ -154,3 +154,36 @@ FINITE = num()  # a finite number; the range is the configuration's to check (on
 SECONDS = num(0, 1e6, lo_open=True)
 SEED = num(0, 2**32 - 1, int)
 WIDTH = num(64, 4096, int)
+
+
+def add_tag_options(p: argparse.ArgumentParser) -> None:
+    """The printed tag of a pose target (a preset with a pose, e.g. thesis-pose): family, id and size."""
+    from vision.markers import FAMILIES
+
+    g = p.add_argument_group("pose target (with a pose preset such as thesis-pose)")
+    g.add_argument("--tag-family", default=None, choices=sorted(FAMILIES),
+                   help="the marker family printed on the plate (default the preset's, apriltag_36h11)")
+    g.add_argument("--tag-id", type=num(0, 100000, int), default=None, help="the tag's id (default the preset's, 0)")
+    g.add_argument("--tag-size-mm", type=num(1, 2000), default=None,
+                   help="the black square's side as printed, mm (default the preset's, 150)")
+
+
+def with_tag(settings, args):
+    """The pipeline settings with the printed tag the options give; a one-line error without a pose preset."""
+    from dataclasses import replace
+
+    from twin.errors import ConfigError
+    from vision.markers import MarkerError
+
+    given = {k: v for k, v in (("family", args.tag_family), ("tag_id", args.tag_id), ("size_mm", args.tag_size_mm))
+             if v is not None}
+    if not given:
+        return settings
+    if settings.pose is None:
+        raise ConfigError("--tag-family, --tag-id and --tag-size-mm describe a pose target: choose a pose preset "
+                          "(--vision-preset thesis-pose, or a preset file with [pose])")
+    try:
+        marker = replace(settings.pose.marker, **given)
+    except MarkerError as exc:
+        raise ConfigError(str(exc)) from None
+    return replace(settings, pose=replace(settings.pose, marker=marker))

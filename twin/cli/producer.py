@@ -94,7 +94,9 @@ def run_producer(args) -> int:
                        rng=np.random.default_rng(sc.seed), render=sc.cameras.render)
         capture = RigCapture(cams, world)
         width = sc.scene.optics.width_px
-    settings = at_width(resolve(sc.vision.preset), width)
+    from twin.cli.common import with_tag
+
+    settings = with_tag(at_width(resolve(sc.vision.preset), width), args)
     rig = cams.true_rig("mm") if cams is not None and calibration == "truth" else vision_rig(
         calibration, sc.scene, sc.cameras.lens, sc.cameras.capture)
     feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
@@ -147,6 +149,9 @@ def add_parser(sub) -> None:
 
     p.add_argument("--vision-preset", default=None,
                    help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML (default: the scenario's, thesis)")
+    from twin.cli.common import add_tag_options
+
+    add_tag_options(p)
     p.add_argument("--calibration", default=None,
                    help="the rig: rendered (the station calibrated, cached), truth, or OpenCV YAML / Bouguet .mat "
                    "(default: the scenario's, rendered)")
