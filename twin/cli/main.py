@@ -74,6 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fov-reading", choices=("diagonal", "horizontal", "both"), default="both",
                    help="reading of the C270's 60 deg (default both)")
     p.add_argument("--sigma-px", type=num(0, 100), default=0.5, help="centroid noise in px (default 0.5)")
+    p.add_argument("--tag-sigma-px", type=num(0, 100), default=0.15,
+                   help="the pose target's corner noise in px, for tag_orientation.csv (default 0.15)")
     p.add_argument("--speed", type=num(0, 10), default=0.1, help="target speed in m/s for the skew error (default 0.1)")
     p.add_argument("--samples", type=num(1, 10_000_000, int), default=3000, help="points per workspace for coverage (default 3000)")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the samples (default 0)")

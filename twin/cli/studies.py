@@ -20,7 +20,17 @@ def cmd_geometry(args) -> int:
     text = verdict(rows, Constraints(args.min_coverage, args.max_depth_sigma), thesis)
     (out / "verdict.txt").write_text(text + "\n")
     print(text)
-    print(f"\nwritten to {out}/: geometry.csv ({len(rows)} geometries), verdict.txt, "
+    from twin.studies import tag_geometry as tg
+
+    tags = tg.table(Geometry().rig(), sigma_px=args.tag_sigma_px)  # the pose target on the thesis's rig (issue 26)
+    tg.write_csv(out / "tag_orientation.csv", tags)
+    print(f"\npose target on the thesis's rig (corner noise {args.tag_sigma_px:g} px): predicted rotation error, p95 deg, "
+          "tilt 25 deg, two cameras")
+    print("  tag mm  " + "".join(f"{d / 1000:>8.1f} m" for d in tg.DEPTHS_MM))
+    for size in tg.SIZES_MM:
+        cells = [r.p95_deg for r in tags if r.size_mm == size and r.tilt_deg == 25.0 and r.stereo]
+        print(f"  {size:>6g}  " + "".join(f"{v:>10.2f}" for v in cells))
+    print(f"\nwritten to {out}/: geometry.csv ({len(rows)} geometries), verdict.txt, tag_orientation.csv, "
           + ", ".join(f.name for f in files))
     return 0
 
