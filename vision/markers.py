@@ -34,6 +34,9 @@ REFINEMENTS = {"none": cv2.aruco.CORNER_REFINE_NONE, "subpix": cv2.aruco.CORNER_
                "contour": cv2.aruco.CORNER_REFINE_CONTOUR, "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG}
 #: two IPPE solutions whose reprojection errors are within this ratio are not told apart by one camera
 AMBIGUOUS_RATIO = 0.8
+#: the window a tag is looked for in first: its last box grown by this share of its side on each side, at least
+#: ROI_MIN_PX (a hand moves the tag a few of its sides a second; a pair is 0.2 s)
+ROI_GROW, ROI_MIN_PX = 0.6, 48
 #: a stereo combination is consistent when its two rotations agree within this (deg)
 CONSISTENT_DEG = 5.0
 
@@ -103,10 +106,24 @@ class MarkerDetector:
         params.cornerRefinementMethod = REFINEMENTS[spec.refine]
         self._det = cv2.aruco.ArucoDetector(spec.dictionary(), params)
 
-    def corners(self, gray: np.ndarray) -> np.ndarray | None:
-        """The 4 x 2 corners (px) of the specified tag in the image, or None."""
+    def corners(self, gray: np.ndarray, near: np.ndarray | None = None) -> np.ndarray | None:
+        """The 4 x 2 corners (px) of the specified tag in the image, or None. ``near``: the tag's corners in the
+        previous image: the tag is looked for in a window around them first (`ROI_GROW` times their box, at least
+        `ROI_MIN_PX` more on each side), then, if it is not there, in the whole image."""
         if gray.ndim == 3:
             gray = cv2.cvtColor(gray, cv2.COLOR_BGR2GRAY)
+        if near is not None:
+            lo, hi = np.min(near, axis=0), np.max(near, axis=0)
+            pad = max(ROI_MIN_PX, ROI_GROW * float(np.max(hi - lo)))
+            x0, y0 = (int(max(0, np.floor(v - pad))) for v in lo)
+            x1, y1 = int(min(gray.shape[1], np.ceil(hi[0] + pad))), int(min(gray.shape[0], np.ceil(hi[1] + pad)))
+            if x1 - x0 >= 16 and y1 - y0 >= 16:
+                found = self._find(gray[y0:y1, x0:x1])
+                if found is not None:
+                    return found + np.array([x0, y0], dtype=float)
+        return self._find(gray)
+
+    def _find(self, gray: np.ndarray) -> np.ndarray | None:
         corners, ids, _ = self._det.detectMarkers(gray)
         if ids is None or len(ids) == 0:
             return None

@@ -94,14 +94,17 @@ class PoseStage:
         self.previous: Pose | None = None
         self.q_sent: np.ndarray | None = None  # the orientation the robot was last told to follow
         self._t: float | None = None
+        self._corners: tuple = (None, None)  # the last pair's corners: where the tag is looked for first
 
     def reset(self) -> None:
         r = self.settings.rotation
         self.filter = RotationFilter(r.alpha, r.beta, r.reject_deg, r.reject_limit)
-        self.previous, self.q_sent, self._t = None, None, None
+        self.previous, self.q_sent, self._t, self._corners = None, None, None, (None, None)
 
     def measure(self, left: np.ndarray, right: np.ndarray, t: float | None) -> PoseResult:
-        cl, cr = self.detector.corners(left), self.detector.corners(right)
+        last = self._corners
+        cl, cr = self.detector.corners(left, last[0]), self.detector.corners(right, last[1])
+        self._corners = (cl, cr)
         pose = stereo_pose(cl, cr, self.rig, self.settings.marker, self.previous)
         dt = 0.2 if t is None or self._t is None or not 0 < t - self._t < 5.0 else t - self._t
         self._t = t if t is not None else self._t

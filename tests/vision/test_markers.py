@@ -92,3 +92,14 @@ def test_no_tag_is_lost_not_an_error():
 def test_a_bad_marker_specification_is_one_line(kw, what):
     with pytest.raises(MarkerError, match=what):
         MarkerSpec(**kw)
+
+
+def test_the_window_around_the_last_corners_finds_what_the_whole_image_does():
+    spec = MarkerSpec()
+    det = MarkerDetector(spec)
+    img = draw(spec, facing(25, 30), np.array([-150.0, 100.0, 1500.0]), CAM)
+    whole = det.corners(img)
+    near = det.corners(img, whole + 3.0)  # the last pair's corners, a few pixels off
+    assert np.abs(near - whole).max() < 0.05
+    far = det.corners(img, np.array([[50.0, 50.0], [60.0, 50.0], [60.0, 60.0], [50.0, 60.0]]))  # not there
+    assert far is not None and np.abs(far - whole).max() < 0.05, "not in the window: the whole image is searched"
