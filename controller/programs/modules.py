@@ -30,11 +30,15 @@ MODULES = {
     "thesis-printed": ("thesis_printed.mod", "appendix B as printed: does not load (twin rapid check shows why)"),
     "thesis-strict": ("thesis_strict.mod", "appendix B with the frame checked in RAPID; a bad frame is skipped"),
     "thesis-pose": ("thesis_pose.mod", "appendix B's loop with the target's orientation: frames X:Y:Z or X:Y:Z:RX:RY:RZ"),
+    "thesis-pose-socket": ("thesis_pose_socket.mod", "thesis-pose's frames over TCP (twin run --transport socket)"),
     "thesis-socket": ("thesis_socket.mod", "appendix B's loop with the frame over TCP (twin run --transport socket)"),
     "egm-joint": ("egm_joint.mod", "EGM position guidance with joint targets from the sensor EGMSensor"),
     "egm-pose": ("egm_pose.mod", "EGM position guidance with pose targets in Wobj_camera from the sensor EGMSensor"),
     "egm-pathcorr": ("egm_pathcorr.mod", "a MoveL path corrected by the sensor EGMSensor (EGMActMove, EGMMoveL)"),
 }
+
+#: Modules a built-in one is loaded with (a system module of routines they share).
+WITH = {"thesis-pose": ("pose_wrist.sys",), "thesis-pose-socket": ("pose_wrist.sys",)}
 
 #: The thesis's shared folder as the controller names it [thesis appendix B].
 THESIS_FOLDER = "pc1:/Users/Ignacio/Documents/MATLAB"
@@ -42,6 +46,11 @@ THESIS_FOLDER = "pc1:/Users/Ignacio/Documents/MATLAB"
 
 def module_path(name: str) -> Path:
     return MODULE_DIR / MODULES[name][0]
+
+
+def module_paths(name: str) -> list[Path]:
+    """A built-in module's file and the files it is loaded with (`WITH`)."""
+    return [module_path(name), *(MODULE_DIR / f for f in WITH.get(name, ()))]
 
 
 def mounts_for(directory: Path | str) -> Mounts:
@@ -97,7 +106,10 @@ def check_link(program, names=None, feedback: str | None = None) -> None:
 
 def module_program(sources, name: str | None = None, out=None):
     """A program (``program(c, link)``) running RAPID modules; they are loaded and checked now (`LoadError`)."""
-    prog: Program = load([module_path(s) if isinstance(s, str) and s in MODULES else s for s in sources])
+    files = []
+    for s in sources:
+        files.extend(module_paths(s) if isinstance(s, str) and s in MODULES else [s])
+    prog: Program = load(list(dict.fromkeys(files)))
 
     def program(c, link):
         names = getattr(link, "names", None)

@@ -91,3 +91,16 @@ def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
     assert len(pairs) > 5
     errs = [np.degrees(np.arccos(np.clip((np.trace(A.T @ B) - 1) / 2, -1, 1))) for A, B in pairs]
     assert np.median(errs) < 3.0, f"the seen frame is {np.median(errs):.1f} deg from the true one (median)"
+
+
+def test_the_pose_frames_over_a_socket(tmp_path):
+    """The same frames over loopback TCP to the module thesis-pose-socket: the tool turns with the tag too."""
+    from dataclasses import replace as dc_replace
+
+    sc = pose_scenario("pose-demo", 12.0)
+    sc = sc.with_(controller=dc_replace(sc.controller, transport="socket"))
+    m = run(sc, tmp_path, record=False, make_plots=False)
+    assert "program thesis-pose-socket" in (tmp_path / "events.log").read_text()
+    o = m["orientation_deg"]
+    assert o["target_turn_max"] > 10.0 and o["tcp_turn_max"] > 0.7 * o["target_turn_max"] and o["rms"] < 6.0, o
+    assert m["frames"]["lost"] == 0 and m["controller_fault"] is None

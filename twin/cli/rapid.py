@@ -43,9 +43,10 @@ def add_parser(sub) -> None:
 
 
 def _sources(files):
-    from controller.programs.modules import MODULES, module_path
+    from controller.programs.modules import MODULES, module_paths
 
-    return [module_path(f) if f in MODULES else Path(f) for f in files]
+    paths = [p for f in files for p in (module_paths(f) if f in MODULES else [Path(f)])]
+    return list(dict.fromkeys(paths))  # a module two built-ins are loaded with, once
 
 
 def _check_system(args) -> int:

@@ -154,12 +154,13 @@ def program_name(scenario: Scenario) -> str:
     variant with the socket transport)."""
     if scenario.controller.program:
         return scenario.controller.program
+    pose = _vision_settings(scenario).pose is not None  # the frames carry the rotation: a program that applies it
     if scenario.controller.transport == "socket":
-        return "thesis-socket"
+        return "thesis-pose-socket" if pose else "thesis-socket"
     if scenario.controller.transport == "egm":
         return "egm-pose"
-    if _vision_settings(scenario).pose is not None:
-        return "thesis-pose"  # the frames carry the rotation: the program that applies it
+    if pose:
+        return "thesis-pose"
     return "thesis-strict" if scenario.controller.strict else "thesis"
 
 

@@ -9,7 +9,8 @@
 ! As the manuals advise for reorienting moves: ConfJ \Off (the robot may take another axis 4/6 quarter turn: the
 ! controller names it, event 90030) and SingArea \Wrist; the wrist is supervised before each move (CalcJointT):
 ! a rotation past a joint limit, or into axis 5's singular band, is not applied (an ErrWrite \W event names it)
-! and the robot moves by the position alone.
+! and the robot moves by the position alone. The turn and the supervision are the system module PoseWrist's
+! (pose_wrist.sys, loaded with this module).
 
 MODULE PoseModule
 
@@ -20,9 +21,6 @@ MODULE PoseModule
 
     ! The buffer's file name, a parameter of the program (the twin sets it: twin consumer --buffer)
     PERS string bufferFile:="Coordinates.txt";
-
-    ! Axis 5 closer to zero than this (deg) is the wrist singularity: a rotation into it is not applied
-    CONST num wristBand:=2;
 
 PROC main()
     VAR iodev file;
@@ -83,33 +81,9 @@ PROC main()
         ENDWHILE
 
         pCurrent:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera);
-        pTarget:=Offs(pCurrent, X, Y, Z);
-        pTarget.rot:=NOrient(OrientZYX(RZ, RY, RX) * pCurrent.rot);
-        IF NOT WristAllows(pTarget) THEN
-            pTarget.rot:=pCurrent.rot;
-        ENDIF
+        pTarget:=Turned(pCurrent, X, Y, Z, RX, RY, RZ);
         MoveJ pTarget, v100, z5, tool0\WObj:=Wobj_camera;
     ENDWHILE
 ENDPROC
-
-! Whether the wrist can take the target's orientation: within the joint limits and outside axis 5's singular band.
-FUNC bool WristAllows(robtarget p)
-    VAR jointtarget j;
-
-    j:=CalcJointT(p, tool0 \WObj:=Wobj_camera);
-    IF Abs(j.robax.rax_5) < wristBand THEN
-        ErrWrite \W, "Pose frame: wrist singularity", "axis 5 would be at " + NumToStr(j.robax.rax_5, 2) + " deg"
-            \RL2:="the rotation is not applied, the robot moves by the position";
-        RETURN FALSE;
-    ENDIF
-    RETURN TRUE;
-ERROR
-    IF ERRNO=ERR_ROBLIMIT THEN
-        ErrWrite \W, "Pose frame: rotation past a joint limit", "the rotation is not applied"
-            \RL2:="the robot moves by the position";
-        RETURN FALSE;
-    ENDIF
-    RAISE;
-ENDFUNC
 
 ENDMODULE
