@@ -81,6 +81,11 @@ def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
     v = values(tmp_path / "run.rrd")
     for path in ("/world/target_frame", "/world/vision_frame", "/world/tcp_frame"):
         assert "Transform3D" in ents[path] and "Arrows3D" in ents[f"{path}/axes"], path
+    # the latency timeline has the pose stage, between the right exposure and the end of the vision
+    assert "SeriesPoints" in ents["/lanes/latency/02_pose_done"]
+    gaps = m["latency"]["intervals_ms"]
+    assert gaps["right exposure -> pose done"]["median"] == pytest.approx(1000 * (0.071 + sc.timing.pose_s), abs=1e-6)
+    assert "pose_done_s" in (tmp_path / "latency.csv").read_text().splitlines()[0]
     corners = [p for _, p in v["/station/cam_left/image/tag_corners"]["Points2D:positions"] if p]
     assert len(corners) == m["vision"]["cycles"] and all(len(c) == 4 for c in corners), "four corners every pair"
     # the seen frame is the true one within the pose's error: their rotations, read back

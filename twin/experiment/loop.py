@@ -283,6 +283,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
             "blobs": len(d.detection.left_blobs)}
         if d.pose is not None:  # the pose target: the pair's pose against the truth at the left image's instant
             cycle.update(pose_terms(d.pose, operator.R(c.t_left)))
+            cycle["t_pose"] = c.t_right + timing.skew_s + min(scenario.timing.pose_s, timing.processing_s)
         if d.raw_mm is not None and d.pixels is not None and np.all(np.isfinite(d.raw_mm)):
             cycle.update(split.terms(d.raw_mm, d.pixels, operator.p_m(c.t_left), operator.p_m(c.t_right)))
         if recorder is not None:
@@ -408,10 +409,11 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
               "physics_steps": world.steps}
     write_atomic(out / "timing.json", json.dumps(timing, indent=2, sort_keys=True))
     metrics = {**metrics, "timing": timing}
-    from twin.experiment.metrics import STAGES
+    from twin.experiment.metrics import stages_of
 
-    write_atomic(out / "latency.csv", ",".join(["frame", *(f"{st.replace(' ', '_')}_s" for st in STAGES)]) + "\n" + "".join(
-        ",".join([str(r["frame"]), *(f"{r[st]:.6f}" for st in STAGES)]) + "\n"
+    stages = stages_of(log_.latency_rows)
+    write_atomic(out / "latency.csv", ",".join(["frame", *(f"{st.replace(' ', '_')}_s" for st in stages)]) + "\n" + "".join(
+        ",".join([str(r["frame"]), *(f"{r[st]:.6f}" for st in stages)]) + "\n"
         for r in log_.latency_rows))
     write_atomic(out / "samples.csv", "t_s,tcp_x_mm,tcp_y_mm,tcp_z_mm,target_x_mm,target_y_mm,target_z_mm\n" + "".join(
         f"{t:.4f},{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{b[0]:.4f},{b[1]:.4f},{b[2]:.4f}\n"

@@ -57,6 +57,14 @@ def frame_accounting(sent: list[str], received: list[str], pending: bool) -> dic
 #: from its stamps (`controller.irc5.controller.IRC5.latency`), the motion's from the planner's segment.
 STAGES = ("left exposure", "right exposure", "vision done", "buffer written", "semaphore seen", "buffer read",
           "move planned", "motion start", "zone entry", "move end")
+#: A pose target's frame (issue 26) has the pose stage too: the tag's corners, the pair's pose and the rotation
+#: filter done (`TimingSettings.pose_s` after the right exposure), before the position's filters finish the vision.
+POSE_STAGES = STAGES[:2] + ("pose done",) + STAGES[2:]
+
+
+def stages_of(rows: list[dict]) -> tuple:
+    """The stages the rows hold (`POSE_STAGES` for a pose target's run)."""
+    return POSE_STAGES if rows and "pose done" in rows[0] else STAGES
 
 
 def latency_rows(cycles: list[dict], stamps: list, until_s: float) -> list[dict]:
@@ -80,6 +88,9 @@ def latency_rows(cycles: list[dict], stamps: list, until_s: float) -> list[dict]
         row = {"frame": k, "left exposure": c["t_left"], "right exposure": c["t_right"], "vision done": c["t_decided"],
                "buffer written": c["t_sent"], "semaphore seen": seen[k], "buffer read": read[k],
                "move planned": t_plan, "motion start": seg.t0, "zone entry": min(zone, end), "move end": end}
+        if "t_pose" in c:
+            row = {**{k2: row[k2] for k2 in ("frame", "left exposure", "right exposure")}, "pose done": c["t_pose"],
+                   **{k2: v for k2, v in row.items() if k2 not in ("frame", "left exposure", "right exposure")}}
         if end <= until_s:
             rows.append(row)
     return rows
@@ -90,11 +101,12 @@ def latency_summary(rows: list[dict]) -> dict | None:
     frames; ``out_of_order`` counts frames whose stages are not in time order (0 unless something is wrong)."""
     if not rows:
         return None
-    t = np.array([[r[st] for st in STAGES] for r in rows])
+    stages = stages_of(rows)
+    t = np.array([[r[st] for st in stages] for r in rows])
     d = np.diff(t, axis=1) * 1000.0
     q = lambda x: {"median": float(np.median(x)), "p95": float(np.percentile(x, 95))}  # noqa: E731
     return {"frames": len(rows), "out_of_order": int(np.sum(np.any(d < -1e-9, axis=1))),
-            "intervals_ms": {f"{a} -> {b}": q(d[:, i]) for i, (a, b) in enumerate(zip(STAGES, STAGES[1:]))},
+            "intervals_ms": {f"{a} -> {b}": q(d[:, i]) for i, (a, b) in enumerate(zip(stages, stages[1:]))},
             "total_ms": q((t[:, -1] - t[:, 0]) * 1000.0),
             "frame_period_ms": q(np.diff(t[:, 0]) * 1000.0) if len(rows) > 1 else None}
 

@@ -350,14 +350,15 @@ class Recorder:
     def latency(self, rows: list[dict]) -> None:
         """The latency timeline: for each stage a row (its index, first at the top) with a point at the time
         every frame reached it."""
-        from twin.experiment.metrics import STAGES
+        from twin.experiment.metrics import POSE_STAGES, STAGES
 
         rr, rec = self.rr, self.rec
-        for i, stage in enumerate(STAGES):
+        stages = POSE_STAGES if self.pose_target else STAGES
+        for i, stage in enumerate(stages):
             path = f"lanes/latency/{i:02d}_{stage.replace(' ', '_')}"
             rec.log(path, rr.SeriesPoints(names=stage, marker_sizes=[3.0]), static=True)
             if rows:
-                rec.send_columns(path, "scalar", [r[stage] for r in rows], [float(len(STAGES) - i)] * len(rows))
+                rec.send_columns(path, "scalar", [r[stage] for r in rows], [float(len(stages) - i)] * len(rows))
 
     def frames(self, cycles: list[dict], stamps: list) -> None:
         """Frames as running counts over simulated time: written by the vision program, read by the controller

@@ -96,8 +96,13 @@ class TimingSettings:
     producer_poll_s: float = 0.1  # Communication.m: pause(0.1)
     consumer_poll_s: float = 0.01  # RAPID: WaitTime 0.01
     metrics_hz: float = 50.0
+    # of processing_s, the pose target's pose stage (corners, the pair's pose, the rotation filter) [measured:
+    # bench_vision's thesis-pose/subpix, 8 ms a pair on the project's 2-core machine; 10 ms kept]
+    pose_s: float = 0.01
 
     def __post_init__(self):
+        if not 0.0 <= self.pose_s <= 5.0:
+            raise ConfigError(f"timing.pose_s must be in [0, 5] s, got {self.pose_s!r}")
         for name in ("processing_s", "producer_poll_s", "consumer_poll_s"):
             if not 0.0 <= getattr(self, name) <= 5.0:
                 raise ConfigError(f"timing.{name} must be in [0, 5] s, got {getattr(self, name)!r}")
