@@ -98,14 +98,16 @@ def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
     assert np.median(errs) < 3.0, f"the seen frame is {np.median(errs):.1f} deg from the true one (median)"
 
 
-def test_the_pose_frames_over_a_socket(tmp_path):
-    """The same frames over loopback TCP to the module thesis-pose-socket: the tool turns with the tag too."""
+@pytest.mark.parametrize("transport, program", [("socket", "thesis-pose-socket"), ("egm", "egm-pose")])
+def test_the_pose_frames_over_a_socket_and_egm(tmp_path, transport, program):
+    """The same frames over loopback TCP to the module thesis-pose-socket, and as EGM's target poses (the quaternion
+    turned by each frame's rotation) to egm-pose: the tool turns with the tag too."""
     from dataclasses import replace as dc_replace
 
     sc = pose_scenario("pose-demo", 12.0)
-    sc = sc.with_(controller=dc_replace(sc.controller, transport="socket"))
+    sc = sc.with_(controller=dc_replace(sc.controller, transport=transport))
     m = run(sc, tmp_path, record=False, make_plots=False)
-    assert "program thesis-pose-socket" in (tmp_path / "events.log").read_text()
+    assert f"program {program}" in (tmp_path / "events.log").read_text()
     o = m["orientation_deg"]
     assert o["target_turn_max"] > 10.0 and o["tcp_turn_max"] > 0.7 * o["target_turn_max"] and o["rms"] < 6.0, o
     assert m["frames"]["lost"] == 0 and m["controller_fault"] is None
