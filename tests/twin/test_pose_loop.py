@@ -40,7 +40,7 @@ def test_the_tool_turns_with_the_tag(tmp_path):
 
 
 def test_a_hand_over_the_tag_holds_the_robot(tmp_path):
-    sc = pose_scenario("pose-occlusion", 17.0)
+    sc = pose_scenario("pose-occlusion", 18.0)
     log, irc5, _ = simulate(sc, tmp_path)
     m = compute(log, irc5, sc, pending_frame=False)
     assert m["pose_deg"]["states"].get("lost", 0) >= 10 and m["controller_fault"] is None
@@ -53,6 +53,18 @@ def test_a_hand_over_the_tag_holds_the_robot(tmp_path):
     texts = [parse_pose_frame(t) for t in log.received_texts]
     assert texts and any(np.any(np.array(v[3:]) != 0) for v in texts), "the frames carry rotations"
     assert all(t.count(":") == 5 for t in log.received_texts)
+    # the tag turned while hidden; found again, the tool catches up (at most 10 deg a frame) within a second or so
+    from scipy.spatial.transform import Rotation
+
+    t = np.array(log.t)
+    i0 = int(np.searchsorted(t, m["movement_start_s"]))
+    tcp = Rotation.from_quat(np.array(log.tcp_q[i0:]), scalar_first=True)
+    tgt = Rotation.from_quat(np.array(log.target_q[i0:]), scalar_first=True)
+    err = np.degrees(((tcp * tcp[0].inv()) * (tgt * tgt[0].inv()).inv()).magnitude())
+    hidden = (t[i0:] > 14.0) & (t[i0:] < 15.0)
+    caught = t[i0:] > 16.5
+    assert err[hidden].max() > 15.0, "while hidden the tool held and the tag turned away"
+    assert err[caught].max() < 8.0, f"found again, the tool caught up: {err[caught].max():.1f} deg"
 
 
 @pytest.mark.parametrize("name", ["pose-face-on", "pose-rotate-axes"])

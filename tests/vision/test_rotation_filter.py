@@ -80,3 +80,16 @@ def test_a_real_turn_beyond_the_gate_restarts_after_the_limit():
 def test_bad_settings_are_refused(kw):
     with pytest.raises(ValueError):
         RotationFilter(**kw)
+
+
+def test_a_turn_made_while_lost_is_taken_when_found_again():
+    f = RotationFilter()
+    for _ in range(5):
+        f.update(q_of(Rotation.from_euler("z", 0, degrees=True)), 0.2)
+    for _ in range(10):
+        f.update(None, 0.2)
+    turned = q_of(Rotation.from_euler("z", 35, degrees=True))
+    out = f.update(turned, 0.2)
+    assert f.state == "reacquired" and geodesic_deg(out, turned) < 1e-9 and np.all(f.w == 0)
+    f.update(turned, 0.2)
+    assert f.state == "tracking" and geodesic_deg(f.q, turned) < 1e-6

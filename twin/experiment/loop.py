@@ -102,7 +102,8 @@ def pose_terms(m, R_true) -> dict:
     if m.q_filtered is not None:
         R_f = Rotation.from_quat(m.q_filtered, scalar_first=True)
         out["filtered_q"] = [float(v) for v in m.q_filtered]
-        out["filtered_err_deg"] = float(np.degrees((R_f * R_true.inv()).magnitude()))
+        if m.pose.R is not None:  # the filter's error where the tag was seen (while lost it holds on purpose)
+            out["filtered_err_deg"] = float(np.degrees((R_f * R_true.inv()).magnitude()))
     return out
 
 

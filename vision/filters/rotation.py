@@ -3,7 +3,8 @@ RAPID's orient, EGM and MuJoCo have them) kept in one hemisphere (q and -q are o
 averages them must see them on the same side), outlier rejection on the geodesic angle, and a constant-velocity
 filter on SO(3): the state is a rotation and an angular velocity, predicted by the exponential map and corrected
 by a fraction of the measured rotation's residual (an alpha-beta filter on the manifold). A lost measurement
-(None) holds the last rotation (a state the caller reports), as a lost ball holds the robot.
+(None) holds the last rotation (a state the caller reports), as a lost ball holds the robot; the first measurement
+after the loss is taken as it is ("reacquired": the target may have turned meanwhile).
 """
 
 from __future__ import annotations
@@ -97,10 +98,14 @@ class RotationFilter:
         """The filtered rotation after a measurement (None: lost, the last rotation held)."""
         if q_meas is None:
             self.state = "lost" if self.q is not None else "start"
+            self.w = np.zeros(3)  # held: no turn is extrapolated across the loss
             return self.q
         z = normalized(q_meas)
         if self.q is None:
             self.q, self.state = z, "tracking"
+            return self.q
+        if self.state == "lost":  # found again: the measurement is the state (the target may have turned meanwhile)
+            self.q, self.w, self.state, self.rejected_in_row = z, np.zeros(3), "reacquired", 0
             return self.q
         pred = normalized(multiply(self.q, exp(self.w * dt)))
         z = same_hemisphere(z, pred)

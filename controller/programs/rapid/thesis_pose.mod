@@ -9,8 +9,9 @@
 ! As the manuals advise for reorienting moves: ConfJ \Off (the robot may take another axis 4/6 quarter turn: the
 ! controller names it, event 90030) and SingArea \Wrist; the wrist is supervised before each move (CalcJointT):
 ! a rotation past a joint limit, or into axis 5's singular band, is not applied (an ErrWrite \W event names it)
-! and the robot moves by the position alone. The turn and the supervision are the system module PoseWrist's
-! (pose_wrist.sys, loaded with this module).
+! and the robot moves by the position alone. The turn applies to the orientation last commanded (oGoal), not to
+! CRobT's, so that a turn the robot has not finished when the next frame comes is not lost. The turn and the
+! supervision are the system module PoseWrist's (pose_wrist.sys, loaded with this module).
 
 MODULE PoseModule
 
@@ -44,11 +45,13 @@ PROC main()
     VAR bool ok6;
     VAR robtarget pCurrent;
     VAR robtarget pTarget;
+    VAR orient oGoal;
     VAR num UPDATE;
 
     ConfJ \Off;
     SingArea \Wrist;
     MoveL pHome, v100, fine, tool0\WObj:=Wobj_camera;
+    oGoal:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera).rot;
 
     WHILE TRUE DO
         UPDATE:=0;
@@ -81,7 +84,8 @@ PROC main()
         ENDWHILE
 
         pCurrent:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera);
-        pTarget:=Turned(pCurrent, X, Y, Z, RX, RY, RZ);
+        pTarget:=Offs(pCurrent, X, Y, Z);
+        TurnTarget pTarget, oGoal, RX, RY, RZ;
         MoveJ pTarget, v100, z5, tool0\WObj:=Wobj_camera;
     ENDWHILE
 ENDPROC

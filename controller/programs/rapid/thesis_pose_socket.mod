@@ -1,6 +1,6 @@
 ! thesis-pose over a TCP socket (issue 26): the robot is the server; the PC connects and sends "X:Y:Z" or
 ! "X:Y:Z:RX:RY:RZ" and a line feed (mm, ZYX Euler degrees in Wobj_camera), the file protocol's text; the module
-! answers "ACK" once it holds the frame, then turns and moves the tool as thesis-pose does (PoseWrist's Turned,
+! answers "ACK" once it holds the frame, then turns and moves the tool as thesis-pose does (PoseWrist's TurnTarget,
 ! with ConfJ \Off and SingArea \Wrist). A rotation field that does not convert is zero; a position field that
 ! does not convert keeps its value, as in the thesis.
 
@@ -31,10 +31,13 @@ MODULE PoseSocketModule
         VAR bool ok5;
         VAR bool ok6;
         VAR robtarget pCurrent;
+        VAR robtarget pTarget;
+        VAR orient oGoal;
 
         ConfJ \Off;
         SingArea \Wrist;
         MoveL pHome, v100, fine, tool0\WObj:=Wobj_camera;
+        oGoal:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera).rot;
         SocketCreate server;
         SocketBind server, "127.0.0.1", port;
         SocketListen server;
@@ -52,7 +55,9 @@ MODULE PoseSocketModule
             ok6:=StrToVal(Field(frame, 6), RZ);
             SocketSend client\Str:="ACK";
             pCurrent:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera);
-            MoveJ Turned(pCurrent, X, Y, Z, RX, RY, RZ), v100, z5, tool0\WObj:=Wobj_camera;
+            pTarget:=Offs(pCurrent, X, Y, Z);
+            TurnTarget pTarget, oGoal, RX, RY, RZ;
+            MoveJ pTarget, v100, z5, tool0\WObj:=Wobj_camera;
         ENDWHILE
     ENDPROC
 
