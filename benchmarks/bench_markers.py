@@ -37,7 +37,7 @@ def _degrade(img: np.ndarray, rng) -> np.ndarray:
 class Drawn:
     depth_mm = (1100.0, 2000.0)
 
-    def __init__(self, size_mm: float):
+    def __init__(self, size_mm: float, family: str = "apriltag_36h11"):
         self.rig = RIG
 
     def pair(self, spec, R, t, rng):
@@ -52,14 +52,15 @@ class Rendered:
 
     depth_mm = (1100.0, 1850.0)
 
-    def __init__(self, size_mm: float):
+    def __init__(self, size_mm: float, family: str = "apriltag_36h11"):
         from twin.station.config import SceneConfig, TagTarget
         from twin.station.lens import LensModel
         from twin.station.mounting import MountingErrors
         from twin.world.cameras import C270Rig
         from twin.world.scene import Scene
 
-        self.scene = Scene.build(SceneConfig(target="tag", tag=TagTarget(size_mm=size_mm), mounting=MountingErrors.none()))
+        tag = TagTarget(family=family, size_mm=size_mm, margin_mm=20.0)
+        self.scene = Scene.build(SceneConfig(target="tag", tag=tag, mounting=MountingErrors.none()))
         self.cams = C270Rig(self.scene, lenses={n: LensModel.ideal() for n in ("cam_left", "cam_right")},
                             rng=np.random.default_rng(0))
         self.rig = self.cams.true_rig("mm")
@@ -74,13 +75,14 @@ class Rendered:
         self.cams.close()
 
 
-def run(size_mm: float, refine: str, n: int, seed: int, tilt_max: float = 45.0, source=Drawn) -> dict:
+def run(size_mm: float, refine: str, n: int, seed: int, tilt_max: float = 45.0, source=Drawn,
+        family: str = "apriltag_36h11") -> dict:
     rng = np.random.default_rng(seed)
-    spec = MarkerSpec(size_mm=size_mm, refine=refine)
+    spec = MarkerSpec(family=family, size_mm=size_mm, refine=refine)
     det = MarkerDetector(spec)
     rows = {"left": [], "stereo": []}
     found, seconds = 0, 0.0
-    src = source(size_mm)
+    src = source(size_mm) if family == "apriltag_36h11" else source(size_mm, family)
     rig = src.rig
     tilts = []
     for _ in range(n):
@@ -100,7 +102,7 @@ def run(size_mm: float, refine: str, n: int, seed: int, tilt_max: float = 45.0, 
         rows["left"].append((geodesic_deg(c.R, R), *np.abs(c.t - t)))
         rows["stereo"].append((geodesic_deg(p.R, R), *np.abs(p.t - t)))
     src.close()
-    out = {"size_mm": size_mm, "refine": refine, "poses": n, "detected": found / n, "ms_per_pair": 1000 * seconds / n,
+    out = {"family": family, "size_mm": size_mm, "refine": refine, "poses": n, "detected": found / n, "ms_per_pair": 1000 * seconds / n,
            "depth_mm": list(src.depth_mm)}
     for k, v in rows.items():
         a = np.array(v) if v else np.full((1, 4), np.nan)
@@ -121,9 +123,12 @@ def main(argv=None) -> int:
     ap.add_argument("--source", choices=("drawn", "rendered"), default="drawn",
                     help="tags drawn by their homography (default) or rendered in the MuJoCo station")
     ap.add_argument("--refinements", nargs="+", default=["subpix", "apriltag"], help="corner refinements")
+    ap.add_argument("--charuco", action="store_true", help="also a ChArUco board, 5 x 5 squares of 50 mm (5x5_100)")
     args = ap.parse_args(argv)
     source = Drawn if args.source == "drawn" else Rendered
     cases = [run(s, r, args.poses, args.seed, source=source) for s in (150.0, 100.0) for r in args.refinements]
+    if args.charuco:
+        cases.append(run(250.0, "subpix", args.poses, args.seed, source=source, family="charuco_5x5_100"))
     lo, hi = source.depth_mm
     print(f"pose target ({args.source}) on {platform.machine()}, OpenCV {cv2.__version__}: {args.poses} seeded poses "
           f"per case, tilt 0-45 deg, depth {lo / 1000:.2f}-{hi / 1000:.2f} m")
@@ -133,7 +138,7 @@ def main(argv=None) -> int:
         for who in ("left", "stereo"):
             r = c[who]
             tr = " ".join(f"{x:5.1f}" for x in r["trans_median_mm"])
-            print(f"  {c['size_mm']:6.0f} {c['refine']:9s} {100 * c['detected']:5.0f}% {c['ms_per_pair']:8.1f} | "
+            print(f"  {c['size_mm']:6.0f}{'b' if c['family'].startswith('charuco') else ' '}{c['refine']:9s} {100 * c['detected']:5.0f}% {c['ms_per_pair']:8.1f} | "
                   f"{who:6s} {r['rot_median_deg']:7.2f} {r['rot_p95_deg']:7.2f} {r['rot_max_deg']:7.2f} "
                   f"{r['flips_over_10deg']:5d} {r['rot_p95_tilt10_deg']:7.2f} {tr:>20s}")
     out = Path(args.json or f"benchmarks/results/markers{'-rendered' if args.source == 'rendered' else ''}.json")

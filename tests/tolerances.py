@@ -31,7 +31,8 @@ CALIB_RMS_PX = 0.3
 SKEW_DISPLACEMENT_PX = 1.0
 
 # twin: the pose target rendered (issue 26), 1280 x 960, ideal lenses, 1.1-1.8 m, tilt 0-45 deg
-TAG_CORNER_PX = 0.75  # cv2.aruco's corners (sub-pixel) vs cv2.projectPoints of the true corners (measured: <= 0.56)
+TAG_CORNER_PX = 1.0  # cv2.aruco's corners (sub-pixel) vs cv2.projectPoints of the true corners (measured: tags <= 0.56,
+# a ChArUco board's interpolated chessboard corners <= 0.96)
 TAG_ROTATION_DEG = 1.5  # stereo_pose vs the truth, tilted (the goal, p95 < 1 deg, is the benchmark's figure)
 TAG_FACE_ON_DEG = 3.0  # tilt under 8 deg: the two IPPE solutions nearly tie (research: p95 1.1-2.6 deg; measured 1.6)
 TAG_POSITION_MM = 10.0  # the tag's centre, stereo (measured: up to about 5 mm face-on)

@@ -30,6 +30,12 @@ FAMILIES = {
     "aruco_5x5_100": cv2.aruco.DICT_5X5_100,
     "aruco_6x6_250": cv2.aruco.DICT_6X6_250,
 }
+#: ChArUco boards (a chessboard whose white squares hold ArUco markers): the pose from every chessboard corner the
+#: detector interpolates, not from one square's four. The board is ``board_squares`` a side, ``size_mm`` across; its
+#: markers fill (m + 2) / (m + 4) of a square (m: the dictionary's bits a side), so that every module is a whole
+#: number of the board's pixels when it is printed or built.
+BOARDS = {"charuco_4x4_50": cv2.aruco.DICT_4X4_50, "charuco_5x5_100": cv2.aruco.DICT_5X5_100,
+          "charuco_6x6_250": cv2.aruco.DICT_6X6_250}
 REFINEMENTS = {"none": cv2.aruco.CORNER_REFINE_NONE, "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
                "contour": cv2.aruco.CORNER_REFINE_CONTOUR, "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG}
 #: two IPPE solutions whose reprojection errors are within this ratio are not told apart by one camera
@@ -37,6 +43,9 @@ AMBIGUOUS_RATIO = 0.8
 #: the window a tag is looked for in first: its last box grown by this share of its side on each side, at least
 #: ROI_MIN_PX (a hand moves the tag a few of its sides a second; a pair is 0.2 s)
 ROI_GROW, ROI_MIN_PX = 0.6, 48
+#: a ChArUco board gives a pose from this many of its corners at least (the planar IPPE needs four; six keep a
+#: board seen by one row apart)
+MIN_BOARD_CORNERS = 6
 #: a stereo combination is consistent when its two rotations agree within this (deg)
 CONSISTENT_DEG = 5.0
 
@@ -45,16 +54,32 @@ class MarkerError(ValueError):
     """A marker specification that cannot be used (one line: what is wrong and what is accepted)."""
 
 
+class Observed(np.ndarray):
+    """A detection's image points (N x 2, px) that carry their points on the target (``object_points``, N x 3, mm):
+    a ChArUco board's corners are the ones the detector found, not a fixed four."""
+
+    def __new__(cls, image_points, object_points):
+        out = np.asarray(image_points, dtype=float).reshape(-1, 2).view(cls)
+        out.object_points = np.asarray(object_points, dtype=float).reshape(-1, 3)
+        return out
+
+    def __array_finalize__(self, obj):
+        self.object_points = getattr(obj, "object_points", None)
+
+
 @dataclass(frozen=True)
 class MarkerSpec:
     family: str = "apriltag_36h11"
     tag_id: int = 0
-    size_mm: float = 150.0  # the black square's side
+    size_mm: float = 150.0  # the black square's side (a ChArUco board: the board's side)
     refine: str = "subpix"
+    board_squares: int = 5  # a ChArUco board's squares a side (a single tag: not used)
 
     def __post_init__(self):
-        if self.family not in FAMILIES:
-            raise MarkerError(f"marker family {self.family!r}: one of {', '.join(FAMILIES)}")
+        if self.family not in FAMILIES and self.family not in BOARDS:
+            raise MarkerError(f"marker family {self.family!r}: one of {', '.join([*FAMILIES, *BOARDS])}")
+        if not isinstance(self.board_squares, int) or not 3 <= self.board_squares <= 12:
+            raise MarkerError(f"board_squares {self.board_squares!r}: a whole number from 3 to 12")
         if self.refine not in REFINEMENTS:
             raise MarkerError(f"corner refinement {self.refine!r}: one of {', '.join(REFINEMENTS)}")
         if not (np.isfinite(self.size_mm) and 1.0 <= self.size_mm <= 2000.0):
@@ -63,19 +88,46 @@ class MarkerSpec:
             raise MarkerError(f"tag id {self.tag_id} is not in {self.family} "
                               f"(0..{self.dictionary().bytesList.shape[0] - 1})")
 
+    @property
+    def is_board(self) -> bool:
+        return self.family in BOARDS
+
     def dictionary(self):
-        return cv2.aruco.getPredefinedDictionary(FAMILIES[self.family])
+        return cv2.aruco.getPredefinedDictionary({**FAMILIES, **BOARDS}[self.family])
+
+    def modules(self) -> int:
+        """The target's modules a side: a tag's bits and border; a board's squares of (m + 4) modules."""
+        m = self.dictionary().markerSize
+        return self.board_squares * (m + 4) if self.is_board else m + 2
+
+    def board(self):
+        """The ChArUco board (mm), for a board family."""
+        n, m = self.board_squares, self.dictionary().markerSize
+        square = self.size_mm / n
+        return cv2.aruco.CharucoBoard((n, n), square, square * (m + 2) / (m + 4), self.dictionary())
 
     def image(self, side_px: int, border_px: int | None = None) -> np.ndarray:
-        """The marker as a grey image with a white quiet zone of ``border_px`` (a module's width by default)."""
-        tag = cv2.aruco.generateImageMarker(self.dictionary(), int(self.tag_id), int(side_px), borderBits=1)
-        b = side_px // (self.dictionary().markerSize + 2) if border_px is None else border_px
-        return cv2.copyMakeBorder(tag, b, b, b, b, cv2.BORDER_CONSTANT, value=255)
+        """The target as a grey image with a white quiet zone of ``border_px`` (a module's width by default)."""
+        if self.is_board:
+            art = self.board().generateImage((int(side_px), int(side_px)), marginSize=0, borderBits=1)
+        else:
+            art = cv2.aruco.generateImageMarker(self.dictionary(), int(self.tag_id), int(side_px), borderBits=1)
+        b = side_px // self.modules() if border_px is None else border_px
+        return cv2.copyMakeBorder(art, b, b, b, b, cv2.BORDER_CONSTANT, value=255)
 
     def object_points(self) -> np.ndarray:
-        """The corners in the marker's frame (mm; z out of its face), in IPPE_SQUARE's (and cv2.aruco's) order."""
+        """The corners in the target's frame (mm; x right and y up in the printed image, z out of its face): a tag's
+        four in IPPE_SQUARE's (and cv2.aruco's) order; a board's chessboard corners in its ids' order."""
         h = self.size_mm / 2.0
+        if self.is_board:
+            return self.to_target(self.board().getChessboardCorners())
         return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+    def to_target(self, board_points) -> np.ndarray:
+        """A ChArUco board's points (OpenCV's board frame: from the top-left corner, y down) in the target's frame."""
+        p = np.asarray(board_points, dtype=float).reshape(-1, 3)
+        h = self.size_mm / 2.0
+        return np.column_stack([p[:, 0] - h, h - p[:, 1], np.zeros(len(p))])
 
 
 @dataclass
@@ -104,7 +156,11 @@ class MarkerDetector:
         self.spec = spec
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = REFINEMENTS[spec.refine]
-        self._det = cv2.aruco.ArucoDetector(spec.dictionary(), params)
+        if spec.is_board:
+            self._board = spec.board()
+            self._det = cv2.aruco.CharucoDetector(self._board, cv2.aruco.CharucoParameters(), params)
+        else:
+            self._det = cv2.aruco.ArucoDetector(spec.dictionary(), params)
 
     def corners(self, gray: np.ndarray, near: np.ndarray | None = None) -> np.ndarray | None:
         """The 4 x 2 corners (px) of the specified tag in the image, or None. ``near``: the tag's corners in the
@@ -124,6 +180,12 @@ class MarkerDetector:
         return self._find(gray)
 
     def _find(self, gray: np.ndarray) -> np.ndarray | None:
+        if self.spec.is_board:
+            cc, ci, _, _ = self._det.detectBoard(gray)
+            if ci is None or len(ci) < MIN_BOARD_CORNERS:
+                return None
+            obj, img = self._board.matchImagePoints(cc, ci)
+            return Observed(img.reshape(-1, 2), self.spec.to_target(obj))
         corners, ids, _ = self._det.detectMarkers(gray)
         if ids is None or len(ids) == 0:
             return None
@@ -134,12 +196,20 @@ class MarkerDetector:
 
 
 def candidates(corners: np.ndarray, cam: BouguetCamera, spec: MarkerSpec) -> list[Candidate]:
-    """Both IPPE solutions of one camera's corners, the better first."""
-    n, rvecs, tvecs, errs = cv2.solvePnPGeneric(spec.object_points(), np.asarray(corners, float).reshape(4, 1, 2),
-                                                cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    """Both IPPE solutions of one camera's corners, the better first (a board's by the general planar IPPE)."""
+    obj = object_points_of(corners, spec)
+    flags = cv2.SOLVEPNP_IPPE if spec.is_board else cv2.SOLVEPNP_IPPE_SQUARE
+    n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, np.asarray(corners, float).reshape(-1, 1, 2),
+                                                cam.K, cam.dist, flags=flags)
     out = [Candidate(cv2.Rodrigues(r)[0], np.asarray(t, float).reshape(3), float(np.asarray(e).reshape(-1)[0]))
            for r, t, e in zip(rvecs, tvecs, np.asarray(errs).reshape(-1, 1))]
     return sorted(out, key=lambda c: c.error_px)
+
+
+def object_points_of(corners, spec: MarkerSpec) -> np.ndarray:
+    """The target's points a detection saw (a board's: those it carries), in the target's frame (mm)."""
+    obj = getattr(corners, "object_points", None)
+    return spec.object_points() if obj is None else obj
 
 
 def geodesic_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
@@ -148,24 +218,20 @@ def geodesic_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
-def _reproj(R, t, spec, cam) -> np.ndarray:
-    x, _ = cv2.projectPoints(spec.object_points(), cv2.Rodrigues(R)[0], t.reshape(3, 1), cam.K, cam.dist)
-    return x.reshape(-1, 2)
-
-
 def refine_stereo(R, t, corners_l, corners_r, rig: StereoRig, spec: MarkerSpec, iterations: int = 10):
     """The pose (left frame) that fits both images' corners: Gauss-Newton on the 16 reprojection residuals,
     with the Jacobians of `cv2.projectPoints`; returns ``(R, t, rms_px)``."""
     Rr, Tr = rig.R, np.array(rig.T)
     rvec = cv2.Rodrigues(R)[0].reshape(3)
     tvec = np.asarray(t, float).reshape(3)
-    obj = spec.object_points()
 
     def residuals(rv, tv):
         res, jac = [], []
         for cam, corners, to_right in ((rig.left, corners_l, False), (rig.right, corners_r, True)):
             if corners is None:
                 continue
+            obj = object_points_of(corners, spec)
+            npts = len(obj)
             Rl = cv2.Rodrigues(rv)[0]
             if to_right:  # the marker in the right camera: R_r R_l, R_r t + T
                 Rc, tc = Rr @ Rl, Rr @ tv + Tr
@@ -175,7 +241,7 @@ def refine_stereo(R, t, corners_l, corners_r, rig: StereoRig, spec: MarkerSpec, 
             res.append((x.reshape(-1, 2) - np.asarray(corners).reshape(-1, 2)).reshape(-1))
             Jr, Jt = J[:, 0:3], J[:, 3:6]  # d x / d rvec_c, d x / d t_c
             if to_right:  # chain: rvec_c(rv) numerically, t_c = R_r t + T
-                Jrv = np.zeros((8, 3))
+                Jrv = np.zeros((2 * npts, 3))
                 for k in range(3):
                     d = np.zeros(3)
                     d[k] = 1e-7

@@ -123,3 +123,23 @@ def test_the_pose_frames_over_a_socket_and_egm(tmp_path, transport, program):
     o = m["orientation_deg"]
     assert o["target_turn_max"] > 10.0 and o["tcp_turn_max"] > 0.7 * o["target_turn_max"] and o["rms"] < 6.0, o
     assert m["frames"]["lost"] == 0 and m["controller_fault"] is None
+
+
+def test_a_charuco_board_in_the_scene_and_a_preset_that_does_not_match(tmp_path):
+    """The vision is told the plate the scene carries (as --tag-* tells it a printed one): a ChArUco board guides
+    the tool as the tag does; a pose preset without a tag, or a tag with the ball's preset, is one line."""
+    from dataclasses import replace as dc_replace
+
+    from twin.errors import ConfigError
+    from twin.station.config import TagTarget
+
+    sc = pose_scenario("pose-demo", 10.0)
+    sc = sc.with_(scene=dc_replace(sc.scene, tag=TagTarget(family="charuco_5x5_100", size_mm=250.0, margin_mm=20.0)))
+    m = run(sc, tmp_path / "board", record=False, make_plots=False)
+    assert m["pose_deg"]["detection_rate"] == 1.0 and m["pose_deg"]["pair"]["flips"] == 0
+    assert m["orientation_deg"]["tcp_turn_max"] > 0.7 * m["orientation_deg"]["target_turn_max"] > 5.0
+    with pytest.raises(ConfigError, match="the scene's target is a tag but the vision preset looks for the white ball"):
+        run(sc.with_(vision=VisionSettings("thesis", "truth")), tmp_path / "ball-preset", record=False, make_plots=False)
+    with pytest.raises(ConfigError, match="the vision preset looks for a tag but the scene's target is the ball"):
+        run(scenario("thesis-demo").with_(vision=VisionSettings("thesis-pose", "truth"), duration_s=1.0),
+            tmp_path / "tag-preset", record=False, make_plots=False)

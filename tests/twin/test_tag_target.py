@@ -32,12 +32,14 @@ def _tilted(tilt_deg: float, axis_deg: float) -> Rotation:
     return Rotation.from_rotvec(np.radians(tilt_deg) * np.array([np.cos(a), np.sin(a), 0.0])) * FACE_UP
 
 
-@pytest.mark.parametrize("size, cases", [
-    (150.0, [(0, 0, 1500), (20, 0, 1300), (35, 60, 1700), (45, 200, 1800), (10, 90, 1100)]),
-    (100.0, [(25, 300, 1400), (40, 150, 1200)]),
+@pytest.mark.parametrize("family, size, cases", [
+    ("apriltag_36h11", 150.0, [(0, 0, 1500), (20, 0, 1300), (35, 60, 1700), (45, 200, 1800), (10, 90, 1100)]),
+    ("apriltag_36h11", 100.0, [(25, 300, 1400), (40, 150, 1200)]),
+    ("aruco_6x6_250", 150.0, [(30, 20, 1500)]),
+    ("charuco_5x5_100", 250.0, [(0, 0, 1500), (25, 0, 1400), (40, 120, 1700)]),
 ])
-def test_a_rendered_tag_is_where_opencv_projects_it_and_posed_by_the_pair(size, cases):
-    tag = TagTarget(size_mm=size)
+def test_a_rendered_tag_is_where_opencv_projects_it_and_posed_by_the_pair(family, size, cases):
+    tag = TagTarget(family=family, size_mm=size, margin_mm=20.0)
     scene, rig = _rig(tag)
     with rig:
         true = rig.true_rig("mm")
@@ -50,8 +52,10 @@ def test_a_rendered_tag_is_where_opencv_projects_it_and_posed_by_the_pair(size, 
             left, right = rig.image("cam_left", 0.0), rig.image("cam_right", 0.1)
             cl, cr = det.corners(left), det.corners(right)
             assert cl is not None and cr is not None, f"tag {size:g} mm at tilt {tilt}, depth {depth}: not found"
-            want, _ = cv2.projectPoints(spec.object_points(), cv2.Rodrigues(R)[0], p, true.left.K, true.left.dist)
-            off = np.abs(cl - want.reshape(4, 2)).max()
+            obj = getattr(cl, "object_points", None)
+            obj = spec.object_points() if obj is None else obj  # a board's: the corners it found
+            want, _ = cv2.projectPoints(obj, cv2.Rodrigues(R)[0], p, true.left.K, true.left.dist)
+            off = np.abs(cl - want.reshape(-1, 2)).max()
             assert off < TAG_CORNER_PX, f"corners {off:.2f} px from OpenCV's projection of the truth"
             pose = stereo_pose(cl, cr, true, spec)
             assert pose.cameras == 2 and pose.state in ("ok", "ambiguous")

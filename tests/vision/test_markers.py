@@ -103,3 +103,17 @@ def test_the_window_around_the_last_corners_finds_what_the_whole_image_does():
     assert np.abs(near - whole).max() < 0.05
     far = det.corners(img, np.array([[50.0, 50.0], [60.0, 50.0], [60.0, 60.0], [50.0, 60.0]]))  # not there
     assert far is not None and np.abs(far - whole).max() < 0.05, "not in the window: the whole image is searched"
+
+
+def test_a_charuco_board_is_posed_from_every_corner_it_shows():
+    spec = MarkerSpec(family="charuco_5x5_100", size_mm=250.0)
+    det = MarkerDetector(spec)
+    for tilt, axis, depth in ((0, 0, 1500), (30, 70, 1700)):
+        R, t_l = facing(tilt, axis), np.array([-80.0, 40.0, float(depth)])
+        cl = det.corners(draw(spec, R, t_l, CAM))
+        cr = det.corners(draw(spec, RIG.R @ R, RIG.to_right(t_l), CAM))
+        assert cl is not None and len(cl) == (spec.board_squares - 1) ** 2 == len(cl.object_points)
+        p = stereo_pose(cl, cr, RIG, spec)
+        assert geodesic_deg(p.R, R) < 1.5 and np.linalg.norm(p.t - t_l) < 5.0, (geodesic_deg(p.R, R), p.t - t_l)
+    with pytest.raises(MarkerError, match="board_squares 2"):
+        MarkerSpec(family="charuco_5x5_100", board_squares=2)

@@ -108,8 +108,24 @@ def pose_terms(m, R_true) -> dict:
 
 
 def _vision_settings(scenario: Scenario):
-    """The scenario's preset at its image width (`vision.presets.at_width`)."""
-    return at_width(resolve(scenario.vision.preset), scenario.scene.optics.width_px)
+    """The scenario's preset at its image width (`vision.presets.at_width`); for the pose target, told the tag the
+    scene's plate carries (family, id, size: what a user gives as --tag-*), its corner refinement the preset's.
+    A pose preset without a tag in the scene, or a tag with the ball's preset, is a `ConfigError`."""
+    from dataclasses import replace
+
+    settings = at_width(resolve(scenario.vision.preset), scenario.scene.optics.width_px)
+    tag = scenario.scene.tag
+    if scenario.scene.target == "tag":
+        if settings.pose is None:
+            raise ConfigError("the scene's target is a tag but the vision preset looks for the white ball: choose a "
+                              "pose preset (vision.preset = \"thesis-pose\", or a preset file with [pose])")
+        marker = tag.spec(settings.pose.marker.refine)
+        if marker != settings.pose.marker:
+            settings = replace(settings, pose=replace(settings.pose, marker=marker))
+    elif settings.pose is not None:
+        raise ConfigError("the vision preset looks for a tag but the scene's target is the ball: set [scene] target = "
+                          "\"tag\", or choose a ball preset (thesis, subpixel, kalman, ...)")
+    return settings
 
 
 class ErrorSplit:

@@ -56,10 +56,11 @@ class TagTarget:
     is the plate's: x right and y up in the printed image, z out of its face; the body's origin is the tag's centre
     on its face. Defaults [issue 26]: AprilTag 36h11, id 0, 150 mm."""
 
-    family: str = "apriltag_36h11"
+    family: str = "apriltag_36h11"  # or an ArUco dictionary, or a ChArUco board (charuco_5x5_100, ...)
     tag_id: int = 0
-    size_mm: float = 150.0  # the black square's side
+    size_mm: float = 150.0  # the black square's side (a ChArUco board: the board's side)
     margin_mm: float = 30.0  # white plate beyond the black square, each side (at least the one-module quiet zone)
+    board_squares: int = 5  # a ChArUco board's squares a side
 
     def __post_init__(self):
         from vision.markers import MarkerError
@@ -68,7 +69,7 @@ class TagTarget:
             spec = self.spec()
         except MarkerError as exc:
             raise ConfigError(f"scene tag: {exc}") from None
-        module = self.size_mm / (spec.dictionary().markerSize + 2)
+        module = self.size_mm / spec.modules()
         if not (np.isfinite(self.margin_mm) and module <= self.margin_mm <= 500.0):
             raise ConfigError(f"scene tag margin_mm must be in [{module:.1f}, 500] mm (at least one module of the "
                               f"tag, its quiet zone), got {self.margin_mm!r}")
@@ -76,16 +77,13 @@ class TagTarget:
     def spec(self, refine: str = "subpix"):
         from vision.markers import MarkerSpec
 
-        return MarkerSpec(self.family, int(self.tag_id), float(self.size_mm), refine)
+        return MarkerSpec(self.family, int(self.tag_id), float(self.size_mm), refine, int(self.board_squares))
 
     def cells(self) -> np.ndarray:
-        """The tag's modules as a boolean grid, True where black, row 0 at the top (+y), border included."""
-        import cv2
-
+        """The target's modules as a boolean grid, True where black, row 0 at the top (+y), border included."""
         spec = self.spec()
-        n = spec.dictionary().markerSize + 2
-        img = cv2.aruco.generateImageMarker(spec.dictionary(), int(self.tag_id), n, borderBits=1)
-        return np.asarray(img) < 128
+        n = spec.modules()
+        return np.asarray(spec.image(n, border_px=0)) < 128
 
 
 WOBJ_SITE = "wobj_camera"
