@@ -115,3 +115,59 @@ def test_twin_vision_on_recorded_pairs_of_a_printed_tag(tmp_path):
     bad = subprocess.run([*cmd[:-1], "thesis", "--tag-size-mm", "100"], capture_output=True, text=True)
     assert bad.returncode != 0 and "describe a pose target: choose a pose preset" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_printed_tag_drives_a_consumer_on_the_wall_clock(tmp_path):
+    """`twin producer --images ... --vision-preset thesis-pose` and `twin consumer --program thesis-pose`, two
+    processes around a directory on the wall clock: the robot ends turned by the frames the producer sent, composed
+    as the module composes them (OrientZYX(RZ, RY, RX) * the orientation it last commanded, from pHome's)."""
+    import csv
+    import subprocess
+    import sys
+
+    import cv2
+
+    from controller.programs import thesis_phome
+    from vision.calibration import save_yaml
+    from vision.markers import MarkerSpec
+
+    spec = MarkerSpec(size_mm=100.0)
+    R0 = facing(30, 45)
+    for side in ("left", "right"):
+        (tmp_path / "frames" / side).mkdir(parents=True)
+    for k in range(16):
+        R = Rotation.from_euler("z", 0.0 if k < 8 else 2.0 * (k - 7), degrees=True).as_matrix() @ R0
+        left, right = _pair(spec, R, INITIAL)
+        cv2.imwrite(str(tmp_path / "frames" / "left" / f"f{k:03d}.png"), left)
+        cv2.imwrite(str(tmp_path / "frames" / "right" / f"f{k:03d}.png"), right)
+    save_yaml(tmp_path / "stereo.yaml", RIG, (1280, 960))
+    work = tmp_path / "handshake"
+    work.mkdir()
+    consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(work), "--program",
+                                 "thesis-pose", "--seconds", "120", "--max-frames", "16"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)  # every pair is at the initial point: 16 frames
+    try:
+        consumer.stdout.readline()  # the banner: the directory is bootstrapped
+        p = subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--dir", str(work), "--images",
+                            str(tmp_path / "frames"), "--vision-preset", "thesis-pose", "--tag-size-mm", "100",
+                            "--calibration", str(tmp_path / "stereo.yaml"), "--processing-s", "0.05",
+                            "--frames", str(tmp_path / "sent.csv")], capture_output=True, text=True, timeout=180)
+        assert p.returncode == 0, p.stderr
+        with open(tmp_path / "sent.csv", newline="") as fh:
+            sent = [r["sent"] for r in csv.DictReader(fh) if r["sent"]]
+        out, err = consumer.communicate(timeout=120)  # it ends once the 16th frame's move has ended
+    finally:
+        if consumer.poll() is None:
+            consumer.kill()
+            consumer.communicate()
+    assert consumer.returncode == 0, err
+    assert len(sent) == 16 and all(s.count(":") == 5 for s in sent)
+    want = Rotation.from_quat(thesis_phome().rot, scalar_first=True)
+    for s in sent:
+        rx, ry, rz = (float(v) for v in s.split(":")[3:])
+        want = Rotation.from_euler("ZYX", [rz, ry, rx], degrees=True) * want
+    line = next(ln for ln in out.splitlines() if ln.startswith("robot TCP at "))
+    q = [float(v) for v in line.split("orient ")[1].split()[0].split(":")]
+    got = Rotation.from_quat(q, scalar_first=True)
+    assert np.degrees((got * want.inv()).magnitude()) < 0.5, (line, sent)
+    assert np.degrees(want.magnitude()) > 5.0, "the tag turned the tool"

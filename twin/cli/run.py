@@ -87,8 +87,10 @@ def cmd_consumer(args) -> int:
     print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
           f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
           f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
-    p = c.crobt().trans
-    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm (Wobj_camera)")
+    pt = c.crobt()
+    p, q = pt.trans, pt.rot
+    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm, orient {q[0]:.6f}:{q[1]:.6f}:{q[2]:.6f}:{q[3]:.6f} "
+          "(Wobj_camera)")
     sf = c.crobt_shortfall_mm
     print(f"CRobT shortfall {sf[0]:.3f}:{sf[1]:.3f}:{sf[2]:.3f} mm (what CRobT dropped of unfinished moves, summed)")
     for e in c.events.events:
