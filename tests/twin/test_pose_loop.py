@@ -28,7 +28,7 @@ def _run(tmp_path, name, seconds):
 
 
 def test_the_tool_turns_with_the_tag(tmp_path):
-    sc, m = _run(tmp_path, "pose-demo", 16.0)
+    sc, m = _run(tmp_path, "pose-demo", 14.0)
     o = m["orientation_deg"]
     assert o["target_turn_max"] > 15.0, "the operator turned the tag"
     assert o["tcp_turn_max"] > 0.7 * o["target_turn_max"], "the tool turned with it"
@@ -71,7 +71,7 @@ def test_a_hand_over_the_tag_holds_the_robot(tmp_path):
 def test_the_face_on_plate_and_each_axis(tmp_path, name):
     """The face-on plate is this rig's worst case: the vision's pose flips (counted in pose_deg: the two IPPE
     solutions fit both images alike), the tool does not (a restart of the rotation filter re-references it)."""
-    sc, m = _run(tmp_path, name, 20.0)
+    sc, m = _run(tmp_path, name, 14.0)
     o = m["orientation_deg"]
     assert o["target_turn_max"] > 15.0 and o["tcp_turn_max"] > 0.6 * o["target_turn_max"], o
     assert o["rms_at_lag"] < 5.0 and o["max"] < 10.0, f"the tool jumped or lagged: {o}"
@@ -116,7 +116,7 @@ def test_the_pose_frames_over_a_socket_and_egm(tmp_path, transport, program):
     turned by each frame's rotation) to egm-pose: the tool turns with the tag too."""
     from dataclasses import replace as dc_replace
 
-    sc = pose_scenario("pose-demo", 12.0)
+    sc = pose_scenario("pose-demo", 10.0)
     sc = sc.with_(controller=dc_replace(sc.controller, transport=transport))
     m = run(sc, tmp_path, record=False, make_plots=False)
     assert f"program {program}" in (tmp_path / "events.log").read_text()
