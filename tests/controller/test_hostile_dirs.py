@@ -89,8 +89,8 @@ def plant(d: Path, name: str, kind: str, v: Path) -> bool:
     elif kind == "immutable":
         p.write_text(VALID)
         r = subprocess.run(["chattr", "+i", str(p)], capture_output=True)
-        if r.returncode != 0:
-            p.unlink()
+        if r.returncode != 0:  # no chattr here; a running consumer may already have taken a planted semaphoreA
+            p.unlink(missing_ok=True)
             return False
     return True
 
