@@ -41,7 +41,8 @@ log = logging.getLogger(__name__)
 
 STATE_COLOURS = {State.WAITING_FOR_START: [150, 150, 150], State.INITIALISING: [255, 200, 0],
                  State.TRIANGULATING: [60, 200, 60], State.NOT_DETECTED: [230, 60, 60],
-                 State.SEVERAL_OBJECTS: [200, 60, 200], State.OUT_OF_WORKSPACE: [255, 120, 0]}
+                 State.SEVERAL_OBJECTS: [200, 60, 200], State.OUT_OF_WORKSPACE: [255, 120, 0],
+                 State.MARKER_LOST: [160, 40, 40]}
 
 
 def geom_archetype(rr, m, g: int):
