@@ -14,11 +14,14 @@ microseconds later waits for it instead, and the simulated run stays determinist
 
 from __future__ import annotations
 
+import logging
 import select
 import socket
 from pathlib import Path
 
 from controller.transport.files import FrameError, format_frame
+
+log = logging.getLogger(__name__)
 
 ACK = b"ACK"
 #: How long (real s) an end blocks for data the other end has already sent (loopback delivers at once).
@@ -72,16 +75,26 @@ class SocketLink:
                               "programs read files")
 
 
+#: Reconnection: the pause after a refused or dropped connection doubles from the poll period up to this (s).
+BACKOFF_MAX_S = 2.0
+
+
 class SocketProducer:
-    """The producer's end: connect (again while refused), wait for the last frame's ACK, send the next."""
+    """The producer's end: connect (again while refused, the pause doubling up to `BACKOFF_MAX_S`), wait for the last
+    frame's ACK, send the next. A connection the controller drops is connected again; a frame it held unacknowledged
+    is not sent again (the module may have moved by it: at most once), and is counted in ``dropped``. With
+    ``timeout_s`` a controller that refuses the connection for that long is a `LinkError` naming its address."""
 
     def __init__(self, port: int, host: str = "127.0.0.1", poll_s: float = 0.01, digits: int = 0,
-                 link: SocketLink | None = None):
+                 link: SocketLink | None = None, timeout_s: float | None = None, clock=None):
         self.addr = (host, port)
         self.poll_s, self.digits = poll_s, digits
+        self.timeout_s, self.clock = timeout_s, clock
         self.sock: socket.socket | None = None
         self.sent = 0
         self.acked = 0
+        self.dropped = 0  # frames sent on a connection that was lost before their ACK
+        self.connections = 0
         self.connected = False
         self.accepted_hint = False
         self.link = link
@@ -106,10 +119,38 @@ class SocketProducer:
         r, _, _ = select.select([self.sock], [], [], wait)
         if not r:
             return
-        data = self.sock.recv(4096)
+        try:
+            data = self.sock.recv(4096)
+        except OSError:
+            data = b""
         if not data:
-            raise FrameError("the controller closed the socket")
+            self._dropped()
+            return
         self.acked += data.count(ACK)
+
+    def _dropped(self) -> None:
+        """The controller closed the connection: the frame in flight, if any, is not sent again."""
+        lost = self.sent - self.acked
+        log.warning("the controller at %s:%d closed the connection%s; connecting again", *self.addr,
+                    f" with {lost} frame(s) unacknowledged (not sent again)" if lost else "")
+        self.dropped += lost
+        self.acked = self.sent
+        self.sock.close()
+        self.sock, self.connected = None, False
+
+    def _connect_steps(self):
+        """Pauses until connected: the pause doubles up to `BACKOFF_MAX_S`; `LinkError` after ``timeout_s``."""
+        pause, waited = self.poll_s, 0.0
+        while not self._connect():
+            if self.timeout_s and waited >= self.timeout_s:
+                from controller.transport.files import LinkError
+
+                raise LinkError(f"the controller at {self.addr[0]}:{self.addr[1]} refused the connection for "
+                                f"{waited:.0f} s: is its socket module (thesis-socket) running and listening there?")
+            yield pause
+            waited += pause
+            pause = min(BACKOFF_MAX_S, pause * 2.0) if self.timeout_s is not None else pause
+        self.connections += 1
 
     def in_flight(self) -> bool:
         return self.sent > self.acked
@@ -120,14 +161,21 @@ class SocketProducer:
     def send_steps(self, v):
         """Poll pauses (s) until connected and the last frame is acknowledged; then send: returns the text."""
         text = format_frame(v, self.digits or None)
-        while not self.connected and not self._connect():
-            yield self.poll_s
         while True:
+            if not self.connected:
+                yield from self._connect_steps()
             self._read_acks()
+            if not self.connected:
+                continue
             if self.acked >= self.sent:
                 break
             yield self.poll_s
-        self.sock.sendall(text.encode("latin-1"))
+        try:
+            self.sock.sendall(text.encode("latin-1"))
+        except OSError:  # the connection went between the ACK and this frame: the frame is not sent
+            self._dropped()
+            raise FrameError(f"the controller at {self.addr[0]}:{self.addr[1]} closed the connection as this frame "
+                             "was sent: it is not sent again") from None
         self.sent += 1
         return text
 

@@ -1,4 +1,5 @@
-"""One producer (issue 11): the same actor in simulated time and on the wall clock sends the same frames.
+"""One producer (issues 11, 27): the same actor in simulated time and on the wall clock sends the same frames, through
+the files and through a socket.
 
 Recorded stereo pairs (rendered once, written as PNG with the station's true calibration as OpenCV YAML)
 are replayed by `vision.producer.ProducerActor` twice: driven by SimPy against the emulated IRC5 in the
@@ -118,3 +119,111 @@ def test_simulated_and_wall_clock_producers_send_the_same_frames(recording, tmp_
         fb = (tmp_path / "wall" / "Feedback.txt").read_text().strip().split(":")
         assert int(fb[3]) == len(sent), "the wall-clock consumer reported every frame"
         assert np.all(np.isfinite([float(v) for v in fb[:3]]))
+
+
+# ---------------------------------------------------------------------- the socket (issue 27)
+def simulated_socket(recording, work, preset: str, processing_s: float) -> list[tuple]:
+    """The same replay into the module thesis-socket over a loopback socket, both ends in SimPy."""
+    from controller.programs import program
+    from controller.transport.sockets import SocketLink, SocketProducer, free_port
+
+    c = IRC5()
+    port = free_port()
+    link = SocketLink(work, port)
+    link.bootstrap()
+    settings = at_width(resolve(preset), WIDTH)
+    sink = SocketProducer(port, digits=settings.frame_digits, link=link)
+    capture = PairCapture(FolderSource(recording))
+    vs = VisualServoing(load_stereo(recording / "stereo.yaml"), settings)
+    rows = []
+    actor = ProducerActor(capture, vs, sink, ProducerTiming(processing_s=processing_s), home_mm=home_mm(SceneConfig()),
+                          on_cycle=lambda cy: rows.append((capture.names[cy.k], cy.decision.state.value,
+                                                           "" if cy.text is None else cy.text.strip())))
+    env = simpy.Environment()
+
+    def producer(env):
+        for pause in actor.steps(lambda: env.now):
+            yield env.timeout(pause)
+
+    env.process(run_simpy(env, c, program("thesis-socket")(c, link)))
+    done = env.process(producer(env))
+    try:
+        env.run(until=done)
+    finally:
+        sink.close()
+    assert c.fault is None, c.fault
+    return rows
+
+
+def _consumer_socket(work, port: int, *extra):
+    return subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(work), "--transport", "socket",
+                             "--socket-port", str(port), *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def _producer_socket(recording, port: int, frames, *extra, timeout=180):
+    return subprocess.run([sys.executable, "-m", "twin.cli", "producer", "--transport", "socket", "--controller",
+                           f"127.0.0.1:{port}", "--images", str(recording), "--calibration",
+                           str(recording / "stereo.yaml"), "--frames", str(frames), *extra],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_the_socket_sends_the_same_frames_on_both_clocks(recording, tmp_path):
+    """`twin producer --transport socket` against `twin consumer --transport socket` (thesis-socket), two processes on
+    the loopback, sends what the same actor sends through the same module in simulated time."""
+    from controller.transport.sockets import free_port
+
+    (tmp_path / "sim").mkdir()
+    sim = simulated_socket(recording, tmp_path / "sim", "thesis", 0.05)
+    assert len(sim) == PAIRS and any(r[1] == "triangulating" and r[2] for r in sim)
+    port = free_port()
+    consumer = _consumer_socket(tmp_path / "wall", port, "--seconds", "120")
+    try:
+        consumer.stdout.readline()  # the banner: the module is about to listen
+        p = _producer_socket(recording, port, tmp_path / "wall.csv", "--processing-s", "0.05")
+        assert p.returncode == 0, p.stderr
+    finally:
+        consumer.kill()
+        consumer.communicate()
+    with open(tmp_path / "wall.csv", newline="") as fh:
+        wall = [(r["frame"], r["state"], r["sent"]) for r in csv.DictReader(fh)]
+    assert wall == sim
+
+
+def test_a_producer_that_goes_and_comes_back_and_a_controller_that_is_not_there(recording, tmp_path):
+    """Producers that end, and one killed after it started: the module names each closed connection and accepts the
+    next producer, which goes on without a restart of the controller; a controller nobody runs is one line after
+    --timeout-s."""
+    import signal
+
+    from controller.transport.sockets import free_port
+
+    port = free_port()
+    consumer = _consumer_socket(tmp_path / "wall", port, "--seconds", "300")
+    try:
+        consumer.stdout.readline()
+        first = _producer_socket(recording, port, tmp_path / "first.csv", "--max-frames", "4")
+        assert first.returncode == 0 and "4 frame(s) sent" in first.stdout, first.stderr
+        killed = subprocess.Popen([sys.executable, "-m", "twin.cli", "producer", "--transport", "socket", "--controller",
+                                   f"127.0.0.1:{port}", "--images", str(recording), "--calibration",
+                                   str(recording / "stereo.yaml")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True)
+        killed.stdout.readline()  # its banner: it is about to connect and send
+        killed.send_signal(signal.SIGKILL)
+        killed.communicate()
+        third = _producer_socket(recording, port, tmp_path / "third.csv", "--max-frames", "6")
+        assert third.returncode == 0 and "6 frame(s) sent" in third.stdout, third.stderr
+        consumer.send_signal(signal.SIGINT)  # Ctrl-C: the consumer prints its summary
+        out, err = consumer.communicate(timeout=60)
+    finally:
+        if consumer.poll() is None:
+            consumer.kill()
+            consumer.communicate()
+    log = (tmp_path / "wall" / "events.log").read_text()
+    assert log.count("Socket connection closed") >= 1 and " error " not in log, log
+    taken = int(next(ln for ln in out.splitlines() if " frame(s), " in ln).split()[0])  # the summary
+    assert taken >= 10, out
+    nobody = free_port()
+    r = _producer_socket(recording, nobody, tmp_path / "none.csv", "--timeout-s", "1", timeout=60)
+    assert r.returncode != 0 and f"the controller at 127.0.0.1:{nobody} refused the connection" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

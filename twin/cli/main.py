@@ -151,6 +151,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--egm", type=host_port, default=None, metavar="HOST:PORT",
                    help="the EGM sensor (the UDP unicast device EGMSensor of the egm-joint, egm-pose and egm-pathcorr "
                    "programs)")
+    p.add_argument("--transport", choices=("files", "socket"), default="files",
+                   help="files: the thesis's semaphores in --dir (default); socket: frames over TCP to the module's "
+                   "SocketBind (default program thesis-socket; thesis-pose-socket for the pose target)")
+    p.add_argument("--socket-port", type=num(1, 65535, int), default=1025,
+                   help="with --transport socket: the port the module's SocketBind listens on, on the loopback "
+                   "(default 1025, thesis-socket's)")
     p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: run until stopped)")
     p.add_argument("--max-frames", type=num(1, 1e9, int), default=None,
                    help="stop once N frames are taken and the robot is at rest after their moves (event 90025; "

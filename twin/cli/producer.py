@@ -1,5 +1,6 @@
 """Twin room (cli): `twin producer` — the one producer actor (`vision.producer`) on the wall clock, against a
-handshake directory, the counterpart of `twin consumer`.
+handshake directory or a controller's socket (``--transport socket --controller HOST:PORT``: the client of the
+``thesis-socket`` module, reconnecting when it drops the connection), the counterpart of `twin consumer`.
 
 Images come from the rendered C270 rig (the scenario's operator moving the target in real time), from a
 folder of recorded pairs (``--images DIR``: ``DIR/left/*``, ``DIR/right/*``, in name order) or from two
@@ -61,8 +62,15 @@ def run_producer(args) -> int:
 
     from controller.transport.safedir import SafeDir
 
-    SafeDir(Path(args.dir)).close()  # the directory and the buffer's name, before any rendering or calibration
-    LinkNames(buffer=args.buffer)
+    from twin.errors import ConfigError
+
+    if args.transport == "files":
+        if not args.dir:
+            raise ConfigError("twin producer --transport files needs --dir (the handshake directory)")
+        SafeDir(Path(args.dir)).close()  # the directory and the buffer's name, before any rendering or calibration
+        LinkNames(buffer=args.buffer)
+    elif args.feedback:
+        raise ConfigError("--feedback is the files' (the robot's position beside the buffer): the socket carries none")
     sc = scenario_from_args(args)
     if args.images and args.webcams:
         raise ConfigError("--images and --webcams are two sources: give one")
@@ -99,10 +107,24 @@ def run_producer(args) -> int:
     settings = with_tag(at_width(resolve(sc.vision.preset), width), args)
     rig = cams.true_rig("mm") if cams is not None and calibration == "truth" else vision_rig(
         calibration, sc.scene, sc.cameras.lens, sc.cameras.capture)
-    feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
     clock = WallClock()
-    sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
-                    poll_s=sc.timing.producer_poll_s, timeout_s=args.timeout_s or None, feedback=feedback, digits=settings.frame_digits)
+    if args.transport == "socket":
+        from controller.transport.sockets import SocketProducer
+
+        if settings.absolute:
+            raise ConfigError("the absolute-target mode needs the robot's position: the socket carries none; use "
+                              "--transport files with a relative preset's counterpart, or a relative preset")
+        feedback = None
+        host, port = args.controller or ("127.0.0.1", 1025)
+        sink = SocketProducer(port, host, poll_s=0.01, digits=settings.frame_digits, timeout_s=args.timeout_s or None,
+                              clock=clock)
+        where = f"the controller at {host}:{port} (socket)"
+    else:
+        feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
+        sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
+                        poll_s=sc.timing.producer_poll_s, timeout_s=args.timeout_s or None, feedback=feedback,
+                        digits=settings.frame_digits)
+        where = f"{args.dir}; waiting for {sink.names.semaphore_b} from the consumer"
     rows = []
 
     def on_cycle(c):
@@ -111,10 +133,9 @@ def run_producer(args) -> int:
 
     actor = ProducerActor(capture, VisualServoing(rig, settings), sink, timing, home_mm=home_mm(sc.scene),
                           on_cycle=on_cycle)
-    print(f"producer on {args.dir}: {'images ' + args.images if args.images else 'webcams' if args.webcams else 'scenario ' + sc.name}, "
+    print(f"producer: {'images ' + args.images if args.images else 'webcams' if args.webcams else 'scenario ' + sc.name}, "
           f"preset {sc.vision.preset if isinstance(sc.vision.preset, str) else 'custom'}, calibration {calibration}"
-          f"{', feedback ' + feedback if feedback else ''}; waiting for {sink.names.semaphore_b} from the consumer",
-          flush=True)
+          f"{', feedback ' + feedback if feedback else ''}; frames to {where}", flush=True)
     try:
         run_on_clock(actor, clock, seconds, until=(lambda: sink.sent >= args.max_frames) if args.max_frames else None)
     except KeyboardInterrupt:
@@ -122,19 +143,31 @@ def run_producer(args) -> int:
     finally:
         if cams is not None:
             cams.close()
+        if hasattr(sink, "close"):
+            sink.close()
     if args.frames:
         with open(args.frames, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["cycle", "frame", "state", "sent"])
             w.writerows(rows)
-    print(f"{actor.cycles} cycle(s), {sink.sent} frame(s) sent" + (f"; frames written to {args.frames}" if args.frames else ""))
+    dropped = getattr(sink, "dropped", 0)
+    print(f"{actor.cycles} cycle(s), {sink.sent} frame(s) sent"
+          + (f", {dropped} on connections the controller dropped before its ACK" if dropped else "")
+          + (f"; frames written to {args.frames}" if args.frames else ""))
     return 0
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, recorded frames or "
                        "webcams, the vision pipeline, frames into a handshake directory")
-    p.add_argument("--dir", required=True, help="the handshake directory")
+    p.add_argument("--dir", default=None, help="the handshake directory (the files' transport)")
+    from twin.cli.main import host_port
+
+    p.add_argument("--transport", choices=("files", "socket"), default="files",
+                   help="files: the thesis's semaphores in --dir (default); socket: the thesis-socket module over TCP")
+    p.add_argument("--controller", type=host_port, default=None, metavar="HOST:PORT",
+                   help="with --transport socket: the controller's address (default 127.0.0.1:1025, thesis-socket's "
+                   "port; nothing but the loopback unless given here)")
     p.add_argument("--scenario", default="thesis-demo", help="scenario whose operator, scene and vision are used")
     p.add_argument("--seconds", type=SECONDS, default=None,
                    help="stop after S seconds (default: the scenario's; with --images or --webcams, the end of the frames)")

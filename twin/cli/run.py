@@ -23,7 +23,8 @@ def cmd_consumer(args) -> int:
         raise ConfigError("twin consumer needs --dir (the handshake directory), or --system DIR")
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
-    name = args.program or ("thesis-strict" if args.strict else "thesis")
+    socket_link = getattr(args, "transport", "files") == "socket"
+    name = args.program or ("thesis-socket" if socket_link else "thesis-strict" if args.strict else "thesis")
     make = program(name)
     names = LinkNames(buffer=args.buffer)
     taken = {names.semaphore_a: "semaphore A", names.semaphore_b: "semaphore B", names.buffer: "the buffer",
@@ -35,13 +36,23 @@ def cmd_consumer(args) -> int:
     if events.parent.resolve() == directory.resolve() and events.name in taken:
         raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
                         "--events or --buffer")
-    check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
+    if socket_link and args.feedback:
+        raise LinkError("--feedback is the files' (the robot's position beside the buffer): the socket carries none")
+    if socket_link:
+        directory.mkdir(parents=True, exist_ok=True)  # the program's folder (HOME:) and the event log's
+    if not socket_link:
+        check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
     if args.rws:  # the password read and the address checked before anything starts
         from controller.rws.server import DEFAULT_PASSWORD, check_address
 
         password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
         check_address(args.rws[0], password)
-    link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
+    if socket_link:
+        from controller.transport.sockets import SocketLink
+
+        link = SocketLink(directory, args.socket_port)
+    else:
+        link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
     from controller.irc5.drivers import frames_done
     from controller.kinematics import Kinematics
 
@@ -52,11 +63,16 @@ def cmd_consumer(args) -> int:
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
     found = link.bootstrap()
-    if found not in ("fresh", "resumed"):
-        c.events.add(0.0, EventCode.LINK_RECOVERED, "Handshake recovered", found, "warning")
-    watch = LinkWatch(link, idle_s=args.idle_s or None, lost_s=args.lost_s or None)
-    print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
-          f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
+    if socket_link:
+        watch = None
+        print(f"emulated IRC5 on {directory}, program {name} listening on 127.0.0.1:{args.socket_port} (socket), "
+              f"events to {events}; Ctrl-C stops", flush=True)
+    else:
+        if found not in ("fresh", "resumed"):
+            c.events.add(0.0, EventCode.LINK_RECOVERED, "Handshake recovered", found, "warning")
+        watch = LinkWatch(link, idle_s=args.idle_s or None, lost_s=args.lost_s or None)
+        print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
+              f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
     rws = None
     try:
         if args.rws:

@@ -32,7 +32,7 @@ MODULE SocketModule
         SocketListen server;
         SocketAccept server, client\Time:=WAIT_MAX;
         WHILE TRUE DO
-            SocketReceive client\Str:=frame\Time:=WAIT_MAX;
+            Take server, client, frame;
             ok1:=StrToVal(Field(frame, 1), X);
             ok2:=StrToVal(Field(frame, 2), Y);
             ok3:=StrToVal(Field(frame, 3), Z);
@@ -40,6 +40,21 @@ MODULE SocketModule
             pCurrent:=CRobT(\Tool:=tool0 \WObj:=Wobj_camera);
             MoveJ Offs(pCurrent, X, Y, Z), v100, z5, tool0\WObj:=Wobj_camera;
         ENDWHILE
+    ENDPROC
+
+    ! The next frame from the PC. A connection the PC closes is named (an event) and accepted again, so that a
+    ! producer that reconnects goes on without a restart of the program; what the PC sent on the closed connection
+    ! and was not acknowledged is not moved by (the PC does not send it again).
+    PROC Take(VAR socketdev server, VAR socketdev client, VAR string frame)
+        SocketReceive client\Str:=frame\Time:=WAIT_MAX;
+    ERROR
+        IF ERRNO=ERR_SOCK_CLOSED THEN
+            ErrWrite \W, "Socket connection closed", "the PC closed the connection" \RL2:="waiting for it to connect again";
+            SocketClose client;
+            SocketAccept server, client\Time:=WAIT_MAX;
+            RETRY;
+        ENDIF
+        RAISE;
     ENDPROC
 
     ! The n-th field of the frame as ReadStr(\Delim:=":") would return it: up to ':' or a line feed, "EOF" past the end.
