@@ -62,8 +62,6 @@ def run_producer(args) -> int:
 
     from controller.transport.safedir import SafeDir
 
-    from twin.errors import ConfigError
-
     if args.transport == "files":
         if not args.dir:
             raise ConfigError("twin producer --transport files needs --dir (the handshake directory)")
