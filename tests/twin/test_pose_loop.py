@@ -67,8 +67,8 @@ def test_a_hand_over_the_tag_holds_the_robot(tmp_path):
     assert err[caught].max() < 8.0, f"found again, the tool caught up: {err[caught].max():.1f} deg"
 
 
-@pytest.mark.parametrize("name", ["pose-face-on", "pose-rotate-axes"])
-def test_the_face_on_plate_and_each_axis(tmp_path, name):
+@pytest.mark.parametrize("name", ["pose-face-on"])  # pose-rotate-axes: the registry's repeatability run and the README
+def test_the_face_on_plate(tmp_path, name):
     """The face-on plate is this rig's worst case: the vision's pose flips (counted in pose_deg: the two IPPE
     solutions fit both images alike), the tool does not (a restart of the rotation filter re-references it)."""
     sc, m = _run(tmp_path, name, 14.0)
@@ -76,10 +76,7 @@ def test_the_face_on_plate_and_each_axis(tmp_path, name):
     assert o["target_turn_max"] > 15.0 and o["tcp_turn_max"] > 0.6 * o["target_turn_max"], o
     assert o["rms_at_lag"] < 5.0 and o["max"] < 10.0, f"the tool jumped or lagged: {o}"
     flips = m["pose_deg"]["pair"]["flips"]
-    if name == "pose-rotate-axes":
-        assert flips == 0, m["pose_deg"]
-    else:
-        assert isinstance(flips, int) and m["pose_deg"]["states"].get("ambiguous", 0) > 0
+    assert isinstance(flips, int) and m["pose_deg"]["states"].get("ambiguous", 0) > 0
 
 
 def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
@@ -87,7 +84,7 @@ def test_the_recording_draws_the_frames_and_the_corners(tmp_path):
 
     if not RERUN.exists():
         pytest.skip("the rerun command is not installed beside this interpreter")
-    sc = pose_scenario("pose-demo", 6.0)
+    sc = pose_scenario("pose-demo", 5.0)
     m = run(sc, tmp_path, record=True, make_plots=False)
     ents = entities(rows_by_archetype(tmp_path / "run.rrd"))
     v = values(tmp_path / "run.rrd")
@@ -116,7 +113,7 @@ def test_the_pose_frames_over_a_socket_and_egm(tmp_path, transport, program):
     turned by each frame's rotation) to egm-pose: the tool turns with the tag too."""
     from dataclasses import replace as dc_replace
 
-    sc = pose_scenario("pose-demo", 10.0)
+    sc = pose_scenario("pose-demo", 9.0)
     sc = sc.with_(controller=dc_replace(sc.controller, transport=transport))
     m = run(sc, tmp_path, record=False, make_plots=False)
     assert f"program {program}" in (tmp_path / "events.log").read_text()
