@@ -84,7 +84,7 @@ class PoseResult:
 
 
 class PoseStage:
-    """Corners, the pair's pose and the rotation filter; ``turn(moving)`` gives the frame's rotation fields."""
+    """Corners, the pair's pose and the rotation filter; ``turn(q, started, sending)`` gives the frame's rotation fields."""
 
     def __init__(self, rig, settings: PoseTargetSettings):
         self.rig, self.settings = rig, settings
