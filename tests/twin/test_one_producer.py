@@ -59,13 +59,9 @@ def recording(tmp_path_factory):
     return d
 
 
-def simulated(recording, work, preset: str, processing_s: float) -> list[tuple]:
-    feedback = "Feedback.txt" if resolve(preset).absolute else None
-    c = IRC5()
-    link = RapidFileSource(work, feedback=feedback)
-    link.bootstrap()
-    settings = at_width(resolve(preset), WIDTH)
-    sink = Producer(work, feedback=feedback, digits=settings.frame_digits)
+def replay_simulated(recording, c, program, link, sink, settings, processing_s: float) -> list[tuple]:
+    """The recorded pairs through the one producer actor into ``sink``, the controller running ``program`` on
+    ``link``, both in SimPy: (frame, state, sent text) per cycle."""
     capture = PairCapture(FolderSource(recording))
     vs = VisualServoing(load_stereo(recording / "stereo.yaml"), settings)
     rows = []
@@ -78,11 +74,20 @@ def simulated(recording, work, preset: str, processing_s: float) -> list[tuple]:
         for pause in actor.steps(lambda: env.now):
             yield env.timeout(pause)
 
-    env.process(run_simpy(env, c, thesis(c, link)))
+    env.process(run_simpy(env, c, program(c, link)))
     done = env.process(producer(env))
     env.run(until=done)
     assert c.fault is None, c.fault
     return rows
+
+
+def simulated(recording, work, preset: str, processing_s: float) -> list[tuple]:
+    feedback = "Feedback.txt" if resolve(preset).absolute else None
+    link = RapidFileSource(work, feedback=feedback)
+    link.bootstrap()
+    settings = at_width(resolve(preset), WIDTH)
+    sink = Producer(work, feedback=feedback, digits=settings.frame_digits)
+    return replay_simulated(recording, IRC5(), thesis, link, sink, settings, processing_s)
 
 
 def wall_clock(recording, work, preset: str, processing_s: float) -> list[tuple]:
@@ -127,32 +132,15 @@ def simulated_socket(recording, work, preset: str, processing_s: float) -> list[
     from controller.programs import program
     from controller.transport.sockets import SocketLink, SocketProducer, free_port
 
-    c = IRC5()
     port = free_port()
     link = SocketLink(work, port)
     link.bootstrap()
     settings = at_width(resolve(preset), WIDTH)
     sink = SocketProducer(port, digits=settings.frame_digits, link=link)
-    capture = PairCapture(FolderSource(recording))
-    vs = VisualServoing(load_stereo(recording / "stereo.yaml"), settings)
-    rows = []
-    actor = ProducerActor(capture, vs, sink, ProducerTiming(processing_s=processing_s), home_mm=home_mm(SceneConfig()),
-                          on_cycle=lambda cy: rows.append((capture.names[cy.k], cy.decision.state.value,
-                                                           "" if cy.text is None else cy.text.strip())))
-    env = simpy.Environment()
-
-    def producer(env):
-        for pause in actor.steps(lambda: env.now):
-            yield env.timeout(pause)
-
-    env.process(run_simpy(env, c, program("thesis-socket")(c, link)))
-    done = env.process(producer(env))
     try:
-        env.run(until=done)
+        return replay_simulated(recording, IRC5(), program("thesis-socket"), link, sink, settings, processing_s)
     finally:
         sink.close()
-    assert c.fault is None, c.fault
-    return rows
 
 
 def _consumer_socket(work, port: int, *extra):
