@@ -86,15 +86,14 @@ class SocketProducer:
     ``timeout_s`` a controller that refuses the connection for that long is a `LinkError` naming its address."""
 
     def __init__(self, port: int, host: str = "127.0.0.1", poll_s: float = 0.01, digits: int = 0,
-                 link: SocketLink | None = None, timeout_s: float | None = None, clock=None):
+                 link: SocketLink | None = None, timeout_s: float | None = None):
         self.addr = (host, port)
         self.poll_s, self.digits = poll_s, digits
-        self.timeout_s, self.clock = timeout_s, clock
+        self.timeout_s = timeout_s
         self.sock: socket.socket | None = None
         self.sent = 0
         self.acked = 0
         self.dropped = 0  # frames sent on a connection that was lost before their ACK
-        self.connections = 0
         self.connected = False
         self.accepted_hint = False
         self.link = link
@@ -150,7 +149,6 @@ class SocketProducer:
             yield pause
             waited += pause
             pause = min(BACKOFF_MAX_S, pause * 2.0) if self.timeout_s is not None else pause
-        self.connections += 1
 
     def in_flight(self) -> bool:
         return self.sent > self.acked

@@ -114,8 +114,7 @@ def run_producer(args) -> int:
                               "--transport files with a relative preset's counterpart, or a relative preset")
         feedback = None
         host, port = args.controller or ("127.0.0.1", 1025)
-        sink = SocketProducer(port, host, poll_s=0.01, digits=settings.frame_digits, timeout_s=args.timeout_s or None,
-                              clock=clock)
+        sink = SocketProducer(port, host, poll_s=0.01, digits=settings.frame_digits, timeout_s=args.timeout_s or None)
         where = f"the controller at {host}:{port} (socket)"
     else:
         feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
