@@ -45,6 +45,9 @@ class IODev:
         self.size = size  # the file's size in bytes (the text holds at most MAX_FRAME_BYTES of them)
         self.pos = 0
 
+    def close(self) -> None:
+        self.text = ""
+
 
 def read_str(dev: IODev, delim: str = ":", remove_cr: bool = False) -> str:
     """``ReadStr(dev \\Delim:=":" [\\RemoveCR])``."""
@@ -86,10 +89,10 @@ class BinDev:
 class RapidFiles:
     """The controller's disk as RAPID's file instructions see it: one directory."""
 
-    def __init__(self, directory: Path | str):
+    def __init__(self, directory: Path | str, follow: bool = True):
         self.dir = Path(directory)
         try:
-            self.sd = SafeDir(self.dir)
+            self.sd = SafeDir(self.dir, follow=follow, what="controller device folder")
         except LinkError as exc:
             raise RapidError("ERR_FILEACC", f"controller directory: {exc}") from None
 

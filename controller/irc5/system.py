@@ -18,15 +18,17 @@ interrupt to serve, in the order of SYS.cfg, until none can go on at this moment
 
 from __future__ import annotations
 
+import math
+import os
 import time
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from controller.irc5.cfg import CfgFile, Instance, read_cfg
+from controller.irc5.cfg import CfgFile, Instance
 from controller.irc5.controller import IRC5, RapidError, Wait
 from controller.irc5.events import EventCode
-from controller.irc5.io import ACCESS, SIGNAL_KINDS, IOSystem, Signal
+from controller.irc5.io import ACCESS, GROUP_BITS_MAX, SIGNAL_KINDS, IOSystem, Signal
 from controller.rapid.lang.parser import Diagnostic, LoadError
 
 TASK_TYPES = ("NORMAL", "STATIC", "SEMISTATIC")
@@ -61,6 +63,11 @@ class SystemConfig:
     signals: list  # [Signal]
     sysout: list  # [(status, signal name, arg1, arg2)]
     files: dict = field(default_factory=dict)  # what was read: name -> path
+    texts: dict = field(default_factory=dict)  # module path -> its text, read through the sandbox at load
+
+    def sources(self, paths) -> list:
+        """The modules of ``paths`` as `load` takes them: ``(text, name)`` as read at load, never read again."""
+        return [(self.texts[p], p.name) if p in self.texts else p for p in paths]
 
     def task(self, name: str) -> TaskConfig:
         for t in self.tasks:
@@ -69,12 +76,85 @@ class SystemConfig:
         raise KeyError(name)
 
 
-def _find(folder: Path, name: str) -> Path | None:
-    for sub in CFG_FOLDERS:
-        p = folder / sub / name if sub else folder / name
-        if p.is_file():
-            return p
-    return None
+class _Sandbox:
+    """A system folder opened as a sandbox: the folder the user names (taken as given, a link to it included),
+    and every folder and file the controller opens inside it (``HOME/``, ``config_params/``, ``SYSPAR/``,
+    ``config/``, each CFG and module file) opened relative to it without following a link, as the handshake's
+    `SafeDir` does; a link, or anything but a regular file or folder, is refused at load by name, and no
+    message quotes what such an entry leads to."""
+
+    def __init__(self, folder: Path, diags: list):
+        from controller.transport.safedir import LinkError, SafeDir
+
+        try:
+            self.root = SafeDir(folder, what="system folder")
+        except LinkError as exc:
+            raise LoadError([Diagnostic(str(folder), 0, 0, f"{exc}: give a system folder (SYS.cfg, EIO.cfg, HOME/)")]) from None
+        self.folder, self.diags = folder, diags
+        self.subs: dict[str, object] = {"": self.root}
+
+    def sub(self, name: str):
+        """The folder ``name`` of the system folder (a SafeDir), None when missing or refused (refusal noted)."""
+        from controller.transport.safedir import LinkError
+
+        if name not in self.subs:
+            try:
+                self.subs[name] = self.root.sub(name, what=f"the system folder's {name}/:")
+            except LinkError as exc:
+                self.diags.append(Diagnostic(str(self.folder / name), 0, 0, str(exc)))
+                self.subs[name] = None
+        return self.subs[name]
+
+    def find(self, name: str):
+        """``(SafeDir, name)`` of the first folder of `CFG_FOLDERS` that holds an entry ``name``, or None."""
+        for sub in CFG_FOLDERS:
+            sd = self.sub(sub)
+            if sd is not None and sd.exists(name):
+                return sd, name
+        return None
+
+    def read(self, where, limit: int) -> tuple[str, Path]:
+        """The text (ISO-8859-1) of a regular file of the sandbox, read with a bound; `LoadError` naming it
+        (a link, a FIFO, a file over ``limit``) without a word of what it holds or leads to."""
+        from controller.transport.safedir import LinkError
+
+        sd, name = where
+        path = sd.path / name
+        try:
+            raw = sd.read_limited(name, limit)
+        except FileNotFoundError:
+            raise LoadError([Diagnostic(str(path), 0, 0, "no such file")]) from None
+        except LinkError as exc:
+            raise LoadError([Diagnostic(str(path), 0, 0, f"{exc}; nothing outside the system folder is read")]) from None
+        except OSError as exc:
+            raise LoadError([Diagnostic(str(path), 0, 0, f"cannot read it: {exc.strerror}")]) from None
+        return raw.decode("latin-1"), path
+
+    def close(self) -> None:
+        for sd in self.subs.values():
+            if sd is not None:
+                sd.close()
+
+
+def _read_cfg(box: _Sandbox, where) -> CfgFile:
+    from controller.irc5.cfg import MAX_CFG_BYTES, parse_cfg
+
+    text, path = box.read(where, MAX_CFG_BYTES)
+    return parse_cfg(text, path.name)
+
+
+def _map_width(dm: str) -> int | None:
+    """How many bits a ``-DeviceMap`` such as ``"0-7"`` or ``"0-3,8-11"`` maps, counted without building
+    anything of that size; None when it is not of that form (the group then keeps 32 bits, as before)."""
+    total = 0
+    for part in dm.split(","):
+        a, sep, b = part.strip().partition("-")
+        if not a.isdigit() or (sep and not b.isdigit()):
+            return None
+        if len(a) > 9 or len(b) > 9:  # a bit number beyond any device's: far wider than a group can be
+            return 10 ** 9
+        total += abs(int(b) - int(a)) + 1 if sep else 1
+    return total
 
 
 def _err(cfg: CfgFile, inst: Instance, message: str) -> Diagnostic:
@@ -99,8 +179,11 @@ def _str_attr(cfg, inst, name, diags, required=False, choices=None, default=None
     return v
 
 
-def _module_path(home: Path, spec: str, cfg, inst, diags) -> Path | None:
-    """``HOME:/x.mod`` (or ``HOME:x.mod``) as a file of the HOME folder; other devices are refused."""
+def _module_path(box: _Sandbox, home, spec: str, cfg, inst, diags) -> Path | None:
+    """``HOME:/x.mod`` (or ``HOME:x.mod``) as a regular file of the HOME folder (never a link); other devices
+    are refused."""
+    from controller.transport.safedir import LinkError
+
     dev, sep, rest = spec.partition(":")
     if not sep or dev.upper() != "HOME":
         diags.append(_err(cfg, inst, f"-File \"{spec}\": the twin loads modules from HOME: only (HOME:/name.mod)"))
@@ -109,25 +192,43 @@ def _module_path(home: Path, spec: str, cfg, inst, diags) -> Path | None:
     if not rest or "/" in rest or "\\" in rest or rest.startswith(".") or "\x00" in rest:
         diags.append(_err(cfg, inst, f"-File \"{spec}\": a module is a plain file name in HOME:"))
         return None
-    p = home / rest
-    if not p.is_file():
-        diags.append(_err(cfg, inst, f"-File \"{spec}\": there is no {rest} in HOME: ({home})"))
+    try:
+        found = home is not None and home.check_regular(rest)
+    except LinkError as exc:
+        diags.append(_err(cfg, inst, f"-File \"{spec}\": {exc}"))
         return None
-    return p
+    if not found:
+        diags.append(_err(cfg, inst, f"-File \"{spec}\": there is no {rest} in HOME: ({box.folder / 'HOME'})"))
+        return None
+    return home.path / rest
 
 
 def load_system(folder: Path | str) -> SystemConfig:
     """The system of ``folder``: its tasks, modules and signals, or a `LoadError` with every problem found."""
     folder = Path(folder)
-    if not folder.is_dir():
-        raise LoadError([Diagnostic(str(folder), 0, 0, "not a folder: give a system folder (SYS.cfg, EIO.cfg, HOME/)")])
-    home = folder / "HOME" if (folder / "HOME").is_dir() else folder
     diags: list[Diagnostic] = []
-    sys_path, eio_path = _find(folder, "SYS.cfg"), _find(folder, "EIO.cfg")
-    if sys_path is None:
-        raise LoadError([Diagnostic(str(folder), 0, 0, "no SYS.cfg in the folder (nor in config_params/, SYSPAR/): "
-                                    "the tasks and their modules are configured there")])
-    sys_cfg = read_cfg(sys_path)
+    box = _Sandbox(folder, diags)
+    try:
+        cfg = _load_system(box, folder, diags)
+    finally:
+        box.close()
+    return cfg
+
+
+def _load_system(box: _Sandbox, folder: Path, diags: list) -> SystemConfig:
+    has_home = box.root.lstat_or_none("HOME") is not None
+    home_sd = box.sub("HOME") if has_home else box.root
+    if has_home and home_sd is None:
+        raise LoadError(diags)  # HOME/ is a link or not a folder: named, and nothing in it is touched
+    real = Path(os.path.realpath(folder))  # the folder as the user named it; inside it, nothing is followed
+    home = real / "HOME" if has_home else real
+    sys_at, eio_at = box.find("SYS.cfg"), box.find("EIO.cfg")
+    if sys_at is None:
+        diags.append(Diagnostic(str(folder), 0, 0, "no SYS.cfg in the folder (nor in config_params/, SYSPAR/): "
+                                "the tasks and their modules are configured there"))
+        raise LoadError(diags)
+    sys_path = sys_at[0].path / sys_at[1]
+    sys_cfg = _read_cfg(box, sys_at)
     if sys_cfg.domain != "SYS":
         diags.append(Diagnostic(sys_cfg.file, 1, 1, f"the header says {sys_cfg.domain}; SYS.cfg is SYS:CFG_1.0:..."))
     tasks: list[TaskConfig] = []
@@ -156,7 +257,7 @@ def load_system(folder: Path | str) -> SystemConfig:
         spec = _str_attr(sys_cfg, inst, "File", diags, required=True)
         if spec is None:
             continue
-        p = _module_path(home, spec, sys_cfg, inst, diags)
+        p = _module_path(box, home_sd, spec, sys_cfg, inst, diags)
         if p is None:
             continue
         if inst.get("Shared") is True:
@@ -176,9 +277,9 @@ def load_system(folder: Path | str) -> SystemConfig:
     signals: list[Signal] = []
     sysout: list = []
     files = {"SYS.cfg": sys_path}
-    if eio_path is not None:
-        files["EIO.cfg"] = eio_path
-        eio = read_cfg(eio_path)
+    if eio_at is not None:
+        files["EIO.cfg"] = eio_at[0].path / eio_at[1]
+        eio = _read_cfg(box, eio_at)
         if eio.domain != "EIO":
             diags.append(Diagnostic(eio.file, 1, 1, f"the header says {eio.domain}; EIO.cfg is EIO:CFG_1.0:..."))
         seen = set()
@@ -193,21 +294,25 @@ def load_system(folder: Path | str) -> SystemConfig:
             seen.add(name.lower())
             access = _str_attr(eio, inst, "Access", diags, choices=ACCESS, default="Default")
             default = inst.get("Default", 0.0)
-            if not isinstance(default, float):
-                diags.append(_err(eio, inst, f"-Default of {name} is a number, got {default!r}"))
+            if not isinstance(default, float) or not math.isfinite(default):
+                diags.append(_err(eio, inst, f"-Default of {name} is a finite number, got {str(default)[:40]}"))
                 default = 0.0
             sig = Signal(name, kind, default, access)
             dm = inst.get("DeviceMap")
             if kind in ("GI", "GO"):
-                sig.bits = 32
-                if isinstance(dm, str) and "-" in dm:
-                    a, _, b = dm.partition("-")
-                    if a.isdigit() and b.isdigit():
-                        sig.bits = abs(int(b) - int(a)) + 1
+                sig.bits = GROUP_BITS_MAX
+                width = _map_width(dm) if isinstance(dm, str) else None
+                if width is not None and width > GROUP_BITS_MAX:
+                    diags.append(_err(eio, inst, f"-DeviceMap \"{dm[:40]}\" of {name} maps {'over a billion' if width >= 10 ** 9 else width} bits: a group "
+                                      f"signal maps 1 to {GROUP_BITS_MAX} bits (as \"0-7\")"))
+                elif width is not None:
+                    sig.bits = width
             for attr, slot in (("MinLog", "min_log"), ("MaxLog", "max_log")):
                 v = inst.get(attr)
-                if isinstance(v, float):
+                if isinstance(v, float) and math.isfinite(v):
                     setattr(sig, slot, v)
+                elif v is not None:
+                    diags.append(_err(eio, inst, f"-{attr} of {name} is a finite number, got {str(v)[:40]}"))
             try:
                 sig.check(default)
             except RapidError as exc:
@@ -223,9 +328,17 @@ def load_system(folder: Path | str) -> SystemConfig:
                 diags.append(_err(eio, inst, f"SYSSIG_OUT -Signal \"{signal}\" is not an EIO_SIGNAL"))
                 continue
             sysout.append((status, signal, inst.get("Arg1"), inst.get("Arg2")))
+    from controller.rapid.lang.parser import MAX_MODULE_BYTES
+
+    texts: dict = {}
+    for p in dict.fromkeys([*shared, *(m for t in tasks for m in t.modules)]):
+        try:  # read now, through the sandbox: what is loaded is what was checked, never a link swapped in later
+            texts[p] = box.read((home_sd, p.name), MAX_MODULE_BYTES)[0]
+        except LoadError as exc:
+            diags.extend(exc.diagnostics)
     if diags:
         raise LoadError(diags)
-    return SystemConfig(folder, home, tasks, shared, signals, sysout, files)
+    return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts)
 
 
 def check_names(cfg: SystemConfig) -> dict:
@@ -270,7 +383,7 @@ class System:
         self.programs = {}
         for t in cfg.tasks:
             try:
-                self.programs[t.name] = load(list(cfg.shared) + list(t.modules), extra=extra, parsed=parsed)
+                self.programs[t.name] = load(cfg.sources(list(cfg.shared) + list(t.modules)), extra=extra, parsed=parsed)
             except LoadError as exc:
                 diags.extend(Diagnostic(d.file, d.line, d.col, f"[task {t.name}] {d.message}") for d in exc.diagnostics)
         if diags:

@@ -34,6 +34,7 @@ import itertools
 import json
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import parse_qs, unquote, urlsplit
 
@@ -80,6 +81,39 @@ def _esc(v) -> str:
     return html.escape(str(v), quote=True)
 
 
+def finite_number(text: str, what: str) -> float:
+    """A client's number (a signal's ``lvalue``): finite and within RAPID's num range, or a 400 saying so."""
+    from controller.irc5.controller import NUM_MAX
+
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise RwsError(400, f"{what} must be a number, got {str(text)[:20]!r}") from None
+    if not -NUM_MAX <= v <= NUM_MAX:
+        raise RwsError(400, f"{what} {str(text)[:20]!r} is not a finite number within RAPID's num range")
+    return v
+
+
+@dataclass(frozen=True)
+class Literal:
+    """A client's value already parsed (`_literal`): its nested lists, numbers, bools and strings."""
+
+    value: object
+
+
+def _literal(text: str) -> Literal:
+    """A ``symbol data set`` value as `controller.rapid.literals.parse_literal` reads it, or a 400 that says
+    what is accepted: done before the controller's lock is taken, in linear time, with a bound."""
+    from controller.errors import RapidDataError
+    from controller.rapid.literals import parse_literal
+
+    try:
+        return Literal(parse_literal(text))
+    except RapidDataError as exc:
+        raise RwsError(400, f"value: {str(exc)[:200]}; a value is a literal of the symbol's type (a number, "
+                       "TRUE/FALSE, a \"string\" or an aggregate [...] of them), not an expression") from None
+
+
 def state(*items) -> dict:
     return {"_embedded": {"_state": list(items)}}
 
@@ -92,6 +126,8 @@ class RwsController:
         # a controller built from a system folder (controller.irc5.system.System): its tasks, signals and devices
         # ($RAMDISK, $TEMP: folders) are served by controller.rws.system_routes; now() is the controller's clock
         self.system = system
+        # a system folder's devices are sandboxed: a folder that is a symbolic link is refused, never followed
+        self.follow = system is None
         self.devices = {"$HOME": self.home, **{k: Path(v) for k, v in (devices or {}).items()}}
         self.now = now or (lambda: self.c.now)
         self.loader = loader  # path -> (() -> a fresh run of that module): set by twin consumer
@@ -152,16 +188,19 @@ class RwsController:
         text = f'"{v}"' if isinstance(v, str) else format_value(v)
         return state({"_type": "rap-data", "_title": path, "value": text})
 
-    def set_symbol(self, path: str, text: str):
+    def set_symbol(self, path: str, text):
+        """Set a symbol to a literal of its type: ``text`` as the client sent it, or as `_literal` parsed it
+        (outside the lock); never an expression or a call, which a real controller does not take either."""
         from controller.irc5.controller import RapidError
 
         cell = self._cell(path)
         if cell.storage == "const":
             raise RwsError(400, f"{cell.name} is a CONST: it cannot be set", -1073442806)
+        parsed = text.value if isinstance(text, Literal) else _literal(text).value
         try:
-            value = self.task.literal(text, cell.type)
-        except (RapidError, Exception) as exc:  # noqa: BLE001 - any text that is not a value of the type
-            raise RwsError(400, f"{text[:60]!r} is not a {cell.type}: {exc}") from None
+            value = self.task.literal(parsed, cell.type, parsed=True)
+        except (RapidError, Exception) as exc:  # noqa: BLE001 - any value that is not one of the type
+            raise RwsError(400, f"the value is not a {cell.type}: {str(exc)[:200]}") from None
         cell.value = value
 
     def symbols(self):
@@ -230,7 +269,7 @@ class RwsController:
         if p == self.home:
             raise RwsError(400, "modulepath names no file: $HOME/<name>.mod")
         try:
-            sd = SafeDir(self.home)
+            sd = SafeDir(self.home, follow=self.follow)
         except LinkError as exc:
             raise RwsError(500, str(exc)) from None
         try:
@@ -388,6 +427,8 @@ class _Handler(BoundedHandler):
                 return self._poll(path.split("/", 1)[1])  # a long-lived WebSocket: it takes the lock per poll itself
             form = {k: v[0] for k, v in parse_qs(body.decode("latin-1")).items()} if self.command == "POST" else {}
             module = None
+            if "value" in form and path.startswith("rw/rapid/symbol/data/RAPID/") and "set" in query.get("action", []):
+                form["value"] = _literal(form["value"])  # parsed here, outside the controller's lock
             if path == "rw/rapid/tasks/T_ROB1" and self.command == "POST" and "loadmod" in query.get("action", []):
                 module = self.server.ctrl.read_module(form.get("modulepath", ""))  # outside the lock
             self._body = body
@@ -457,10 +498,7 @@ class _Handler(BoundedHandler):
                 v = ctrl.signals[name]
                 return self._reply(200, state({"_type": "ios-signal-li", "name": name, "lvalue": f"{v:g}"}))
             if action == "set":
-                try:
-                    ctrl.signals[name] = float(form.get("lvalue", ""))
-                except ValueError:
-                    raise RwsError(400, "lvalue must be a number") from None
+                ctrl.signals[name] = finite_number(form.get("lvalue", ""), "lvalue")
                 return self._reply(204)
         elif path.rstrip("/") in ("rw/elog/0",) and m == "GET":
             return self._reply(200, ctrl.elog())
@@ -627,14 +665,14 @@ class _Handler(BoundedHandler):
         p = ctrl.home_path(rel, folder)
         m = self.command
         try:
-            sd = SafeDir(folder)
+            sd = SafeDir(folder, follow=ctrl.follow)
         except LinkError as exc:
-            raise RwsError(500, str(exc)) from None
+            raise RwsError(403 if not ctrl.follow else 500, str(exc)) from None
         try:
             if m == "GET":
                 if p == folder:
-                    items = [{"_type": "fs-file" if c.is_file() else "fs-dir", "_title": c.name}
-                             for c in sorted(folder.iterdir()) if not c.is_symlink()]
+                    items = [{"_type": "fs-dir" if is_dir else "fs-file", "_title": name}
+                             for name, is_dir in sd.entries()]
                     return self._reply(200, state(*items))
                 try:
                     data = sd.read_limited(p.name, MAX_BODY_BYTES)

@@ -70,17 +70,61 @@ ACCEPTED = "a regular file in the directory (no symbolic link, FIFO, device or d
 class SafeDir:
     """A directory and the file operations the protocols need, none of which can reach outside it."""
 
-    def __init__(self, path: Path | str):
+    def __init__(self, path: Path | str, follow: bool = True, *, _fd: int | None = None, what: str = "handshake directory"):
+        """``follow=False``: the directory itself may not be a symbolic link either (``O_NOFOLLOW`` on its last
+        component): a folder inside a sandbox (a system folder's ``HOME/``), which a link would lead out of."""
         self.path = Path(path)
-        try:
-            self.fd = os.open(self.path, os.O_RDONLY | _DIRECTORY | _CLOEXEC)
-        except FileNotFoundError:
-            raise LinkError(f"handshake directory {self.path} does not exist") from None
-        except NotADirectoryError:
-            raise LinkError(f"handshake directory {self.path} is not a directory") from None
-        except OSError as exc:
-            raise LinkError(f"handshake directory {self.path} cannot be opened: {exc.strerror}") from None
+        self.fd = -1
+        if _fd is not None:
+            self.fd = _fd
+        else:
+            flags = os.O_RDONLY | _DIRECTORY | _CLOEXEC | (0 if follow else _NOFOLLOW)
+            try:
+                self.fd = os.open(self.path, flags)
+            except FileNotFoundError:
+                raise LinkError(f"{what} {self.path} does not exist") from None
+            except OSError as exc:
+                if exc.errno == errno.ELOOP or (not follow and os.path.islink(self.path)):
+                    raise LinkError(f"{what} {self.path} is a symbolic link: refused (a link would lead out of "
+                                    "the folder); make it a folder") from None
+                if exc.errno == errno.ENOTDIR:
+                    raise LinkError(f"{what} {self.path} is not a directory") from None
+                raise LinkError(f"{what} {self.path} cannot be opened: {exc.strerror}") from None
         self.lstat_or_none(".")  # a directory without search permission fails here, with its name
+
+    def sub(self, name: str, what: str = "folder") -> "SafeDir | None":
+        """The folder ``name`` inside this one, opened without following a link (a link, or anything but a
+        directory, is a `LinkError` naming it); None when there is no such entry."""
+        st = self.lstat_or_none(name)
+        if st is None:
+            return None
+        if not stat.S_ISDIR(st.st_mode):
+            raise UnsafeFile(f"{what} {self.path / name} is {kind_of(st.st_mode)}: refused (a link would lead out "
+                             f"of {self.path}); accepted: a folder inside it")
+        try:
+            fd = os.open(name, os.O_RDONLY | _DIRECTORY | _NOFOLLOW | _CLOEXEC, dir_fd=self.fd)
+        except OSError as exc:
+            raise LinkError(f"{what} {self.path / name} cannot be opened: {exc.strerror}") from None
+        fst = os.fstat(fd)
+        if (fst.st_dev, fst.st_ino) != (st.st_dev, st.st_ino):
+            os.close(fd)
+            raise UnsafeFile(f"{what} {self.path / name} was replaced while opened; refused")
+        return SafeDir(self.path / name, _fd=fd)
+
+    def entries(self) -> list[tuple[str, bool]]:
+        """The names in the directory that are regular files or folders (never a link), with whether each
+        is a folder; read through the descriptor, so a link in place of the directory is not followed."""
+        out = []
+        with os.scandir(self.fd) as it:
+            for e in it:
+                try:
+                    if e.is_symlink():
+                        continue
+                    if e.is_dir(follow_symlinks=False) or e.is_file(follow_symlinks=False):
+                        out.append((e.name, e.is_dir(follow_symlinks=False)))
+                except OSError:
+                    continue
+        return sorted(out)
 
     def close(self) -> None:
         if self.fd >= 0:

@@ -76,7 +76,7 @@ def _check_system(args) -> int:
             return 2
         mods = list(cfg.shared) + list(t.modules)
         have = {m.resolve() for m in mods}
-        mods += [f for f in _sources(args.files) if f.resolve() not in have]
+        mods = cfg.sources(mods) + [f for f in _sources(args.files) if f.resolve() not in have]
         prog = load(mods, extra=extra)
         for w in prog.warnings or []:
             print(w)

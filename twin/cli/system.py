@@ -36,7 +36,7 @@ def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool =
     c = IRC5(kin=kin, event_file=ev)
     if echo:
         c.tp_echo = lambda s: print(s, flush=True)
-    mounts = Mounts({"HOME:": cfg.home, "RAMDISK:": ramdisk, "TEMP:": temp})
+    mounts = Mounts({"HOME:": cfg.home, "RAMDISK:": ramdisk, "TEMP:": temp}, follow=False)  # no link leads out
     system = System(cfg, c, mounts, out=(lambda s: print(s, flush=True)) if echo else None)
     return c, system, {"$RAMDISK": ramdisk, "$TEMP": temp}, ev
 

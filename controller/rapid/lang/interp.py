@@ -16,6 +16,7 @@ error [assumed]. The program pointer is a source position (``Module/routine line
 from __future__ import annotations
 
 import math
+import sys
 import time
 import os
 from dataclasses import dataclass
@@ -34,6 +35,27 @@ from controller.rapid.lang.parser import LoadError, parse_text, read_module_file
 
 MAX_RETRIES = 4  # system parameter "No Of Retry" [doc: default 4]
 MAX_CALL_DEPTH = 100  # [assumed]: the controller's stack limit is not documented
+#: files and sockets a task may hold open at once [assumed: the manuals name no number the twin could find; a
+#: module that opens one per cycle and never closes it gets ERR_FILEOPEN / ERR_SOCK_UNSPEC, not the host's limit]
+MAX_OPEN = {"file": 64, "socket": 64}
+#: the part of a socket frame kept before its line feed: a frame module takes lines of at most 80 characters
+#: (SocketReceive \\Str), so a longer line is kept only this far (and dropped by the module as before)
+SOCKET_PARTIAL_MAX = 1024
+#: from this many routine calls deep, each call looks at the host's own stack (a call nested in expressions
+#: costs many Python frames: ten calls of a FUNC in its RETURN, 95 deep, reached Python's RecursionError)
+STACK_CHECK_DEPTH = 12
+#: the interpreter's guard keeps this many of Python's frames free below its recursion limit
+STACK_MARGIN = 350
+
+
+def _host_stack_deep() -> bool:
+    """Whether the interpreter's Python stack is within `STACK_MARGIN` frames of the recursion limit (a walk of
+    at most that many frames, done only for calls `STACK_CHECK_DEPTH` deep or more)."""
+    try:
+        sys._getframe(max(1, sys.getrecursionlimit() - STACK_MARGIN))
+    except ValueError:
+        return False
+    return True
 #: A statement takes no simulated time, but a loop that never waits must not stop the clock: after
 #: TICK_STATEMENTS statements without a wait, the program yields STATEMENT_S per statement [assumed: the
 #: IRC5's execution speed is not documented]. Programs that wait (every motion program) are unaffected.
@@ -144,9 +166,10 @@ class Mounts:
     """RAPID's file devices (``HOME:``, ``pc1:``...) as folders; the longest matching prefix wins. A path must
     name a plain file in its folder (ERR_FILEACC otherwise: nothing outside the folders is reachable)."""
 
-    def __init__(self, table: dict[str, Path | str]):
+    def __init__(self, table: dict[str, Path | str], follow: bool = True):
         self.table = sorted(((k.rstrip("/").lower(), Path(v)) for k, v in table.items()), key=lambda kv: -len(kv[0]))
         self._files: dict[Path, RapidFiles] = {}
+        self.follow = follow  # False: a device's folder that is a symbolic link is refused (a system folder's)
 
     def resolve(self, path: str) -> tuple[RapidFiles, str]:
         p = path.replace("\\", "/")
@@ -155,7 +178,7 @@ class Mounts:
             if low.startswith(prefix) and (len(low) == len(prefix) or low[len(prefix)] in "/:" or prefix.endswith(":")):
                 rest = p[len(prefix):].lstrip("/")
                 if folder not in self._files:
-                    self._files[folder] = RapidFiles(folder)
+                    self._files[folder] = RapidFiles(folder, follow=self.follow)
                 return self._files[folder], rest
         raise RapidError("ERR_FILEACC", f"{path!r}: no such device; the controller has "
                          f"{', '.join(k for k, _ in self.table) or 'no devices'}")
@@ -417,9 +440,25 @@ class Task:
         return self.mounts.resolve(path)
 
     def open_write(self, files: RapidFiles, name: str, append: bool, binary: bool = False):
+        self.may_open("file")
         dev = _WriteDev(files.open_write(name, append), binary)
         self.open_objects.append(dev)
         return dev
+
+    def may_open(self, kind: str) -> None:
+        """Refuse a file or a socket beyond the task's bound (`MAX_OPEN`): the RAPID error the module's handler
+        takes, never the host's descriptors exhausted (which would starve RWS and the other tasks)."""
+        n = sum(1 for o in self.open_objects if getattr(o, "open_kind", "file") == kind)
+        if n >= MAX_OPEN[kind]:
+            raise RapidError("ERR_FILEOPEN" if kind == "file" else "ERR_SOCK_UNSPEC",
+                             f"the task has {n} {kind}s open, the most it may (close one first) [assumed bound]")
+
+    def forget(self, obj) -> None:
+        """A file or socket the program closed: no longer held by the task (its memory freed)."""
+        for i, o in enumerate(self.open_objects):
+            if o is obj:
+                del self.open_objects[i]
+                return
 
     def on_open(self, files, name, dev) -> None:
         link = self.link
@@ -455,11 +494,16 @@ class Task:
         if text is None:
             self.socket_partial = ""
             return
+        if "\n" not in text:  # linear in the bytes: only the new text is searched, and the part kept is bounded
+            if len(self.socket_partial) < SOCKET_PARTIAL_MAX:
+                self.socket_partial = (self.socket_partial + text)[:SOCKET_PARTIAL_MAX]
+            return
         self.socket_partial += text
         while "\n" in self.socket_partial:
             frame, _, self.socket_partial = self.socket_partial.partition("\n")
-            self.link.received.append(frame + "\n")
+            self.link.received.append(frame[:SOCKET_PARTIAL_MAX] + "\n")
             self.c.frame_read()  # counted, and stamped as the files' buffer read is
+        self.socket_partial = self.socket_partial[:SOCKET_PARTIAL_MAX]
 
     def on_crobt(self, p) -> None:
         self.c.record_shortfall(self.last_target, p)
@@ -544,20 +588,31 @@ class Task:
                 self.in_trap = False
                 self.steps = saved
 
-    def literal(self, text: str, type_name: str):
-        """A value of ``type_name`` from RAPID text (StrToVal of a record)."""
-        from controller.rapid.lang.parser import parse_text
+    def literal(self, text, type_name: str, parsed: bool = False):
+        """A value of ``type_name`` from a RAPID literal (StrToVal of a record, RWS ``symbol data set``): numbers,
+        TRUE/FALSE, strings and aggregates of them, never an expression or a call (`parse_literal`). ``parsed``:
+        ``text`` is what `parse_literal` already made of it (RWS parses outside the controller's lock)."""
+        from controller.rapid.literals import parse_literal
 
-        if "\n" in text or ";" in text:
-            raise RapidError("ERR_ARGVALUE", "a value is one expression")
-        mod = parse_text(f"MODULE StrToValue\nVAR {type_name} value := {text};\nENDMODULE", "<StrToVal>")
-        return self._coerce(self.eval(mod[0].data[0].init, _Frame(None, mod[0])), type_name)
+        if not parsed:
+            try:
+                text = parse_literal(text)
+            except RapidDataError as exc:
+                raise RapidError("ERR_ARGVALUE", f"{exc}; a value is a literal (a number, TRUE/FALSE, a \"string\" "
+                                 "or an aggregate [...] of them)") from None
+        return self._coerce(text, type_name)
 
     # ------------------------------------------------------------------ declarations
     def _declare(self, d: ast.DataDecl, frame) -> Cell:
         t = V.canonical(d.type)
         if d.dims:
             dims = [int(self.eval(e, frame)) for e in d.dims]
+            n = 1
+            for k in dims:
+                n *= max(0, k)
+            if n > V.DATA_BUDGET_ELEMENTS:
+                raise RapidError("ERR_ARRAY_SIZE", f"{d.name} would hold {n} elements; a task's data holds at most "
+                                 f"{V.DATA_BUDGET_ELEMENTS} (TWIN_RAPID_DATA_ELEMENTS sets the budget)")
             value = self._array(t, dims)
             if d.init is not None:
                 value = self._coerce_array(self.eval(d.init, frame), t, dims, d)
@@ -861,15 +916,24 @@ class Task:
         if sig is None or sig.kind != "func":
             raise RapidError("ERR_REFUNKFUN", f"{e.name} is not a function")
         try:
-            return sig.impl(self, self._bind_builtin(sig, e.args, frame, e))
+            v = sig.impl(self, self._bind_builtin(sig, e.args, frame, e))
         except RapidDataError as exc:
             raise _data_error(exc) from None
+        except (OverflowError, ValueError, ZeroDivisionError) as exc:  # Python's arithmetic: the program's error
+            raise _value_error(sig.name, exc) from None
+        if v.__class__ is float and not -NUM_MAX <= v <= NUM_MAX:  # inf and nan fail both comparisons
+            raise RapidError("ERR_OVERFLOW", f"{sig.name}: the result is beyond RAPID's num range")
+        return v
 
     def _call(self, r: ast.Routine, m: ast.Module, args, caller: _Frame | None, node):
         """Run a user routine; returns its value (FUNC). Errors leave it as `_Propagate`."""
         if self.depth >= MAX_CALL_DEPTH:
             raise RapidError("ERR_STACKOVERFLOW", f"{r.name}: more than {MAX_CALL_DEPTH} routine calls deep "
                              "(recursion without end?)")
+        if self.depth >= STACK_CHECK_DEPTH and _host_stack_deep():
+            raise RapidError("ERR_STACKOVERFLOW", f"{r.name}: {self.depth} routine calls deep, their expressions "
+                             "nested so deeply that the interpreter's own stack is nearly full (the controller's "
+                             "stack is a bound too)")
         fr = _Frame(r, m)
         self._bind_user(r, args, caller, fr, node)
         for d in r.decls:
@@ -1129,6 +1193,16 @@ class Task:
                 yield from res
         except RapidDataError as exc:  # a value the robot's data refuses (a quaternion of norm 0, ...)
             raise _data_error(exc) from None
+        except (OverflowError, ValueError, ZeroDivisionError) as exc:  # Python's arithmetic: the program's error
+            raise _value_error(sig.name, exc) from None
+
+
+def _value_error(name: str, exc: Exception) -> RapidError:
+    """Python's arithmetic failing inside a built-in (a number too large for an integer, a math domain error)
+    as the RAPID error a program's handler can take: ERR_OVERFLOW beyond the range, ERR_ARGVALERR otherwise."""
+    if isinstance(exc, OverflowError):
+        return RapidError("ERR_OVERFLOW", f"{name}: a value is beyond RAPID's range ({exc})")
+    return RapidError("ERR_ARGVALERR", f"{name}: an argument has a value it cannot take ({str(exc)[:80]})")
 
 
 def _data_error(exc) -> RapidError:
