@@ -11,6 +11,8 @@ called after each change with the old and the new value.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -40,6 +42,8 @@ class Signal:
 
     def check(self, v: float) -> float:
         v = float(v)
+        if not math.isfinite(v):
+            raise RapidError("ERR_ARGVALUE", f"{self.name}: {v} is not a finite number")
         if self.kind in ("DI", "DO"):
             if v not in (0.0, 1.0):
                 raise RapidError("ERR_ARGVALUE", f"{self.name} is a digital signal: 0 or 1, got {v:g}")

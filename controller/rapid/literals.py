@@ -57,3 +57,29 @@ def parse_aggregate(text: str):
     if end != len(tokens):
         raise RapidDataError(f"RAPID literal: trailing text after the value in {text!r}")
     return result
+
+
+#: RAPID's num range (single precision) [assumed from the manual's num]; a literal beyond it is refused
+LITERAL_NUM_MAX = 3.4028234663852886e38
+#: a literal a client or StrToVal may give is at most this long (a robtarget is about 100 characters; an
+#: array of a thousand nums about 10 000) [assumed: the controller's own bound is not documented]
+LITERAL_MAX_CHARS = 65_536
+
+
+def parse_literal(text: str, max_chars: int = LITERAL_MAX_CHARS):
+    """A RAPID value literal — a number, TRUE/FALSE, a string, or an aggregate of them — as nested lists, in
+    linear time and with a bound on its length; never an expression, a name or a call (what StrToVal and RWS's
+    ``symbol data set`` take). A number beyond the num range (``1E39``, ``1E400``) is refused. `RapidDataError`
+    says what was wrong and what is accepted."""
+    if not isinstance(text, str) or len(text) > max_chars:
+        raise RapidDataError(f"a value of {len(text) if isinstance(text, str) else '?'} characters: at most {max_chars}")
+    value = parse_aggregate(text)
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, float) and not -LITERAL_NUM_MAX <= v <= LITERAL_NUM_MAX:
+            raise RapidDataError(f"the number {v:g} is beyond RAPID's num range (at most {LITERAL_NUM_MAX:.8g} in "
+                                 "magnitude)")
+    return value

@@ -92,10 +92,9 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
         if m == "POST" and action == "set":
             from controller.irc5.controller import RapidError
 
-            try:
-                v = float(form.get("lvalue", ""))
-            except ValueError:
-                raise RwsError(400, "lvalue must be a number") from None
+            from controller.rws.server import finite_number
+
+            v = finite_number(form.get("lvalue", ""), "lvalue")
             try:
                 system.io.set(sig.name, v, by="client")
             except PermissionError as exc:

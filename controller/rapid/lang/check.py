@@ -100,11 +100,25 @@ class Checker:
         for m in self.program.modules:
             scope = _Scope(self, m, None)
             for d in m.data:
+                self._size(m, d)
                 if d.init is not None:
                     self.expr(d.init, scope)
             for r in m.routines:
                 self.routine(m, r)
         return self.diags
+
+    def _size(self, m, d) -> None:
+        """An array whose sizes are numbers and that holds more than the task's data budget: a load error here,
+        before anything is built (sizes given by expressions are checked when declared, `Task._declare`)."""
+        from controller.rapid.lang.values import DATA_BUDGET_ELEMENTS
+
+        if d.dims and all(isinstance(e, ast.Num) for e in d.dims):
+            n = 1
+            for e in d.dims:
+                n *= max(0, int(e.value))
+            if n > DATA_BUDGET_ELEMENTS:
+                self.error(m, d, f"{d.name} has {n} elements; a task's data holds at most {DATA_BUDGET_ELEMENTS} "
+                           "(TWIN_RAPID_DATA_ELEMENTS sets the budget)")
 
     def routine(self, m, r: ast.Routine) -> None:
         s = _Scope(self, m, r)
@@ -117,6 +131,7 @@ class Checker:
                 self.error(m, d, f"{d.name} is declared twice in {r.name}: rename one")
             if not self.known_type(d.type):
                 self.type_error(m, d, d.type)
+            self._size(m, d)
             if d.init is not None:
                 self.expr(d.init, s)
             s.names[d.key] = (V.canonical(d.type), d.storage, d.name)

@@ -19,6 +19,8 @@ ERR_NAMES = (
     "ERR_RMQ_NOMSG", "ERR_RMQ_TIMEOUT", "ERR_RMQ_VALUE", "ERR_RANYBIN_CHK", "ERR_TASKNAME", "ERR_SIG_NAME",
     "ERR_AO_LIM", "ERR_GO_LIM", "ERR_NO_ALIASIO_DEF", "ERR_NORUNUNIT", "ERR_WAITSYNCTASK", "ERR_ERRNO_BOOKED",
     "ERR_TRAP_MOVE", "ERR_CIRCLE", "ERR_EXTAX", "ERR_MAXTIME", "ERR_FILESIZE", "ERR_TRAP_WAIT",
+    # issue 35: a value an argument cannot take (ROS-Industrial's abb_driver handles ERR_ARGVALERR [code])
+    "ERR_ARGVALERR",
 )
 
 #: name (lower case) -> number; the twin numbers them from 1001 up

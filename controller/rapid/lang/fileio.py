@@ -43,10 +43,13 @@ def _open(task, a):
     if "write" in a or "append" in a:
         dev = task.open_write(files, name, append="append" in a, binary="bin" in a)
     elif "bin" in a:
+        task.may_open("file")
         dev = files.open_bin(name)
         task.open_objects.append(dev)
     else:
+        task.may_open("file")
         dev = files.open(name)
+        task.open_objects.append(dev)
         task.on_open(files, name, dev)
     a["iodevice"].set(V.ObjectValue("iodev", dev))
 
@@ -60,6 +63,7 @@ def _close(task, a):
     task.on_close(dev)
     if hasattr(dev, "close"):
         dev.close()
+    task.forget(dev)
     ref.set(V.ObjectValue("iodev"))
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from controller.errors import ControllerError
 from controller.rapid.lang import ast
@@ -180,6 +180,17 @@ def _pos(meta) -> tuple[int, int]:
     return getattr(meta, "line", 0) or 0, getattr(meta, "column", 0) or 0
 
 
+#: RAPID's num is a single-precision float: its largest magnitude [assumed from the manual's num; the same bound
+#: as ``controller.irc5.controller.NUM_MAX``, which this module may not import]
+NUM_LITERAL_MAX = 3.4028234663852886e38
+
+
+class _LiteralOutOfRange(Exception):
+    def __init__(self, line: int, col: int, text: str):
+        super().__init__(text)
+        self.line, self.col, self.text = line, col, text
+
+
 def _tok(t: Token) -> tuple[int, int]:
     return t.line or 0, t.column or 0
 
@@ -194,7 +205,10 @@ def _unquote(s: str) -> str:
 class _ToAst(Transformer):
     # ------------------------------------------------------------------ expressions
     def num(self, meta, c):
-        return ast.Num(*_tok(c[0]), float(c[0]), str(c[0]))
+        v = float(c[0])
+        if not v <= NUM_LITERAL_MAX:  # 1E400 is infinity to Python: a load error here, never a value
+            raise _LiteralOutOfRange(*_tok(c[0]), str(c[0]))
+        return ast.Num(*_tok(c[0]), v, str(c[0]))
 
     def string(self, meta, c):
         return ast.Str(*_tok(c[0]), _unquote(str(c[0])))
@@ -472,6 +486,14 @@ def parse_text(text: str, file: str = "<module>") -> list[ast.Module]:
         raise LoadError(blocks)
     try:
         modules = _ToAst().transform(tree)
+    except VisitError as exc:
+        e = exc.orig_exc
+        if isinstance(e, _LiteralOutOfRange):
+            raise LoadError([Diagnostic(file, e.line, e.col, f"the number {e.text[:40]} is beyond RAPID's num range "
+                                        f"(at most {NUM_LITERAL_MAX:.8g} in magnitude)")]) from None
+        if isinstance(e, RecursionError):
+            raise LoadError([Diagnostic(file, 1, 1, f"the module nests too deeply to load (limit {MAX_NESTING})")]) from None
+        raise
     except RecursionError:
         raise LoadError([Diagnostic(file, 1, 1, f"the module nests too deeply to load (limit {MAX_NESTING})")]) from None
     for m in modules:

@@ -21,10 +21,15 @@ SOCKET_STATES = {"socket_created": 1.0, "socket_connected": 2.0, "socket_bound":
 
 
 class SocketState:
+    open_kind = "socket"  # counted against the task's bound of open sockets (`Task.may_open`)
+
     def __init__(self):
         import socket
 
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        except OSError as exc:  # no descriptor left on the host (EMFILE, ENFILE): the module's error, not ours
+            raise RapidError("ERR_SOCK_UNSPEC", f"SocketCreate: the host cannot make a socket ({exc.strerror})") from None
         self.sock.setblocking(False)
         self.status = SOCKET_STATES["socket_created"]
 
@@ -71,6 +76,7 @@ builtin("SocketCreate", "proc", [P("Socket", "socketdev", "var"), P("UDP", "swit
 def _socket_create(task, a):
     if "udp" in a:
         raise RapidError("ERR_NOT_EMULATED", "SocketCreate \\UDP is not emulated: the twin's sockets are TCP")
+    task.may_open("socket")
     s = SocketState()
     task.open_objects.append(s)
     a["socket"].set(V.ObjectValue("socketdev", s))
@@ -136,8 +142,17 @@ def _socket_listen(task, a):
          waits=True)
 def _socket_accept(task, a):
     s = _sock(a)
-    yield from _wait_ready(task, s.sock, "SocketAccept", a.get("time", SOCKET_DEFAULT_TIME_S))
-    conn, addr = s.sock.accept()
+    while True:
+        yield from _wait_ready(task, s.sock, "SocketAccept", a.get("time", SOCKET_DEFAULT_TIME_S))
+        task.may_open("socket")
+        try:
+            conn, addr = s.sock.accept()
+            break
+        except BlockingIOError:  # the peer gave up between the poll and the accept: wait on
+            continue
+        except OSError as exc:  # no descriptor left (EMFILE): the module's error; the connection waits in the queue
+            raise RapidError("ERR_SOCK_UNSPEC", f"SocketAccept: the host cannot take the connection "
+                             f"({exc.strerror})") from None
     conn.setblocking(False)
     c = SocketState.__new__(SocketState)
     c.sock, c.status = conn, SOCKET_STATES["socket_connected"]
@@ -214,6 +229,7 @@ def _socket_close(task, a):
     v = a["socket"].get()
     if isinstance(v.obj, SocketState):
         v.obj.close()
+        task.forget(v.obj)
 
 
 @builtin("SocketGetStatus", "func", [P("Socket", "socketdev", "var")], "socketstatus")

@@ -12,9 +12,15 @@ and from the controller's dataclasses (`controller.rapid.data`) are at the bound
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass
 
 from controller.rapid.data import Pose, RobTarget, SpeedData, ToolData, WobjData, ZoneData
+
+#: the most elements one array of a task's data may hold (its records counted as one each): a controller's
+#: RAPID memory is a budget too [assumed: an IRC5 has a few MB of program memory; 10^6 elements is about 100 MB
+#: of the twin's]. The environment variable TWIN_RAPID_DATA_ELEMENTS sets another.
+DATA_BUDGET_ELEMENTS = int(os.environ.get("TWIN_RAPID_DATA_ELEMENTS", "") or 1_000_000)
 
 STRING_MAX = 80  # RAPID's string holds at most 80 characters
 

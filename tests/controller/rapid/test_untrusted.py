@@ -1,0 +1,212 @@
+"""Issue 35: a module nobody here wrote, run safely — numbers as RAPID has them (item 2), the interpreter's own
+stack guard (item 5), the socket frame's partial line bounded (item 4), the CFG files' numbers and widths (items 2
+and 3). Every case ends in a load error at its line or in a RAPID error the module's ERROR handler takes, never in a
+Python exception."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from controller.irc5.system import load_system
+from controller.rapid.lang.errors import ERR_NUMBERS
+from controller.rapid.lang.interp import load
+from controller.rapid.lang.parser import LoadError
+from controller.transport.sockets import free_port
+from tests.controller.rapid.helpers import module, run_module
+from tests.controller.test_socket_frames import _connect
+from tests.controller.waiting import wait_for
+
+ROOT = Path(__file__).resolve().parents[3]
+GUARD_S = 60.0  # hang guards only
+
+HANDLER = '  ERROR\n    TPWrite "handled " + ValToStr(ERRNO);\n    TRYNEXT;\n'
+
+
+def handled(body: str, data: str = "", routines: str = "") -> str:
+    """A module whose main runs ``body`` and reports every error it meets by number, going on with the next."""
+    return f"MODULE T\n{data}\nPROC main()\n{body}\n  TPWrite \"end\";\n{HANDLER}ENDPROC\n{routines}\nENDMODULE\n"
+
+
+def errno(name: str) -> str:
+    return f"handled {ERR_NUMBERS[name.lower()]}"
+
+
+@pytest.mark.parametrize("data, body", [
+    ("VAR num a{1E400};", ""),
+    ("VAR num a{3};", "a{1E400} := 1;"),
+    ("VAR num x;", "x := 7 DIV 1E400;"),
+    ("VAR num x;", "x := Round(1.5 \\Dec:=1E400);"),
+    ("VAR string s;", 's := StrPart("abc", 1E400, 1);'),
+    ("", 'TPWrite "x", \\Num:=-1E400;'),
+    ("VAR socketdev d;", 'SocketConnect d, "127.0.0.1", 1E400;'),
+    ("CONST num big := 4E38;", ""),
+])
+def test_a_number_beyond_the_num_range_is_a_load_error_at_its_line_and_column(data, body):
+    text = module(body, data)
+    with pytest.raises(LoadError) as exc:
+        load([(text, "t.mod")])
+    d = exc.value.diagnostics[0]
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if "E400" in ln or "4E38" in ln)
+    assert d.line == line and d.col > 1 and "num range" in d.message
+
+
+def test_numbers_at_the_edge_of_the_range_give_rapid_errors_the_handler_takes(tmp_path):
+    big = "3E38"
+    body = f"""
+    x := Exp(1000);
+    x := Pow(10, 300);
+    x := Round(1.5 \\Dec:={big});
+    s := StrPart("abc", {big}, 1);
+    x := {big} * 10;
+    ok := StrToVal("[1E400,0,0]", p);
+    TPWrite "pos " + ValToStr(ok);
+    ok := StrToVal("1E400", x);
+    TPWrite "num " + ValToStr(ok);
+    x := Sqrt(-1);
+    TPWrite "big", \\Num:={big};
+    """
+    text = handled(body, "VAR num x;\nVAR string s;\nVAR pos p;\nVAR bool ok;")
+    out, c = run_module(text, tmp_path)
+    assert out[-1] == "end" and c.fault is None, out
+    assert out.count(errno("ERR_OVERFLOW")) == 4, out  # Exp, Pow, Round's \Dec, the product
+    assert out.count(errno("ERR_OUTOFBND")) == 1, out  # StrPart from 3E38
+    assert "pos FALSE" in out and "num FALSE" in out
+    assert sum(ln.startswith("handled ") for ln in out) == 6, out  # and Sqrt(-1)
+    assert any(ln.startswith("big3") for ln in out), out
+
+
+def test_a_socket_port_far_out_of_range_is_a_rapid_error(tmp_path):
+    text = handled('SocketCreate d;\nSocketConnect d, "127.0.0.1", 3E38 \\Time:=1;', "VAR socketdev d;")
+    out, c = run_module(text, tmp_path)
+    assert out[-1] == "end" and c.fault is None, out
+    assert out[0].startswith("handled "), out
+
+
+def test_recursion_nested_in_expressions_is_the_interpreters_stack_overflow_not_pythons(tmp_path):
+    terms = "+".join(["f(n-1)"] + ["f(-1)"] * 9)
+    routines = f"FUNC num f(num n)\n  IF n <= 0 RETURN 0;\n  RETURN {terms};\nENDFUNC\n"
+    text = handled('TPWrite "r", \\Num:=f(95);', routines=routines)
+    out, c = run_module(text, tmp_path)
+    assert out == [errno("ERR_STACKOVERFLOW"), "end"], out
+    # a shallow call of the same FUNC still runs: the guard looks at the host's stack, not at the call's shape
+    text = handled('TPWrite "r", \\Num:=f(3);', routines=routines)
+    out, _ = run_module(text, tmp_path)
+    assert out == ["r0", "end"], out
+
+
+SYS = ('SYS:CFG_1.0:6:0::\n#\nCAB_TASK_MODULES:\n\n      -File "HOME:/a.mod" -Task "T_ROB1"\n'
+       '#\nCAB_TASKS:\n\n      -Name "T_ROB1" -Type "NORMAL" -MotionTask\n')
+
+
+@pytest.mark.parametrize("signal_line, what", [
+    ('-Name "gi1" -SignalType "GI" -DeviceMap "0-4000000000"', "32 bits"),
+    ('-Name "go1" -SignalType "GO" -DeviceMap "0-99999999999999999999999"', "32 bits"),
+    ('-Name "do1" -SignalType "DO" -Default 1e999', "finite number"),
+    ('-Name "ao1" -SignalType "AO" -MaxLog 1e999', "finite number"),
+])
+def test_a_cfg_number_that_is_not_finite_or_a_group_too_wide_is_a_named_load_error(tmp_path, signal_line, what):
+    (tmp_path / "HOME").mkdir()
+    (tmp_path / "HOME" / "a.mod").write_text("MODULE a\n  PROC main()\n  ENDPROC\nENDMODULE\n")
+    (tmp_path / "SYS.cfg").write_text(SYS)
+    (tmp_path / "EIO.cfg").write_text(f"EIO:CFG_1.0:6:1::\n#\nEIO_SIGNAL:\n\n      {signal_line}\n")
+    with pytest.raises(LoadError) as exc:
+        load_system(tmp_path)
+    assert what in str(exc.value) and "EIO.cfg:5" in str(exc.value.diagnostics[0])
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "rapid", "check", "--system", str(tmp_path)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=GUARD_S)
+    assert r.returncode == 1 and "Traceback" not in r.stdout + r.stderr and what in r.stdout
+
+
+def test_a_socket_line_without_a_line_feed_is_read_in_linear_time(tmp_path):
+    """3.2 MB with no line feed on one connection, then a frame on the next: the module drops the long line (as
+    before) and acknowledges the frame. The consumer kept every byte of a partial line and searched it all again for each 80 characters (1.6 MB
+    took 20 s, 3.2 MB over a minute); the part it keeps is bounded now, so the whole takes a few seconds."""
+    port = free_port()
+    with open(tmp_path / "out.txt", "w") as o, open(tmp_path / "err.txt", "w") as e:  # files: a pipe would fill
+        proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", "--dir", str(tmp_path), "--transport",
+                                 "socket", "--socket-port", str(port), "--at-home", "--seconds", "600"],
+                                stdout=o, stderr=e, text=True, cwd=ROOT)
+    try:
+        s = _connect(port, proc)
+        s.settimeout(GUARD_S)
+        s.sendall(b"1" * 3_200_000)  # the kernel's buffers hold a part; the rest goes as the module reads
+        s.close()
+        log = tmp_path / "events.log"
+        # read to its end and the close seen: a hang guard of GUARD_S, where linear time is a few seconds
+        wait_for(lambda: log.exists() and "Socket connection closed" in log.read_text(), GUARD_S, "the flood read")
+        s = _connect(port, proc)
+        s.settimeout(GUARD_S)
+        s.sendall(b"0:0:4\n")
+        assert s.recv(16) == b"ACK"
+        s.close()
+        wait_for(lambda: log.read_text().count("Socket connection closed") == 2, GUARD_S, "the second close")
+        proc.send_signal(signal.SIGINT)
+        proc.wait(GUARD_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    out, err = (tmp_path / "out.txt").read_text(), (tmp_path / "err.txt").read_text()
+    assert "Traceback" not in err
+    summary = next(ln for ln in out.splitlines() if " frame(s), " in ln)
+    assert summary.startswith("1 frame(s), 2 move(s)"), out
+
+
+def test_an_array_beyond_the_data_budget_is_a_load_error_or_a_rapid_error_never_gigabytes(tmp_path):
+    text = module("", "VAR num big{3000,3000,3000};")
+    with pytest.raises(LoadError) as exc:
+        load([(text, "t.mod")])
+    assert "27000000000 elements" in str(exc.value) and "at most" in str(exc.value)
+    # sizes given by a name are known only when declared: a RAPID error the handler takes, before anything is built
+    text = handled("  TPWrite \"in\";\n  Grow;", "CONST num n := 3000;",
+                   routines="PROC Grow()\n  VAR num big{n, n, n};\n  TPWrite \"built\";\nENDPROC\n")
+    out, c = run_module(text, tmp_path)
+    assert out == ["in", errno("ERR_ARRAY_SIZE"), "end"], out
+
+
+def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
+    from controller.irc5 import IRC5
+    from controller.programs.modules import mounts_for
+    from tests.controller.test_irc5 import Q_HOME
+    import simpy
+    from controller.irc5 import run_simpy
+
+    body = """
+    FOR i FROM 1 TO 2000 DO
+      Open "HOME:" \\File:="log.txt", f \\Append;
+      Write f, "cycle";
+      Close f;
+      SocketCreate s;
+      SocketClose s;
+    ENDFOR
+    TPWrite "cycled";
+    FOR i FROM 1 TO 100 DO
+      Open "HOME:" \\File:="log.txt", files{i} \\Append;
+    ENDFOR
+    FOR i FROM 1 TO 100 DO
+      SocketCreate socks{i};
+    ENDFOR
+    """
+    text = handled(body, "VAR iodev f;\nVAR socketdev s;\nVAR iodev files{100};\nVAR socketdev socks{100};")
+    prog = load([(text, "t.mod")])
+    c = IRC5(q0=Q_HOME)
+    out: list[str] = []
+    task = prog.task(c, mounts_for(tmp_path), out=out)
+    env = simpy.Environment()
+    env.process(run_simpy(env, c, task.run(), name=prog.name))
+    env.run(until=600)
+    try:
+        assert out[0] == "cycled" and out[-1] == "end" and c.fault is None, out[:3]
+        # 2000 pairs closed: nothing of them held; then the 65th file and the 65th socket are refused
+        assert out.count(errno("ERR_FILEOPEN")) == 100 - 64 and out.count(errno("ERR_SOCK_UNSPEC")) == 100 - 64, out
+        assert len(task.open_objects) == 128
+    finally:
+        task.close()
+    assert (tmp_path / "log.txt").read_text().count("cycle") == 2000
