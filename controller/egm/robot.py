@@ -52,6 +52,8 @@ def next_cycle(t_prev: float, now: float) -> float:
 
 
 MAX_DATAGRAMS_PER_CYCLE = 1000  # a burst beyond this is drained, counted and reported [assumed]
+#: datagrams drained unread after a burst, at most, in one cycle (the rest waits for the next cycle) [twin's bound]
+MAX_DRAIN_PER_CYCLE = 256
 MAX_PATH_CORR_MM = 100.0  # a larger path correction is refused [assumed]
 
 
@@ -208,24 +210,28 @@ class EgmRobot:
                 if s.stats["foreign"] == 1:
                     self.c.events.add(now, EventCode.EGM_REJECTED, "EGM datagram refused",
                                       f"from {addr[0]}:{addr[1]}, not the sensor {s.sensor[0]}:{s.sensor[1]}", "warning")
-                continue
-            msg = EgmSensorPathCorr() if s.mode == "pathcorr" else EgmSensor()
-            try:
-                msg.ParseFromString(data)
-            except Exception:  # noqa: BLE001 - protobuf raises its DecodeError and others on garbage
-                self._reject(s, now, f"{len(data)} bytes that are not an EgmSensor message", "malformed")
-                continue
-            newest = msg
-            s.last_rx_t = now
-            s.stats["received"] += 1
-            if n >= MAX_DATAGRAMS_PER_CYCLE:
+            else:
+                msg = EgmSensorPathCorr() if s.mode == "pathcorr" else EgmSensor()
+                try:
+                    msg.ParseFromString(data)
+                except Exception:  # noqa: BLE001 - protobuf raises its DecodeError and others on garbage
+                    self._reject(s, now, f"{len(data)} bytes that are not an EgmSensor message", "malformed")
+                else:
+                    newest = msg
+                    s.last_rx_t = now
+                    s.stats["received"] += 1
+            if n >= MAX_DATAGRAMS_PER_CYCLE:  # whoever sends them: a foreign flood is bounded as the sensor's is
                 s.stats["bursts"] += 1
-                self.c.events.add(now, EventCode.EGM_REJECTED, "EGM burst",
-                                  f"more than {MAX_DATAGRAMS_PER_CYCLE} datagrams in one 4 ms cycle: the newest is used",
-                                  "warning")
-                # drain the rest without parsing
-                while select.select([s.sock], [], [], 0)[0]:
+                if s.stats["bursts"] in (1, 10, 100, 1000, 10000, 100000):  # named, never one event a cycle
+                    self.c.events.add(now, EventCode.EGM_REJECTED, "EGM burst",
+                                      f"more than {MAX_DATAGRAMS_PER_CYCLE} datagrams in one 4 ms cycle: the newest is "
+                                      f"used ({s.stats['bursts']} so far)", "warning")
+                # drain the rest without parsing, at most MAX_DRAIN_PER_CYCLE: a flood faster than the drain never
+                # holds the cycle (the kernel drops what its buffer cannot take)
+                for _ in range(MAX_DRAIN_PER_CYCLE):
                     try:
+                        if not select.select([s.sock], [], [], 0)[0]:
+                            break
                         s.sock.recvfrom(65536)
                     except OSError:
                         break

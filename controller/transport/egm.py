@@ -207,7 +207,9 @@ class EgmSensorStream(_Targets):
 
     - the socket is bound to ``listen`` (the loopback by default; the library binds every interface);
     - only datagrams from ``controller`` (a host) are the robot's: another sender's (which the library would answer,
-      and send every later target to) is counted and named, and the robot's address is kept;
+      and send every later target to) is counted and named, and the robot's address is kept; while the stream lives
+      its address and port are pinned: a datagram from another port of the same host is a stranger's too, counted
+      and never answered, until the stream has been silent ``silent_s`` (then it is a restarted controller's);
     - a datagram that is not an `EgmRobot` is counted and named, not raised out of the thread;
     - the sequence numbers go 1, 2, 3, ... (the library's `send_to_robot_cart` counts two a message);
     - the controller's own watchdog is its CommTimeout: this answers every cycle, vision or none; the sensor's is
@@ -248,6 +250,7 @@ class EgmSensorStream(_Targets):
         self.on_event = on_event
         self.events: list[tuple[float, str]] = []
         self.replies = self.robot_messages = self.foreign = self.malformed = self.restarts = 0
+        self.pinned = 0  # of the foreign: from the controller's host, another port, while its stream lived
         self.robot_addr: tuple[str, int] | None = None
         self.robot_seq: int | None = None
         self.last_rx: float | None = None
@@ -320,6 +323,16 @@ class EgmSensorStream(_Targets):
                 self.malformed += 1
                 continue
             seq = int(st.robot_message.header.seqno)
+            live = self.robot_addr is not None and self.last_rx is not None and now - self.last_rx <= self.silent_s
+            if live and addr != self.robot_addr:  # the stream is pinned while it lives: another port is a stranger
+                self.foreign += 1
+                self.pinned += 1
+                egm.egm_addr = self.robot_addr
+                if self.pinned in (1, 10, 100, 1000):
+                    self._event(f"EGM: a datagram from {addr[0]}:{addr[1]} refused: the controller's stream comes from "
+                                f"{self.robot_addr[0]}:{self.robot_addr[1]} ({self.foreign} so far; another port is "
+                                f"taken only after {self.silent_s:g} s of silence)")
+                continue
             with self._lock:
                 self._observe(*st.cartesian)
                 if self.robot_addr is not None and (addr != self.robot_addr or seq <= self.robot_seq):

@@ -60,7 +60,8 @@ def _answer(robot: socket.socket):
 
 
 def test_the_sensor_answers_holds_refuses_strangers_and_forgets_a_target_made_for_an_old_stream():
-    sensor = EgmSensorStream(("127.0.0.1", 0))
+    # silent_s: the stream is pinned while it lives; 2 s is far longer than the test's pauses between datagrams
+    sensor = EgmSensorStream(("127.0.0.1", 0), silent_s=2.0)
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot.bind(("127.0.0.1", 0))
     p0 = np.array([-277.49, 158.75, 1495.41])
@@ -85,7 +86,20 @@ def test_the_sensor_answers_holds_refuses_strangers_and_forgets_a_target_made_fo
                 stranger.recvfrom(65536)  # the stranger is not answered
         robot.sendto(_robot_message(5, p0), sensor.addr)
         assert np.allclose(_answer(robot)[1], p0 + [10.0, -5.0, 2.0]), "the robot's address was kept"
-        # the controller restarted: another port, its seqno from 1, the robot elsewhere: the old target is dropped
+        # another process on the controller's host, another port, while the stream lives: a stranger, never answered
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as local:
+            local.bind(("127.0.0.1", 0))
+            robot.sendto(_robot_message(6, p0), sensor.addr)
+            local.sendto(_robot_message(1, p0 + 500.0), sensor.addr)
+            _answer(robot)
+            wait_for(lambda: sensor.foreign == 2, 60.0, "the local stranger refused", poll_s=0.005)
+            local.settimeout(0.2)
+            with pytest.raises(socket.timeout):
+                local.recvfrom(65536)
+            assert sensor.restarts == 0 and sensor.feedback()[0] == pytest.approx(tuple(p0))
+        # the controller restarted: silent, then another port, its seqno from 1, the robot elsewhere: the old target
+        # is dropped
+        wait_for(lambda: sensor.silent, 60.0, "the stream silent for silent_s", poll_s=0.01)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as again:
             again.bind(("127.0.0.1", 0))
             p1 = p0 + [0.0, 0.0, -30.0]
@@ -99,7 +113,7 @@ def test_the_sensor_answers_holds_refuses_strangers_and_forgets_a_target_made_fo
         sensor.close()
         robot.close()
     said = " | ".join(t for _, t in sensor.events)
-    for what in ("not an EgmRobot", "from 127.0.0.2", "a new stream from"):
+    for what in ("not an EgmRobot", "from 127.0.0.2", "the controller's stream comes from", "a new stream from"):
         assert what in said, said
 
 
@@ -116,3 +130,31 @@ def test_a_sensor_that_cannot_listen_and_a_controller_that_never_streams_are_one
             sensor.wait_for_robot(0.2)
     finally:
         sensor.close()
+
+
+def test_the_robot_side_bounds_its_work_per_cycle_whoever_floods_it():
+    """Issue 35, item 8: 3,000 datagrams from a foreign address waiting in the robot's socket — one cycle's read
+    stops at the per-cycle bound (and its bounded drain), as for the sensor's own datagrams; before, a foreign
+    datagram was skipped before the bound was counted, so a flood was read whole, in one cycle, for ever."""
+    from controller.egm.robot import MAX_DATAGRAMS_PER_CYCLE, MAX_DRAIN_PER_CYCLE, EgmRobot as Robot
+    from controller.irc5 import IRC5
+
+    c = IRC5()
+    robot = Robot(c, {"EGMSensor": ("127.0.0.1", 1)})  # the sensor's port: nobody's
+    ident = robot.get_id()
+    robot.setup(ident, "EGMSensor", "pose", None)
+    s = robot.session(ident)
+    s.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as flood:
+        flood.bind(("127.0.0.1", 0))
+        for _ in range(3000):
+            flood.sendto(b"x" * 16, s.sock.getsockname())
+    try:
+        robot._read(s, 0.0)
+        first = s.stats["foreign"]
+        assert first == MAX_DATAGRAMS_PER_CYCLE and s.stats["bursts"] == 1, s.stats
+        robot._read(s, 0.004)  # the next cycle reads the next share, no more
+        assert 0 < s.stats["foreign"] - first <= MAX_DATAGRAMS_PER_CYCLE and s.stats["received"] == 0, s.stats
+        assert MAX_DRAIN_PER_CYCLE < MAX_DATAGRAMS_PER_CYCLE  # what a burst drains unread is bounded too
+    finally:
+        s.close()
