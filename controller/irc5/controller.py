@@ -93,6 +93,8 @@ _RAPID_NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 #: RAPID's num is a 32-bit float: a literal beyond this does not convert.
 NUM_MAX = 3.4028234663852886e38
+#: the networks a module's sockets reach by default: the loopback only
+LOOPBACK_NETWORKS = ("127.0.0.0/8",)
 #: A move's target with |axis 5| below this is near the wrist singularity (axes 4 and 6 aligned): event 50026 when a
 #: move enters the band [assumed: the twin's threshold; ABB does not publish its own].
 WRIST_SINGULAR_DEG = 5.0
@@ -125,6 +127,9 @@ class IRC5:
         self.motors_on = False
         self.fault: RapidError | None = None
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
+        #: the networks a module's sockets may bind and connect in (`controller.rapid.lang.sockets`): the loopback
+        #: unless the user allows more (twin consumer --network CIDR)
+        self.networks = LOOPBACK_NETWORKS
         #: when set to a list, the controller's side of each frame's latency is appended to it as (stage, t, what):
         #: "semaphore seen" (IsFile found semaphoreA), "buffer read" (the frame's Close), "move planned" (the
         #: planner's segment: its start, zone entry and end are read when the run is over), "frame skipped"

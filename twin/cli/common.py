@@ -187,3 +187,27 @@ def with_tag(settings, args):
     except MarkerError as exc:
         raise ConfigError(str(exc)) from None
     return replace(settings, pose=replace(settings.pose, marker=marker))
+
+
+def cidr(text: str) -> str:
+    """``--network CIDR``: an IPv4 network (``192.168.125.0/24``, ``0.0.0.0/0`` for every address)."""
+    import ipaddress
+
+    try:
+        return str(ipaddress.IPv4Network(text, strict=False))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an IPv4 network such as 192.168.125.0/24, got {text[:40]!r}") from None
+
+
+def add_network_option(p) -> None:
+    p.add_argument("--network", type=cidr, action="append", default=None, metavar="CIDR",
+                   help="a network the modules' sockets may bind and connect in, besides the loopback (repeat for "
+                   "more; 0.0.0.0/0: every address, and SocketBind 0.0.0.0 on every interface); default: the "
+                   "loopback only")
+
+
+def networks_of(args) -> tuple:
+    """The controller's network policy from ``--network``: the loopback and what the user added."""
+    from controller.irc5.controller import LOOPBACK_NETWORKS
+
+    return LOOPBACK_NETWORKS + tuple(getattr(args, "network", None) or ())

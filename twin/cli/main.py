@@ -6,7 +6,7 @@ import argparse
 import logging
 import signal
 import sys
-from twin.cli.common import EXIT_ERROR, OneLineParser, add_scene_options, parse_board, SECONDS, SEED, WIDTH, floats_in, num
+from twin.cli.common import EXIT_ERROR, OneLineParser, add_network_option, add_scene_options, parse_board, SECONDS, SEED, WIDTH, floats_in, num
 from twin.cli.station import cmd_calibrate, cmd_scene
 from twin.cli import producer, rapid, view, vision_replay
 from twin.cli.run import cmd_consumer, cmd_run
@@ -198,6 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--socket-port", type=num(1, 65535, int), default=1025,
                    help="with --transport socket: the port the module's SocketBind listens on, on the loopback "
                    "(default 1025, thesis-socket's)")
+    add_network_option(p)
     p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: run until stopped)")
     p.add_argument("--max-frames", type=num(1, 1e9, int), default=None,
                    help="stop once N frames are taken and the robot is at rest after their moves (event 90025; "

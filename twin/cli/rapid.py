@@ -11,7 +11,7 @@ RobotStudio or Windows.
 
 from __future__ import annotations
 
-from twin.cli.common import SECONDS, num
+from twin.cli.common import SECONDS, add_network_option, num
 
 import sys
 from pathlib import Path
@@ -37,6 +37,7 @@ def add_parser(sub) -> None:
     r.add_argument("--socket-port", type=num(0, 65535, int), default=None,
                    help="the port every SocketBind/SocketConnect uses instead of the program's (default: the program's own)")
     r.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
+    add_network_option(r)
     r.set_defaults(func=cmd_run)
     s = rs.add_parser("list", help="the built-in RAPID modules and programs")
     s.set_defaults(func=cmd_list)
@@ -139,6 +140,9 @@ def cmd_run(args) -> int:
     d.mkdir(parents=True, exist_ok=True)
     events = Path(args.events) if args.events else d / "events.log"
     c = IRC5(event_file=events)
+    from twin.cli.common import networks_of
+
+    c.networks = networks_of(args)
     task = prog.task(c, mounts_for(d), out=lambda s: print(s, flush=True))
     task.socket_port = args.socket_port
     print(f"emulated IRC5: {prog.name} on {d} (HOME:, pc1:), events to {events}; Ctrl-C stops", file=sys.stderr, flush=True)

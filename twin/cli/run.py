@@ -65,6 +65,9 @@ def cmd_consumer(args) -> int:
 
     kin = Kinematics()
     c = IRC5(kin=kin, q0=kin.robot.home_joints() if args.at_home else None, event_file=events)
+    from twin.cli.common import networks_of
+
+    c.networks = networks_of(args)
     until = frames_done(args.max_frames) if args.max_frames else None
     c.tp_echo = lambda s: print(s, flush=True)
     if args.egm:

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 
-def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True):
+def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True, networks=None):
     """The controller, its system and its devices: ``(c, system, devices)``; `LoadError` on a bad folder."""
     from controller.irc5 import IRC5
     from controller.irc5.system import System, load_system
@@ -34,6 +34,8 @@ def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool =
     ev = Path(events) if events else d / "events.log"
     kin = Kinematics()
     c = IRC5(kin=kin, event_file=ev)
+    if networks is not None:
+        c.networks = networks
     if echo:
         c.tp_echo = lambda s: print(s, flush=True)
     mounts = Mounts({"HOME:": cfg.home, "RAMDISK:": ramdisk, "TEMP:": temp}, follow=False)  # no link leads out
@@ -55,7 +57,9 @@ def _built(args):
     from controller.rapid.lang.parser import LoadError
 
     try:
-        c, system, devices, ev = build(args.system, args.dir, args.events)
+        from twin.cli.common import networks_of
+
+        c, system, devices, ev = build(args.system, args.dir, args.events, networks=networks_of(args))
     except LoadError as exc:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)

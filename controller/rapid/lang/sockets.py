@@ -47,6 +47,29 @@ def _sock(a, name="socket") -> SocketState:
     return v.obj
 
 
+def _address(task, text: str, what: str, bind: bool = False) -> str:
+    """The IPv4 address a module's socket may use under the controller's network policy (``c.networks``: the
+    loopback unless the user allows more), or the RAPID error its ERROR handler takes. An address is an IP
+    literal, as the manual's SocketConnect and SocketBind take it: a name is never looked up (no DNS call can
+    block the controller's cycle or fail outside the program). ``SocketBind "0.0.0.0"`` (every interface) binds
+    the loopback only, unless every address is allowed."""
+    import ipaddress
+
+    networks = [ipaddress.ip_network(n, strict=False) for n in getattr(task.c, "networks", ("127.0.0.0/8",))]
+    try:
+        ip = ipaddress.IPv4Address(text)
+    except (ipaddress.AddressValueError, ValueError):
+        raise RapidError("ERR_SOCK_UNSPEC", f"{what}: {text[:40]!r} is not an IPv4 address such as \"127.0.0.1\" "
+                         "(names are not looked up)") from None
+    if bind and ip.is_unspecified and not any(n.prefixlen == 0 for n in networks):
+        return "127.0.0.1"
+    if not any(ip in n for n in networks):
+        allowed = ", ".join(str(n) for n in networks)
+        raise RapidError("ERR_SOCK_UNSPEC", f"{what}: {ip} is outside the networks the twin lets a module reach "
+                         f"({allowed}; twin consumer --network CIDR allows more)")
+    return str(ip)
+
+
 def _port(task, port: float) -> int:
     p = int(task.socket_port) if getattr(task, "socket_port", None) else _whole(port, "the port")
     if not 0 < p < 65536:
@@ -88,7 +111,7 @@ def _socket_connect(task, a):
     import errno as _errno
 
     s = _sock(a)
-    addr = (a["address"], _port(task, a["port"]))
+    addr = (_address(task, a["address"], "SocketConnect"), _port(task, a["port"]))
     limit = a.get("time", SOCKET_DEFAULT_TIME_S)
     start = task.c.now
     while True:
@@ -121,9 +144,10 @@ def _socket_bind(task, a):
     import socket
 
     s = _sock(a)
+    host = _address(task, a["localaddress"], "SocketBind", bind=True)
     s.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
-        s.sock.bind((a["localaddress"], _port(task, a["localport"])))
+        s.sock.bind((host, _port(task, a["localport"])))
     except OSError as exc:
         raise RapidError("ERR_SOCK_ADDR_INUSE" if exc.errno == 98 else "ERR_SOCK_UNSPEC",
                          f"SocketBind {a['localaddress']}:{int(a['localport'])}: {exc.strerror}") from exc

@@ -210,3 +210,64 @@ def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
     finally:
         task.close()
     assert (tmp_path / "log.txt").read_text().count("cycle") == 2000
+
+
+def _run_keeping(text: str, directory, networks=None, until: float = 60.0):
+    """Run ``text`` in simulated time; the task is returned unclosed (its sockets still open) with its output."""
+    import simpy
+
+    from controller.irc5 import IRC5, run_simpy
+    from controller.programs.modules import mounts_for
+    from tests.controller.test_irc5 import Q_HOME
+
+    prog = load([(text, "t.mod")])
+    c = IRC5(q0=Q_HOME)
+    if networks is not None:
+        c.networks = networks
+    out: list[str] = []
+    task = prog.task(c, mounts_for(directory), out=out)
+    env = simpy.Environment()
+    env.process(run_simpy(env, c, task.run(), name=prog.name))
+    env.run(until=until)
+    return out, c, task
+
+
+def _bound(task) -> list:
+    from controller.rapid.lang.sockets import SocketState
+
+    return [o.sock.getsockname() for o in task.open_objects if isinstance(o, SocketState) and o.sock.fileno() >= 0]
+
+
+def test_a_modules_network_is_the_loopback_unless_the_user_allows_more(tmp_path):
+    body = f"""
+    SocketCreate srv;
+    SocketBind srv, "0.0.0.0", {free_port()};
+    TPWrite "bound";
+    SocketCreate out;
+    SocketConnect out, "10.1.2.3", 80 \\Time:=1;
+    SocketConnect out, "example.invalid", 80 \\Time:=1;
+    SocketConnect out, "127.0.0.1\\00", 80 \\Time:=1;
+    SocketCreate other;
+    SocketBind other, "192.168.125.1", {free_port()};
+    """
+    out, c, task = _run_keeping(handled(body, "VAR socketdev srv;\nVAR socketdev out;\nVAR socketdev other;"), tmp_path)
+    try:
+        assert out[0] == "bound" and out[-1] == "end" and c.fault is None, out
+        # 0.0.0.0 (every interface) is bound on the loopback alone; the rest are refused before any packet or DNS
+        assert [a[0] for a in _bound(task)][:1] == ["127.0.0.1"]
+        assert out.count(errno("ERR_SOCK_UNSPEC")) == 4, out
+    finally:
+        task.close()
+    out, c, task = _run_keeping(handled(f'SocketCreate srv;\nSocketBind srv, "0.0.0.0", {free_port()};',
+                                        "VAR socketdev srv;"),
+                                tmp_path, networks=("127.0.0.0/8", "0.0.0.0/0"))
+    try:
+        assert out == ["end"] and [a[0] for a in _bound(task)] == ["0.0.0.0"], out  # allowed: every interface
+    finally:
+        task.close()
+
+
+def test_the_network_option_takes_a_cidr_or_says_what_it_takes(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "rapid", "run", "--network", "10.0.0.0/33", "thesis"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=GUARD_S)
+    assert r.returncode != 0 and "Traceback" not in r.stderr and "IPv4 network" in r.stderr
