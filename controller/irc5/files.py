@@ -15,6 +15,8 @@ pointer to the instruction it performs, so an error names it.
 
 from __future__ import annotations
 
+import os
+
 from pathlib import Path
 
 from controller.irc5.controller import IRC5, RapidError
@@ -86,15 +88,46 @@ class BinDev:
         self.data = b""
 
 
+#: what a program may keep on one device (bytes), its writes charged against it [assumed: a controller's RAMDISK
+#: and HOME are small disks of their own; the twin's bound keeps a module that writes without end from filling
+#: the host's]; the environment variable TWIN_RAPID_DEVICE_QUOTA_MB sets another
+DEVICE_QUOTA_BYTES = int(float(os.environ.get("TWIN_RAPID_DEVICE_QUOTA_MB", "") or 256) * 1_000_000)
+
+
 class RapidFiles:
     """The controller's disk as RAPID's file instructions see it: one directory."""
 
-    def __init__(self, directory: Path | str, follow: bool = True):
+    def __init__(self, directory: Path | str, follow: bool = True, quota: int | None = None):
         self.dir = Path(directory)
+        self.quota = DEVICE_QUOTA_BYTES if quota is None else quota
+        self.charged: int | None = None  # bytes on the device as last counted, plus the writes since
         try:
             self.sd = SafeDir(self.dir, follow=follow, what="controller device folder")
         except LinkError as exc:
             raise RapidError("ERR_FILEACC", f"controller directory: {exc}") from None
+
+    def usage(self) -> int:
+        """The bytes the device's regular files hold now (read through the directory's descriptor)."""
+        total = 0
+        with os.scandir(self.sd.fd) as it:
+            for e in it:
+                try:
+                    if e.is_file(follow_symlinks=False):
+                        total += e.stat(follow_symlinks=False).st_size
+                except OSError:
+                    continue
+        return total
+
+    def charge(self, n: int, what: str) -> None:
+        """Charge a write of ``n`` bytes to the device's quota: ERR_FILEACC when the device would hold more. The
+        device is counted again only when the writes since the last count reach the quota (files removed by a
+        client meanwhile are then seen), so a write costs an addition."""
+        if self.charged is None or self.charged + n > self.quota:
+            self.charged = self.usage()
+            if self.charged + n > self.quota:
+                raise RapidError("ERR_FILEACC", f"{what}: the device {self.dir.name} holds {self.charged} bytes; "
+                                 f"{n} more would pass its quota of {self.quota} (TWIN_RAPID_DEVICE_QUOTA_MB)")
+        self.charged += n
 
     def path(self, name: str) -> Path:
         if not is_plain_name(name):
@@ -119,6 +152,9 @@ class RapidFiles:
 
     def copy_file(self, src: str, dst: str) -> None:
         self.path(src), self.path(dst)
+        st = self.sd.lstat_or_none(src) if is_plain_name(src) else None
+        if st is not None:
+            self.charge(min(st.st_size, COPY_MAX_BYTES), "CopyFile")
         try:
             self.sd.copy(src, dst, COPY_MAX_BYTES)
         except FileExistsError as exc:

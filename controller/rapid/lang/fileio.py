@@ -43,8 +43,15 @@ def _open(task, a):
     if "write" in a or "append" in a:
         dev = task.open_write(files, name, append="append" in a, binary="bin" in a)
     elif "bin" in a:
+        from controller.irc5.files import MAX_BIN_BYTES, BinDev
+
         task.may_open("file")
         dev = files.open_bin(name)
+        held = sum(len(o.data) for o in task.open_objects if isinstance(o, BinDev))
+        if held + len(dev.data) > MAX_BIN_BYTES:  # what all the task's open binary reads hold, not each of them
+            dev.close()
+            raise RapidError("ERR_FILEOPEN", f"Open {name} \\Bin: the task's open binary files hold {held} bytes; "
+                             f"with this one they would pass {MAX_BIN_BYTES} (close one first)")
         task.open_objects.append(dev)
     else:
         task.may_open("file")

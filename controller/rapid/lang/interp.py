@@ -188,12 +188,15 @@ class _WriteDev:
     """A file a program writes (``Open ... \\Write`` / ``\\Append``), on a descriptor `RapidFiles.open_write` gave;
     ``\\Bin`` adds WriteRawBytes, WriteBin and WriteStrBin (bytes as they are)."""
 
-    def __init__(self, fd: int, binary: bool = False):
+    def __init__(self, fd: int, binary: bool = False, files: RapidFiles | None = None):
         self.f = os.fdopen(fd, "a", encoding="latin-1", newline="")
+        self.files = files  # the device whose write quota the bytes are charged to
         if binary:
             self.write_bytes = self._write_bytes
 
     def _write_bytes(self, b: bytes) -> None:
+        if self.files is not None:
+            self.files.charge(len(b), "WriteRawBytes")
         try:
             self.f.flush()
             self.f.buffer.write(b)
@@ -202,6 +205,8 @@ class _WriteDev:
             raise RapidError("ERR_FILEACC", f"Write: {exc.strerror}") from None
 
     def write(self, s: str) -> None:
+        if self.files is not None:
+            self.files.charge(len(s), "Write")
         try:
             self.f.write(s)
             self.f.flush()
@@ -441,7 +446,7 @@ class Task:
 
     def open_write(self, files: RapidFiles, name: str, append: bool, binary: bool = False):
         self.may_open("file")
-        dev = _WriteDev(files.open_write(name, append), binary)
+        dev = _WriteDev(files.open_write(name, append), binary, files)
         self.open_objects.append(dev)
         return dev
 

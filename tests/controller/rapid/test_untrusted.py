@@ -271,3 +271,30 @@ def test_the_network_option_takes_a_cidr_or_says_what_it_takes(tmp_path):
     r = subprocess.run([sys.executable, "-m", "twin.cli", "rapid", "run", "--network", "10.0.0.0/33", "thesis"],
                        capture_output=True, text=True, cwd=ROOT, timeout=GUARD_S)
     assert r.returncode != 0 and "Traceback" not in r.stderr and "IPv4 network" in r.stderr
+
+
+def test_writes_are_charged_to_the_devices_quota_and_binary_reads_to_the_tasks(tmp_path, monkeypatch):
+    from controller.irc5 import files as F
+
+    monkeypatch.setattr(F, "DEVICE_QUOTA_BYTES", 200_000)
+    (tmp_path / "other.txt").write_bytes(b"o" * 50_000)  # already on the device: counted
+    body = """
+    Open "HOME:" \\File:="big.bin", f \\Write \\Bin;
+    FOR i FROM 1 TO 3000 DO
+      WriteStrBin f, "0123456789012345678901234567890123456789012345678901234567890123456789012345678";
+      n := n + 1;
+    ENDFOR
+    Close f;
+    TPWrite "wrote", \\Num:=n;
+    """
+    out, c = run_module(handled(body, "VAR iodev f;\nVAR num n;"), tmp_path)
+    assert c.fault is None and out[-1] == "end", out
+    assert errno("ERR_FILEACC") in out, out  # the quota came before the 3000th line (237 kB)
+    size = (tmp_path / "big.bin").stat().st_size
+    assert size + 50_000 <= 200_000 and size >= 100_000, size
+    monkeypatch.setattr(F, "MAX_BIN_BYTES", 100_000)
+    (tmp_path / "a.bin").write_bytes(b"a" * 60_000)
+    (tmp_path / "b.bin").write_bytes(b"b" * 60_000)
+    body = 'Open "HOME:" \\File:="a.bin", g \\Read \\Bin;\nOpen "HOME:" \\File:="b.bin", h \\Read \\Bin;'
+    out, c = run_module(handled(body, "VAR iodev g;\nVAR iodev h;"), tmp_path)
+    assert out == [errno("ERR_FILEOPEN"), "end"], out  # 120 kB held at once: the second is refused
