@@ -127,8 +127,15 @@ def _fields(text: str, counts: tuple[int, ...], accepted: str) -> list[float]:
         v = float(f)
         if not math.isfinite(v):
             raise FrameError(f"field {i + 1} {f[:20]!r} is not finite; {accepted}")
+        if abs(v) > FRAME_NUM_MAX:  # the controller's StrToVal would refuse it: RAPID's num range
+            raise FrameError(f"field {i + 1} {f[:20]!r} is beyond RAPID's num range (+-{FRAME_NUM_MAX:.8g}); {accepted}")
         out.append(v)
     return out
+
+
+#: RAPID's num range, which a frame's field must be within (the same as ``controller.irc5.controller.NUM_MAX``,
+#: which this module may not import: the controller imports it)
+FRAME_NUM_MAX = 3.4028234663852886e38
 
 
 def parse_frame(text: str) -> tuple[float, float, float]:

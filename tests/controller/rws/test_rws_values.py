@@ -110,3 +110,26 @@ def test_a_signal_value_that_is_not_finite_is_a_400(served):
         assert r.status_code == 400 and "finite" in r.text, r.text
     r = served["session"].get(f"http://127.0.0.1:{served['port']}/rw/iosystem/signals/DO_Gripper", timeout=BOUND_S)
     assert r.status_code == 200
+
+
+# ---------------------------------------------------------------------- fuzzed requests (issue 35)
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from tests.conftest import SCALE  # noqa: E402
+
+VALUE_TEXT = st.one_of(st.text(max_size=40), st.sampled_from(
+    ["1E400", "[1,2,3]", "[1E39,0,0]", "spy()", "TRUE", "\"s\"", "[[1,2],[3]]", "[", "]", "[1,,2]", "-", "1e", "+1",
+     "\x00", "[" * 500, "9" * 400, "[\"a\"\"b\"]"]))
+PATHS = st.sampled_from(["target", "where", "counter", "calls", "nothing", "../x", "T_ROB1", "", "%00", "where/x"])
+NAMED = {200, 201, 204, 400, 403, 404, 405, 409, 411, 413, 414, 431, 503}
+
+
+@settings(max_examples=60 * SCALE, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(name=PATHS, value=VALUE_TEXT)
+def test_fuzzed_symbol_values_are_a_named_status_and_the_controller_lives(served, name, value):
+    r = _set(served, name, value)
+    assert r.status_code in NAMED, (r.status_code, r.text[:200])
+    assert r.status_code != 204 or name in ("target", "where", "counter", "calls")
+    assert served["proc"].poll() is None
+    assert served["client"].get_rapid_variable_num("calls") == 0  # no value ever ran the module's FUNC
