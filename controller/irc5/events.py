@@ -62,6 +62,12 @@ class Event:
         return f"{self.seq:6d} {self.t:10.4f} {self.severity:7s} {self.code:5d} {self.title}: {self.description}"
 
 
+#: the events kept in memory at most (twice this before the oldest half goes) [assumed: a controller's event log
+#: keeps a fixed number per domain too]; the file keeps them all up to `MAX_EVENT_FILE_BYTES`
+MAX_EVENTS_KEPT = 10_000
+MAX_EVENT_FILE_BYTES = 64_000_000
+
+
 @dataclass
 class EventLog:
     """The events, in memory and appended to ``path`` as they come: the file is opened once, never through a
@@ -74,6 +80,9 @@ class EventLog:
 
     def __post_init__(self):
         self._fd = -1
+        self.total = len(self.events)  # events ever added: the next one's sequence number is total + 1
+        self.dropped = 0  # the oldest events no longer kept in memory (`MAX_EVENTS_KEPT`)
+        self._file_bytes = 0
         self.listeners: list = []  # f(event), after each event (IError interrupts, the system outputs)
         if self.path is not None:
             from controller.transport.safedir import LinkError, SafeDir
@@ -92,14 +101,25 @@ class EventLog:
 
     def add(self, t: float, code: int, title: str, description: str, severity: str = "info",
             args: tuple = ()) -> Event:
-        ev = Event(len(self.events) + 1, t, code, title, description, severity, tuple(args))
+        self.total += 1
+        ev = Event(self.total, t, code, title, description, severity, tuple(args))
         self.events.append(ev)
+        if len(self.events) > 2 * MAX_EVENTS_KEPT:  # a module that logs every cycle never grows the controller
+            del self.events[:MAX_EVENTS_KEPT]
+            self.dropped += MAX_EVENTS_KEPT
         for f in list(self.listeners):
             f(ev)
         (log.warning if severity != "info" else log.info)("%s", ev.line())
         if self._fd >= 0:
+            line = (ev.line() + "\n").encode("utf-8")
+            self._file_bytes += len(line)
+            if self._file_bytes > MAX_EVENT_FILE_BYTES:
+                line = (f"{ev.seq:6d} {t:10.4f} warning     0 Event log full: {MAX_EVENT_FILE_BYTES} bytes written; "
+                        "later events are kept in memory only\n").encode("utf-8")
             try:
-                os.write(self._fd, (ev.line() + "\n").encode("utf-8"))
+                os.write(self._fd, line)
+                if self._file_bytes > MAX_EVENT_FILE_BYTES:
+                    self.close()
             except OSError as exc:  # a full disk, a device gone: keep the events in memory, say so once
                 log.warning("event log %s cannot be written (%s): events stay in memory", self.path, exc.strerror)
                 self.close()
@@ -115,6 +135,14 @@ class EventLog:
             self.close()
         except Exception:  # noqa: BLE001 - interpreter shutdown
             pass
+
+    def since(self, seq: int) -> list[Event]:
+        """The events kept whose sequence number is above ``seq`` (a reader's cursor that survives the oldest
+        events being dropped)."""
+        if not self.events:
+            return []
+        first = self.events[0].seq
+        return self.events[max(0, seq - first + 1):]
 
     def codes(self) -> list[int]:
         return [e.code for e in self.events]

@@ -567,7 +567,7 @@ class _Handler(BoundedHandler):
         srv.mark(self.request, "websocket")
         last: dict = {}
         ctrl: RwsController = srv.ctrl
-        seen = len(ctrl.c.events.events)
+        seen = ctrl.c.events.total  # a cursor by sequence number: the oldest events may be dropped meanwhile
         text = [None]  # the incremental UTF-8 decoder of the text message in progress
         try:
             while not srv.closing and srv.subs.get(sid) is not None:
@@ -597,11 +597,10 @@ class _Handler(BoundedHandler):
                                 items.append(f'<li class="rap-ctrlexecstate-ev" title="execution"><a href="{_esc(res)}" '
                                              f'rel="self"/><span class="ctrlexecstate">{v}</span></li>')
                         elif res == "/rw/elog/0":
-                            events = ctrl.c.events.events
-                            for e in events[seen:]:
+                            for e in ctrl.c.events.since(seen):
                                 items.append(f'<li class="elog-message-ev" title="message"><a href="/rw/elog/0/{e.seq}" '
                                              f'rel="self"/><span class="seqnum">{e.seq}</span></li>')
-                            seen = len(events)
+                            seen = ctrl.c.events.total
                             v = seen
                         else:
                             sym = res[len("/rw/rapid/symbol/data/RAPID/"):-len(";value")]

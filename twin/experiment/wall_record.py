@@ -199,10 +199,9 @@ class ConsumerRecord(_Side):
                 self._taken += 1
                 self.kept.add("plots/frames/taken", "scalar", self.wall(t), self._taken)
         self._stamped = len(stamps)
-        events = self.c.events.events
-        for e in events[self._events:]:
+        for e in self.c.events.since(self._events):
             self.kept.add("log/controller", "text", self.wall(e.t), e.line())
-        self._events = len(events)
+        self._events = self.c.events.total
 
     def close(self) -> None:
         try:

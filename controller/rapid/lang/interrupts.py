@@ -19,9 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.irc5.controller import RapidError
+from controller.irc5.events import EventCode
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import PREDEFINED, P, builtin
 from controller.rapid.lang.shared import INTERRUPTS_PER_TASK
+
+#: interrupts waiting for their traps in one task, at most: more are lost and named [assumed: the manuals name
+#: no number; a queue without a bound grows for ever while IDisable holds it]
+MAX_PENDING = 1000
 
 #: errdomain [doc: the event log's domains]; COMMON_ERR is every domain
 ERR_DOMAINS = {"common_err": 0.0, "op_state": 1.0, "system_err": 2.0, "hardware_err": 3.0, "program_err": 4.0,
@@ -73,6 +78,13 @@ def connect(task, ref, trap_name: str) -> None:
 def post(task, intno: float, data=None) -> None:
     """Raise interrupt ``intno`` of ``task``: queued for its trap, unless it sleeps or is unknown."""
     if intno not in task.irq.traps or intno in task.irq.asleep:
+        return
+    if len(task.pending) >= MAX_PENDING:  # disabled, or its traps slower than the signals: the queue is bounded
+        task.irq.lost += 1
+        if task.irq.lost in (1, 10, 100, 1000, 10000):
+            task.c.events.add(task.c.now, EventCode.EXECUTION_ERROR, "Interrupt queue full",
+                              f"task {task.name}: {MAX_PENDING} interrupts wait for their traps; {task.irq.lost} "
+                              "lost so far [assumed bound]", "warning")
         return
     task.pending.append((intno, data))
 

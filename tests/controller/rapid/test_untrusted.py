@@ -212,7 +212,7 @@ def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
     assert (tmp_path / "log.txt").read_text().count("cycle") == 2000
 
 
-def _run_keeping(text: str, directory, networks=None, until: float = 60.0):
+def _run_keeping(text: str, directory, networks=None, until: float = 60.0, listen=None):
     """Run ``text`` in simulated time; the task is returned unclosed (its sockets still open) with its output."""
     import simpy
 
@@ -224,6 +224,8 @@ def _run_keeping(text: str, directory, networks=None, until: float = 60.0):
     c = IRC5(q0=Q_HOME)
     if networks is not None:
         c.networks = networks
+    if listen is not None:
+        c.events.listeners.append(listen)
     out: list[str] = []
     task = prog.task(c, mounts_for(directory), out=out)
     env = simpy.Environment()
@@ -298,3 +300,36 @@ def test_writes_are_charged_to_the_devices_quota_and_binary_reads_to_the_tasks(t
     body = 'Open "HOME:" \\File:="a.bin", g \\Read \\Bin;\nOpen "HOME:" \\File:="b.bin", h \\Read \\Bin;'
     out, c = run_module(handled(body, "VAR iodev g;\nVAR iodev h;"), tmp_path)
     assert out == [errno("ERR_FILEOPEN"), "end"], out  # 120 kB held at once: the second is refused
+
+
+def test_the_event_log_and_the_interrupt_queue_are_bounded(tmp_path, monkeypatch):
+    """A module that writes an event every cycle, and timers that fire while interrupts are disabled: the events
+    kept in memory and the interrupts waiting are bounded, the oldest events dropped, the lost interrupts named."""
+    from controller.irc5 import events as E
+    from controller.rapid.lang import interrupts as I
+
+    monkeypatch.setattr(E, "MAX_EVENTS_KEPT", 100)
+    monkeypatch.setattr(I, "MAX_PENDING", 20)
+    body = """
+    CONNECT t1 WITH tick;
+    ITimer 0.01, t1;
+    IDisable;
+    FOR i FROM 1 TO 500 DO
+      ErrWrite \\W, "each cycle", "a log line";
+      WaitTime 0.01;
+    ENDFOR
+    TPWrite "looped";
+    IEnable;
+    WaitTime 0.1;
+    TPWrite "traps", \\Num:=hits;
+    """
+    text = handled(body, "VAR intnum t1;\nVAR num hits;", routines="TRAP tick\n  hits := hits + 1;\nENDTRAP\n")
+    seen = []
+    out, c, task = _run_keeping(text, tmp_path, until=60, listen=lambda ev: seen.append(ev.title))
+    task.close()
+    assert c.fault is None and "looped" in out and out[-1] == "end", out
+    assert c.events.total > 500 and len(c.events.events) <= 200 and c.events.dropped >= 300
+    assert [e.seq for e in c.events.since(c.events.total - 3)] == [c.events.total - 2, c.events.total - 1, c.events.total]
+    assert task.irq.lost > 0 and "Interrupt queue full" in seen
+    traps = next(ln for ln in out if ln.startswith("traps"))
+    assert 20 <= float(traps[len("traps"):]) <= 40, traps  # the 20 queued, then the timer's own while enabled
