@@ -333,3 +333,22 @@ def test_the_event_log_and_the_interrupt_queue_are_bounded(tmp_path, monkeypatch
     assert task.irq.lost > 0 and "Interrupt queue full" in seen
     traps = next(ln for ln in out if ln.startswith("traps"))
     assert 20 <= float(traps[len("traps"):]) <= 40, traps  # the 20 queued, then the timer's own while enabled
+
+
+def test_the_hosts_descriptors_exhausted_are_a_rapid_error_not_the_end_of_the_run(tmp_path):
+    """`twin rapid run` under a descriptor limit below the task's own bound of 64 sockets: the host's EMFILE is
+    ERR_SOCK_UNSPEC, which the module's handler takes; the run ends as the program does, in one piece."""
+    import resource
+
+    mod = tmp_path / "many.mod"
+    mod.write_text(handled("FOR i FROM 1 TO 60 DO\n  SocketCreate socks{i};\nENDFOR\nTPWrite \"made\";",
+                           "VAR socketdev socks{60};"))
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_NOFILE, (48, 48))
+
+    r = subprocess.run([sys.executable, "-m", "twin.cli", "rapid", "run", str(mod), "--dir", str(tmp_path / "run")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=GUARD_S, preexec_fn=limit)
+    lines = r.stdout.splitlines()
+    assert "Traceback" not in r.stderr, r.stderr[-800:]
+    assert "made" in lines and "end" in lines and errno("ERR_SOCK_UNSPEC") in lines, r.stdout[-500:]
