@@ -468,8 +468,24 @@ class _ToAst(Transformer):
         return list(c)
 
 
+#: the header of a RAPID program file as RobotStudio and controller backups write it before MODULE:
+#: ``%%%`` / ``VERSION:1`` / ``LANGUAGE:ENGLISH`` / ``%%%`` (issue 36's tally: 7 of 51 public programs carry it)
+_FILE_HEADER = re.compile(r"\A[ \t\r\n]*%%%[ \t]*\r?\n(?:[ \t]*[A-Za-z_][A-Za-z0-9_]*[ \t]*:[^\n%]*\r?\n){0,16}"
+                          r"[ \t]*%%%[ \t]*(?=\r?\n|\Z)")
+
+
+def strip_file_header(text: str) -> str:
+    """The text with its ``%%%`` file header (if any) blanked, its lines kept, so that every later line and column
+    is where the file has it."""
+    m = _FILE_HEADER.match(text)
+    if m is None:
+        return text
+    return "\n" * text.count("\n", 0, m.end()) + text[m.end():]
+
+
 def parse_text(text: str, file: str = "<module>") -> list[ast.Module]:
     """The modules in a RAPID text, or a `LoadError` naming the first syntax error."""
+    text = strip_file_header(text)
     if len(text) > MAX_MODULE_BYTES:
         raise LoadError([Diagnostic(file, 1, 1, f"the module is {len(text)} characters; the twin loads at most "
                                     f"{MAX_MODULE_BYTES}: split it into several modules")])

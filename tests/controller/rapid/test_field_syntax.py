@@ -1,0 +1,38 @@
+"""Issue 36, item 3 (a first step): the syntax of the field's RAPID files — the ``%%%`` file header RobotStudio and
+controller backups write before MODULE (``VERSION:1``, ``LANGUAGE:ENGLISH``) loads, and every line and column
+after it is where the file has it."""
+
+from __future__ import annotations
+
+import pytest
+
+from controller.rapid.lang.interp import load
+from controller.rapid.lang.parser import LoadError, strip_file_header
+from tests.controller.rapid.helpers import run_module
+
+HEADER = "%%%\n  VERSION:1\n  LANGUAGE:ENGLISH\n%%%\n\n"
+BODY = 'MODULE hdr\n  PROC main()\n    TPWrite "with a header";\n  ENDPROC\nENDMODULE\n'
+
+
+@pytest.mark.parametrize("header", [HEADER, HEADER.replace("\n", "\r\n"), "\n%%%\nVERSION:1\nLANGUAGE:ENGLISH\n%%%\n",
+                                    "%%%\n  VERSION:2\n  LANGUAGE:ENGLISH\n  EXTRA:x\n%%%\n"])
+def test_a_module_with_the_file_header_loads_and_runs(tmp_path, header):
+    out, c = run_module(header + BODY, tmp_path)
+    assert out == ["with a header"] and c.fault is None
+
+
+def test_an_error_after_the_header_is_at_the_files_own_line_and_column():
+    text = HEADER + "MODULE bad\n  PROC main()\n    VAR num x;\n    x := ;\n  ENDPROC\nENDMODULE\n"
+    with pytest.raises(LoadError) as exc:
+        load([(text, "bad.mod")])
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.col) == (9, 10), d
+
+
+@pytest.mark.parametrize("text", ["%%%\nVERSION:1\nMODULE m\nENDMODULE\n",  # never closed
+                                  "MODULE m\n%%%\nVERSION:1\n%%%\nENDMODULE\n",  # not at the start
+                                  "%%%\n  TPWrite \"x\";\n%%%\nMODULE m\nENDMODULE\n"])  # not NAME:value lines
+def test_what_is_not_the_header_is_not_taken_for_it(text):
+    assert strip_file_header(text) == text
+    with pytest.raises(LoadError):
+        load([(text, "m.mod")])
