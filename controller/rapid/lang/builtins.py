@@ -396,6 +396,33 @@ def _trunc(task, a):
     return float(math.trunc(a["val"] * f)) / f
 
 
+# ---------------------------------------------------------------------- arithmetic instructions [doc: Incr, Decr, Add, Clear]
+def _bump(a, by: float) -> None:
+    ref = a["name"]
+    v = ref.get()
+    if isinstance(v, bool) or not isinstance(v, float):
+        raise RapidError("ERR_ARGVALUE", "the argument Name must be a num")
+    r = v + by
+    if not -NUM_LIMIT <= r <= NUM_LIMIT:
+        raise RapidError("ERR_OVERFLOW", f"{V.format_num(v)} + {V.format_num(by)} is beyond RAPID's num range")
+    ref.set(r)
+
+
+builtin("Incr", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, 1.0))
+builtin("Decr", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, -1.0))
+builtin("Add", "proc", [P("Name", "num", "inout"), P("AddValue", "num")])(lambda task, a: _bump(a, a["addvalue"]))
+builtin("Clear", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, -a["name"].get()))
+
+#: RAPID's num range, as the interpreter's arithmetic has it (``controller.irc5.controller.NUM_MAX``)
+NUM_LIMIT = 3.4028234663852886e38
+
+# ---------------------------------------------------------------------- the operating mode [doc: OpMode, opnum]
+#: opnum's constants; the emulated controller runs in automatic mode [assumed: no key switch to turn]
+OPNUM = {"op_undef": 0.0, "op_auto": 1.0, "op_man_prog": 2.0, "op_man_test": 3.0}
+PREDEFINED.update({k: ("opnum", v) for k, v in OPNUM.items()})
+PREDEFINED["stempty"] = ("string", "")  # the empty string [doc: stEmpty]
+builtin("OpMode", "func", [], "opnum")(lambda task, a: OPNUM["op_auto"])
+
 # ---------------------------------------------------------------------- clocks
 class Clock:
     def __init__(self):

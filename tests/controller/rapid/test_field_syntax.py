@@ -36,3 +36,36 @@ def test_what_is_not_the_header_is_not_taken_for_it(text):
     assert strip_file_header(text) == text
     with pytest.raises(LoadError):
         load([(text, "m.mod")])
+
+
+def test_incr_decr_add_clear_opmode_and_stempty_as_real_servers_use_them(tmp_path):
+    """Issue 36, item 2's first entries: the arithmetic instructions, the operating mode and stEmpty (ROS-Industrial's
+    abb_driver and open_abb's server use them); a PERS counts as an INOUT argument."""
+    text = """
+MODULE m
+  PERS num count := 0;
+  PROC main()
+    VAR num n := 5;
+    Incr n;
+    Incr count;
+    Decr n;
+    Add n, 10;
+    TPWrite "n", \\Num:=n;
+    Clear n;
+    TPWrite "cleared", \\Num:=n;
+    TPWrite "count", \\Num:=count;
+    IF OpMode() = OP_AUTO TPWrite "auto";
+    IF OpMode() <> OP_MAN_PROG AND OP_UNDEF = 0 TPWrite "not manual";
+    IF stEmpty = "" TPWrite "empty";
+    n := 3.4E38;
+    Incr n;
+    Add n, 1E38;
+  ERROR
+    TPWrite "handled " + ValToStr(ERRNO = ERR_OVERFLOW);
+    TRYNEXT;
+  ENDPROC
+ENDMODULE
+"""
+    out, c = run_module(text, tmp_path)
+    assert out == ["n15", "cleared0", "count1", "auto", "not manual", "empty", "handled TRUE"], out
+    assert c.fault is None
