@@ -69,3 +69,12 @@ ENDMODULE
     out, c = run_module(text, tmp_path)
     assert out == ["n15", "cleared0", "count1", "auto", "not manual", "empty", "handled TRUE"], out
     assert c.fault is None
+
+
+def test_a_parameter_named_in_is_a_name_as_the_manuals_reserved_words_have_it(tmp_path):
+    """`in` is not among RAPID's reserved words (the kernel manual's list); a parameter without INOUT, VAR or PERS
+    is an input, written with no keyword."""
+    text = ("MODULE m\n  FUNC num twice(num in)\n    RETURN in * 2;\n  ENDFUNC\n  PROC main()\n"
+            "    VAR num in := 4;\n    TPWrite \"t\", \\Num:=twice(in);\n  ENDPROC\nENDMODULE\n")
+    out, c = run_module(text, tmp_path)
+    assert out == ["t8"] and c.fault is None
