@@ -51,8 +51,10 @@ class Ref(Node):
 
 @dataclass
 class Arg(Node):
-    """An argument: ``kind`` is "req" (an expression), "opt" (``\\Name`` or ``\\Name:=expr``) or "opt_eq"
-    (``\\Name=expr``, the mistake of appendix B: refused by the check)."""
+    """An argument: ``kind`` is "req" (an expression), "opt" (``\\Name`` or ``\\Name:=expr``), "opt_eq"
+    (``\\Name=expr``, the mistake of appendix B: refused by the check) or "opt_cond" (``\\Name?Par``: passed as
+    ``\\Name:=Par`` when the calling routine's optional parameter Par is present, left out when it is absent
+    [doc: the kernel manual's conditional argument]; ``expr`` is the reference to Par)."""
 
     kind: str
     name: str | None
@@ -252,3 +254,8 @@ class Module(Node):
     @property
     def key(self) -> str:
         return self.name.lower()
+
+
+class CondArgs(list):
+    """The arguments of a call that holds a conditional one (``\\A?B``): the interpreter resolves them against the
+    calling routine's present parameters, and only for such a call (one class test on the call's path)."""

@@ -817,8 +817,18 @@ class Task:
             raise RapidError("ERR_ARGNAME", problems[0][1])
         return pairs
 
+    @staticmethod
+    def _conditional(args, frame):
+        """A call's arguments with each ``\\A?B`` resolved: ``\\A:=B`` when the calling routine's optional
+        parameter B is present, nothing when it is absent."""
+        present = frame.args_present if frame is not None else ()
+        return [ast.Arg(a.line, a.col, "opt", a.name, a.expr) if a.kind == "opt_cond" else a
+                for a in args if a.kind != "opt_cond" or a.expr.key in present]
+
     def _bind_builtin(self, sig, args, frame, node):
         out = {}
+        if args.__class__ is ast.CondArgs:
+            args = self._conditional(args, frame)
         for p, a in self._match(sig, args):
             key = p.name.lower()
             if p.switch:
@@ -960,6 +970,8 @@ class Task:
         return None
 
     def _bind_user(self, r: ast.Routine, args, caller, fr: _Frame, node):
+        if args.__class__ is ast.CondArgs:
+            args = self._conditional(args, caller)
         for p, a in self._match(routine_sig(r), args):
             key = p.name.lower()
             fr.args_present.add(key)

@@ -231,7 +231,10 @@ class _ToAst(Transformer):
         return ast.Call(*_tok(c[0]), str(c[0]), args, sel)
 
     def args(self, meta, c):
-        return list(c)
+        return ast.CondArgs(c) if any(a.kind == "opt_cond" for a in c) else list(c)
+
+    def opt_arg_cond(self, meta, c):
+        return ast.Arg(*_pos(meta), "opt_cond", str(c[0]), ast.Ref(*_tok(c[1]), str(c[1]), []))
 
     def req_arg(self, meta, c):
         return ast.Arg(*_pos(meta), "req", None, c[0])

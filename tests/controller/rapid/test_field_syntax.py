@@ -78,3 +78,41 @@ def test_a_parameter_named_in_is_a_name_as_the_manuals_reserved_words_have_it(tm
             "    VAR num in := 4;\n    TPWrite \"t\", \\Num:=twice(in);\n  ENDPROC\nENDMODULE\n")
     out, c = run_module(text, tmp_path)
     assert out == ["t8"] and c.fault is None
+
+
+COND = """
+MODULE cond
+  PROC Show(num v \\switch Loud \\num Times)
+    IF Present(Loud) TPWrite "loud";
+    IF Present(Times) THEN
+      TPWrite "times", \\Num:=Times;
+    ELSE
+      TPWrite "no times";
+    ENDIF
+  ENDPROC
+  PROC Pass(\\switch Loud \\num Times)
+    Show 1 \\Loud?Loud \\Times?Times;
+    TPWrite "x" \\Num?Times;
+  ENDPROC
+  PROC main()
+    Pass;
+    TPWrite "--";
+    Pass \\Loud \\Times:=3;
+  ENDPROC
+ENDMODULE
+"""
+
+
+def test_a_conditional_argument_is_passed_when_the_callers_parameter_is_present_and_left_out_when_absent(tmp_path):
+    """The kernel manual's conditional argument ``\\A?B``: a switch and a num, to a user routine and to a built-in
+    (TPWrite's \\Num), with the caller's optional parameters absent, then present."""
+    out, c = run_module(COND, tmp_path)
+    assert out == ["no times", "x", "--", "loud", "times3", "x3"] and c.fault is None, out
+
+
+def test_a_conditional_argument_on_a_name_that_is_not_a_parameter_is_a_load_error():
+    with pytest.raises(LoadError) as exc:
+        text = COND.replace("\\Times?Times;", "\\Times?Nothing;")
+        assert text != COND
+        load([(text, "c.mod")])
+    assert "Nothing" in str(exc.value)
