@@ -33,6 +33,7 @@ from controller.errors import (
 from controller.irc5.events import EventCode, EventLog
 from controller.kinematics import Kinematics
 from controller.motion import MotionError, MotionPlanner, MotionProfile
+from controller.numbers import NUM_MAX  # noqa: F401 - RAPID's num range, re-exported for the controller's users
 from controller.rapid import (
     TOOL0,
     ToolData,
@@ -91,8 +92,6 @@ class WorldZone:
 _RAPID_NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
-#: RAPID's num is a 32-bit float: a literal beyond this does not convert.
-NUM_MAX = 3.4028234663852886e38
 #: the networks a module's sockets reach by default: the loopback only
 LOOPBACK_NETWORKS = ("127.0.0.0/8",)
 #: A move's target with |axis 5| below this is near the wrist singularity (axes 4 and 6 aligned): event 50026 when a

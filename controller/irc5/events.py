@@ -81,7 +81,6 @@ class EventLog:
     def __post_init__(self):
         self._fd = -1
         self.total = len(self.events)  # events ever added: the next one's sequence number is total + 1
-        self.dropped = 0  # the oldest events no longer kept in memory (`MAX_EVENTS_KEPT`)
         self._file_bytes = 0
         self.listeners: list = []  # f(event), after each event (IError interrupts, the system outputs)
         if self.path is not None:
@@ -106,7 +105,6 @@ class EventLog:
         self.events.append(ev)
         if len(self.events) > 2 * MAX_EVENTS_KEPT:  # a module that logs every cycle never grows the controller
             del self.events[:MAX_EVENTS_KEPT]
-            self.dropped += MAX_EVENTS_KEPT
         for f in list(self.listeners):
             f(ev)
         (log.warning if severity != "info" else log.info)("%s", ev.line())
@@ -135,6 +133,11 @@ class EventLog:
             self.close()
         except Exception:  # noqa: BLE001 - interpreter shutdown
             pass
+
+    @property
+    def dropped(self) -> int:
+        """The oldest events no longer kept in memory (`MAX_EVENTS_KEPT`)."""
+        return self.total - len(self.events)
 
     def since(self, seq: int) -> list[Event]:
         """The events kept whose sequence number is above ``seq`` (a reader's cursor that survives the oldest

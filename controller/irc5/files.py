@@ -152,11 +152,10 @@ class RapidFiles:
 
     def copy_file(self, src: str, dst: str) -> None:
         self.path(src), self.path(dst)
-        st = self.sd.lstat_or_none(src) if is_plain_name(src) else None
-        if st is not None:
-            self.charge(min(st.st_size, COPY_MAX_BYTES), "CopyFile")
         try:
-            self.sd.copy(src, dst, COPY_MAX_BYTES)
+            data = self.sd.read_limited(src, COPY_MAX_BYTES)  # SafeDir.copy's two halves, the quota between them
+            self.charge(len(data), "CopyFile")
+            self.sd.create(dst, data)
         except FileExistsError as exc:
             raise RapidError("ERR_FILEEXIST", f"CopyFile: {dst} already exists") from exc
         except DiskFull as exc:

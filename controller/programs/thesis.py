@@ -16,7 +16,7 @@ numbers the text holds); it also skips a buffer that cannot be opened. Both stop
 
 from __future__ import annotations
 
-from controller.irc5.controller import IRC5, NUM_MAX, RapidError
+from controller.irc5.controller import IRC5, RapidError
 from controller.irc5.events import EventCode
 from controller.irc5.files import READSTR_MAX, read_str
 from controller.programs.thesis_data import thesis_phome
@@ -68,9 +68,7 @@ def _main(c: IRC5, link: FrameSource, home, spd, zn, strict: bool):
                 try:
                     if dev.size > MAX_FRAME_BYTES:
                         raise FrameError(f"the buffer holds {dev.size} bytes; a frame is at most {MAX_FRAME_BYTES}")
-                    for i, v in enumerate(parse_frame(dev.text), start=1):
-                        if abs(v) > NUM_MAX:
-                            raise FrameError(f"field {i} ({v:g}) is beyond RAPID's num range (+-{NUM_MAX:.3g})")
+                    parse_frame(dev.text)  # three finite numbers within RAPID's num range, or FrameError
                     # ReadStr takes at most 80 characters: a longer field would spill into the next variable
                     # and the robot would move by numbers the frame does not hold (issue 15, finding 1)
                     for i, f in enumerate(dev.text.rstrip("\r\n").split(":"), start=1):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 from controller.errors import RapidDataError
+from controller.numbers import NUM_MAX, in_num_range
 
 _TOKEN = re.compile(
     r"""\s*(?:(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|(?P<bool>TRUE|FALSE)
@@ -59,11 +60,25 @@ def parse_aggregate(text: str):
     return result
 
 
-#: RAPID's num range (single precision) [assumed from the manual's num]; a literal beyond it is refused
-LITERAL_NUM_MAX = 3.4028234663852886e38
 #: a literal a client or StrToVal may give is at most this long (a robtarget is about 100 characters; an
 #: array of a thousand nums about 10 000) [assumed: the controller's own bound is not documented]
 LITERAL_MAX_CHARS = 65_536
+
+
+#: aggregates nest at most this deep in a literal (an array of robtargets is four levels) [assumed bound]: a deeper
+#: one is refused before it is read, never Python's RecursionError
+LITERAL_MAX_DEPTH = 16
+
+
+def parse_num(text: str) -> float:
+    """A client's number (a signal's value): finite and within RAPID's num range, or `RapidDataError`."""
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise RapidDataError(f"{str(text)[:20]!r} is not a number") from None
+    if not in_num_range(v):
+        raise RapidDataError(f"{str(text)[:20]!r} is not a finite number within RAPID's num range")
+    return v
 
 
 def parse_literal(text: str, max_chars: int = LITERAL_MAX_CHARS):
@@ -73,13 +88,17 @@ def parse_literal(text: str, max_chars: int = LITERAL_MAX_CHARS):
     says what was wrong and what is accepted."""
     if not isinstance(text, str) or len(text) > max_chars:
         raise RapidDataError(f"a value of {len(text) if isinstance(text, str) else '?'} characters: at most {max_chars}")
+    depth = 0
+    for ch in re.sub(r'"[^"]*"', "", text):  # brackets outside strings
+        depth += (ch == "[") - (ch == "]")
+        if depth > LITERAL_MAX_DEPTH:
+            raise RapidDataError(f"aggregates nested more than {LITERAL_MAX_DEPTH} deep")
     value = parse_aggregate(text)
     stack = [value]
     while stack:
         v = stack.pop()
         if isinstance(v, list):
             stack.extend(v)
-        elif isinstance(v, float) and not -LITERAL_NUM_MAX <= v <= LITERAL_NUM_MAX:
-            raise RapidDataError(f"the number {v:g} is beyond RAPID's num range (at most {LITERAL_NUM_MAX:.8g} in "
-                                 "magnitude)")
+        elif isinstance(v, float) and not in_num_range(v):
+            raise RapidDataError(f"the number {v:g} is beyond RAPID's num range (at most {NUM_MAX:.8g} in magnitude)")
     return value

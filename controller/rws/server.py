@@ -81,17 +81,15 @@ def _esc(v) -> str:
     return html.escape(str(v), quote=True)
 
 
-def finite_number(text: str, what: str) -> float:
-    """A client's number (a signal's ``lvalue``): finite and within RAPID's num range, or a 400 saying so."""
-    from controller.irc5.controller import NUM_MAX
+def client_number(text: str, what: str) -> float:
+    """A client's number (a signal's ``lvalue``) as `controller.rapid.literals.parse_num` takes it, or a 400."""
+    from controller.errors import RapidDataError
+    from controller.rapid.literals import parse_num
 
     try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise RwsError(400, f"{what} must be a number, got {str(text)[:20]!r}") from None
-    if not -NUM_MAX <= v <= NUM_MAX:
-        raise RwsError(400, f"{what} {str(text)[:20]!r} is not a finite number within RAPID's num range")
-    return v
+        return parse_num(text)
+    except RapidDataError as exc:
+        raise RwsError(400, f"{what}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -498,7 +496,7 @@ class _Handler(BoundedHandler):
                 v = ctrl.signals[name]
                 return self._reply(200, state({"_type": "ios-signal-li", "name": name, "lvalue": f"{v:g}"}))
             if action == "set":
-                ctrl.signals[name] = finite_number(form.get("lvalue", ""), "lvalue")
+                ctrl.signals[name] = client_number(form.get("lvalue", ""), "lvalue")
                 return self._reply(204)
         elif path.rstrip("/") in ("rw/elog/0",) and m == "GET":
             return self._reply(200, ctrl.elog())

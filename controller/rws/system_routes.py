@@ -92,9 +92,13 @@ def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
         if m == "POST" and action == "set":
             from controller.irc5.controller import RapidError
 
-            from controller.rws.server import finite_number
+            from controller.errors import RapidDataError
+            from controller.rapid.literals import parse_num
 
-            v = finite_number(form.get("lvalue", ""), "lvalue")
+            try:
+                v = parse_num(form.get("lvalue", ""))
+            except RapidDataError as exc:
+                raise RwsError(400, f"lvalue: {exc}") from None
             try:
                 system.io.set(sig.name, v, by="client")
             except PermissionError as exc:

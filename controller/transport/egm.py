@@ -330,7 +330,7 @@ class EgmSensorStream(_Targets):
                 egm.egm_addr = self.robot_addr
                 if self.pinned in (1, 10, 100, 1000):
                     self._event(f"EGM: a datagram from {addr[0]}:{addr[1]} refused: the controller's stream comes from "
-                                f"{self.robot_addr[0]}:{self.robot_addr[1]} ({self.foreign} so far; another port is "
+                                f"{self.robot_addr[0]}:{self.robot_addr[1]} ({self.pinned} so far; another port is "
                                 f"taken only after {self.silent_s:g} s of silence)")
                 continue
             with self._lock:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from controller.numbers import NUM_MAX, in_num_range
 from controller.transport.safedir import (  # noqa: F401 - re-exported: the link's errors and names live there
     DiskFull,
     LinkError,
@@ -127,15 +128,10 @@ def _fields(text: str, counts: tuple[int, ...], accepted: str) -> list[float]:
         v = float(f)
         if not math.isfinite(v):
             raise FrameError(f"field {i + 1} {f[:20]!r} is not finite; {accepted}")
-        if abs(v) > FRAME_NUM_MAX:  # the controller's StrToVal would refuse it: RAPID's num range
-            raise FrameError(f"field {i + 1} {f[:20]!r} is beyond RAPID's num range (+-{FRAME_NUM_MAX:.8g}); {accepted}")
+        if not in_num_range(v):  # the controller's StrToVal would refuse it
+            raise FrameError(f"field {i + 1} {f[:20]!r} is beyond RAPID's num range (+-{NUM_MAX:.8g}); {accepted}")
         out.append(v)
     return out
-
-
-#: RAPID's num range, which a frame's field must be within (the same as ``controller.irc5.controller.NUM_MAX``,
-#: which this module may not import: the controller imports it)
-FRAME_NUM_MAX = 3.4028234663852886e38
 
 
 def parse_frame(text: str) -> tuple[float, float, float]:

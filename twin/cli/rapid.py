@@ -11,7 +11,7 @@ RobotStudio or Windows.
 
 from __future__ import annotations
 
-from twin.cli.common import SECONDS, add_network_option, num
+from twin.cli.common import SECONDS, add_network_option, networks_of, num
 
 import sys
 from pathlib import Path
@@ -140,8 +140,6 @@ def cmd_run(args) -> int:
     d.mkdir(parents=True, exist_ok=True)
     events = Path(args.events) if args.events else d / "events.log"
     c = IRC5(event_file=events)
-    from twin.cli.common import networks_of
-
     c.networks = networks_of(args)
     task = prog.task(c, mounts_for(d), out=lambda s: print(s, flush=True))
     task.socket_port = args.socket_port

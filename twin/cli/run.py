@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 from pathlib import Path
-from twin.cli.common import scenario_from_args
+from twin.cli.common import networks_of, scenario_from_args
 
 
 def cmd_consumer(args) -> int:
@@ -65,8 +65,6 @@ def cmd_consumer(args) -> int:
 
     kin = Kinematics()
     c = IRC5(kin=kin, q0=kin.robot.home_joints() if args.at_home else None, event_file=events)
-    from twin.cli.common import networks_of
-
     c.networks = networks_of(args)
     until = frames_done(args.max_frames) if args.max_frames else None
     c.tp_echo = lambda s: print(s, flush=True)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from twin.cli.common import networks_of
+
 
 def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True, networks=None):
     """The controller, its system and its devices: ``(c, system, devices)``; `LoadError` on a bad folder."""
@@ -57,8 +59,6 @@ def _built(args):
     from controller.rapid.lang.parser import LoadError
 
     try:
-        from twin.cli.common import networks_of
-
         c, system, devices, ev = build(args.system, args.dir, args.events, networks=networks_of(args))
     except LoadError as exc:
         for d in exc.diagnostics:

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from controller.irc5.controller import RapidError
+from controller.numbers import in_num_range
 from controller.rapid import offs
 from controller.rapid.data import Pose, RobTarget, WobjData
 from controller.rapid.lang import values as V
@@ -403,7 +404,7 @@ def _bump(a, by: float) -> None:
     if isinstance(v, bool) or not isinstance(v, float):
         raise RapidError("ERR_ARGVALUE", "the argument Name must be a num")
     r = v + by
-    if not -NUM_LIMIT <= r <= NUM_LIMIT:
+    if not in_num_range(r):
         raise RapidError("ERR_OVERFLOW", f"{V.format_num(v)} + {V.format_num(by)} is beyond RAPID's num range")
     ref.set(r)
 
@@ -412,9 +413,6 @@ builtin("Incr", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, 1.
 builtin("Decr", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, -1.0))
 builtin("Add", "proc", [P("Name", "num", "inout"), P("AddValue", "num")])(lambda task, a: _bump(a, a["addvalue"]))
 builtin("Clear", "proc", [P("Name", "num", "inout")])(lambda task, a: _bump(a, -a["name"].get()))
-
-#: RAPID's num range, as the interpreter's arithmetic has it (``controller.irc5.controller.NUM_MAX``)
-NUM_LIMIT = 3.4028234663852886e38
 
 # ---------------------------------------------------------------------- the operating mode [doc: OpMode, opnum]
 #: opnum's constants; the emulated controller runs in automatic mode [assumed: no key switch to turn]

@@ -110,14 +110,10 @@ class Checker:
     def _size(self, m, d) -> None:
         """An array whose sizes are numbers and that holds more than the task's data budget: a load error here,
         before anything is built (sizes given by expressions are checked when declared, `Task._declare`)."""
-        from controller.rapid.lang.values import DATA_BUDGET_ELEMENTS
-
         if d.dims and all(isinstance(e, ast.Num) for e in d.dims):
-            n = 1
-            for e in d.dims:
-                n *= max(0, int(e.value))
-            if n > DATA_BUDGET_ELEMENTS:
-                self.error(m, d, f"{d.name} has {n} elements; a task's data holds at most {DATA_BUDGET_ELEMENTS} "
+            n = V.elements(e.value for e in d.dims)
+            if n > V.DATA_BUDGET_ELEMENTS:
+                self.error(m, d, f"{d.name} has {n} elements; a task's data holds at most {V.DATA_BUDGET_ELEMENTS} "
                            "(TWIN_RAPID_DATA_ELEMENTS sets the budget)")
 
     def routine(self, m, r: ast.Routine) -> None:

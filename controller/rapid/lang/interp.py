@@ -56,6 +56,8 @@ def _host_stack_deep() -> bool:
     except ValueError:
         return False
     return True
+
+
 #: A statement takes no simulated time, but a loop that never waits must not stop the clock: after
 #: TICK_STATEMENTS statements without a wait, the program yields STATEMENT_S per statement [assumed: the
 #: IRC5's execution speed is not documented]. Programs that wait (every motion program) are unaffected.
@@ -613,9 +615,7 @@ class Task:
         t = V.canonical(d.type)
         if d.dims:
             dims = [int(self.eval(e, frame)) for e in d.dims]
-            n = 1
-            for k in dims:
-                n *= max(0, k)
+            n = V.elements(dims)
             if n > V.DATA_BUDGET_ELEMENTS:
                 raise RapidError("ERR_ARRAY_SIZE", f"{d.name} would hold {n} elements; a task's data holds at most "
                                  f"{V.DATA_BUDGET_ELEMENTS} (TWIN_RAPID_DATA_ELEMENTS sets the budget)")
@@ -937,7 +937,7 @@ class Task:
             raise _data_error(exc) from None
         except (OverflowError, ValueError, ZeroDivisionError) as exc:  # Python's arithmetic: the program's error
             raise _value_error(sig.name, exc) from None
-        if v.__class__ is float and not -NUM_MAX <= v <= NUM_MAX:  # inf and nan fail both comparisons
+        if v.__class__ is float and not -NUM_MAX <= v <= NUM_MAX:  # `in_num_range`, inline on the call's path
             raise RapidError("ERR_OVERFLOW", f"{sig.name}: the result is beyond RAPID's num range")
         return v
 

@@ -19,6 +19,7 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from controller.errors import ControllerError
+from controller.numbers import NUM_MAX
 from controller.rapid.lang import ast
 
 MAX_MODULE_BYTES = 2_000_000
@@ -180,11 +181,6 @@ def _pos(meta) -> tuple[int, int]:
     return getattr(meta, "line", 0) or 0, getattr(meta, "column", 0) or 0
 
 
-#: RAPID's num is a single-precision float: its largest magnitude [assumed from the manual's num; the same bound
-#: as ``controller.irc5.controller.NUM_MAX``, which this module may not import]
-NUM_LITERAL_MAX = 3.4028234663852886e38
-
-
 class _LiteralOutOfRange(Exception):
     def __init__(self, line: int, col: int, text: str):
         super().__init__(text)
@@ -206,7 +202,7 @@ class _ToAst(Transformer):
     # ------------------------------------------------------------------ expressions
     def num(self, meta, c):
         v = float(c[0])
-        if not v <= NUM_LITERAL_MAX:  # 1E400 is infinity to Python: a load error here, never a value
+        if not v <= NUM_MAX:  # 1E400 is infinity to Python: a load error here, never a value
             raise _LiteralOutOfRange(*_tok(c[0]), str(c[0]))
         return ast.Num(*_tok(c[0]), v, str(c[0]))
 
@@ -509,7 +505,7 @@ def parse_text(text: str, file: str = "<module>") -> list[ast.Module]:
         e = exc.orig_exc
         if isinstance(e, _LiteralOutOfRange):
             raise LoadError([Diagnostic(file, e.line, e.col, f"the number {e.text[:40]} is beyond RAPID's num range "
-                                        f"(at most {NUM_LITERAL_MAX:.8g} in magnitude)")]) from None
+                                        f"(at most {NUM_MAX:.8g} in magnitude)")]) from None
         if isinstance(e, RecursionError):
             raise LoadError([Diagnostic(file, 1, 1, f"the module nests too deeply to load (limit {MAX_NESTING})")]) from None
         raise

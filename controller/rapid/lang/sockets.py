@@ -55,7 +55,7 @@ def _address(task, text: str, what: str, bind: bool = False) -> str:
     the loopback only, unless every address is allowed."""
     import ipaddress
 
-    networks = [ipaddress.ip_network(n, strict=False) for n in getattr(task.c, "networks", ("127.0.0.0/8",))]
+    networks = [ipaddress.ip_network(n, strict=False) for n in task.c.networks]
     try:
         ip = ipaddress.IPv4Address(text)
     except (ipaddress.AddressValueError, ValueError):

@@ -22,6 +22,17 @@ from controller.rapid.data import Pose, RobTarget, SpeedData, ToolData, WobjData
 #: of the twin's]. The environment variable TWIN_RAPID_DATA_ELEMENTS sets another.
 DATA_BUDGET_ELEMENTS = int(os.environ.get("TWIN_RAPID_DATA_ELEMENTS", "") or 1_000_000)
 
+
+
+def elements(dims) -> int:
+    """How many elements an array of sizes ``dims`` holds (a negative size holds none), to compare with the
+    budget before anything is built."""
+    n = 1
+    for k in dims:
+        n *= max(0, int(k))
+    return n
+
+
 STRING_MAX = 80  # RAPID's string holds at most 80 characters
 
 ATOMIC = {"num": 0.0, "dnum": 0.0, "bool": False, "string": ""}

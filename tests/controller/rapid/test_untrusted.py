@@ -172,12 +172,6 @@ def test_an_array_beyond_the_data_budget_is_a_load_error_or_a_rapid_error_never_
 
 
 def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
-    from controller.irc5 import IRC5
-    from controller.programs.modules import mounts_for
-    from tests.controller.test_irc5 import Q_HOME
-    import simpy
-    from controller.irc5 import run_simpy
-
     body = """
     FOR i FROM 1 TO 2000 DO
       Open "HOME:" \\File:="log.txt", f \\Append;
@@ -195,13 +189,7 @@ def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
     ENDFOR
     """
     text = handled(body, "VAR iodev f;\nVAR socketdev s;\nVAR iodev files{100};\nVAR socketdev socks{100};")
-    prog = load([(text, "t.mod")])
-    c = IRC5(q0=Q_HOME)
-    out: list[str] = []
-    task = prog.task(c, mounts_for(tmp_path), out=out)
-    env = simpy.Environment()
-    env.process(run_simpy(env, c, task.run(), name=prog.name))
-    env.run(until=600)
+    out, c, task = run_module(text, tmp_path, until=600, keep=True)
     try:
         assert out[0] == "cycled" and out[-1] == "end" and c.fault is None, out[:3]
         # 2000 pairs closed: nothing of them held; then the 65th file and the 65th socket are refused
@@ -210,28 +198,6 @@ def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
     finally:
         task.close()
     assert (tmp_path / "log.txt").read_text().count("cycle") == 2000
-
-
-def _run_keeping(text: str, directory, networks=None, until: float = 60.0, listen=None):
-    """Run ``text`` in simulated time; the task is returned unclosed (its sockets still open) with its output."""
-    import simpy
-
-    from controller.irc5 import IRC5, run_simpy
-    from controller.programs.modules import mounts_for
-    from tests.controller.test_irc5 import Q_HOME
-
-    prog = load([(text, "t.mod")])
-    c = IRC5(q0=Q_HOME)
-    if networks is not None:
-        c.networks = networks
-    if listen is not None:
-        c.events.listeners.append(listen)
-    out: list[str] = []
-    task = prog.task(c, mounts_for(directory), out=out)
-    env = simpy.Environment()
-    env.process(run_simpy(env, c, task.run(), name=prog.name))
-    env.run(until=until)
-    return out, c, task
 
 
 def _bound(task) -> list:
@@ -252,7 +218,8 @@ def test_a_modules_network_is_the_loopback_unless_the_user_allows_more(tmp_path)
     SocketCreate other;
     SocketBind other, "192.168.125.1", {free_port()};
     """
-    out, c, task = _run_keeping(handled(body, "VAR socketdev srv;\nVAR socketdev out;\nVAR socketdev other;"), tmp_path)
+    out, c, task = run_module(handled(body, "VAR socketdev srv;\nVAR socketdev out;\nVAR socketdev other;"), tmp_path, until=60,
+                              keep=True)
     try:
         assert out[0] == "bound" and out[-1] == "end" and c.fault is None, out
         # 0.0.0.0 (every interface) is bound on the loopback alone; the rest are refused before any packet or DNS
@@ -260,9 +227,8 @@ def test_a_modules_network_is_the_loopback_unless_the_user_allows_more(tmp_path)
         assert out.count(errno("ERR_SOCK_UNSPEC")) == 4, out
     finally:
         task.close()
-    out, c, task = _run_keeping(handled(f'SocketCreate srv;\nSocketBind srv, "0.0.0.0", {free_port()};',
-                                        "VAR socketdev srv;"),
-                                tmp_path, networks=("127.0.0.0/8", "0.0.0.0/0"))
+    out, c, task = run_module(handled(f'SocketCreate srv;\nSocketBind srv, "0.0.0.0", {free_port()};',
+                                      "VAR socketdev srv;"), tmp_path, keep=True, networks=("127.0.0.0/8", "0.0.0.0/0"))
     try:
         assert out == ["end"] and [a[0] for a in _bound(task)] == ["0.0.0.0"], out  # allowed: every interface
     finally:
@@ -325,7 +291,7 @@ def test_the_event_log_and_the_interrupt_queue_are_bounded(tmp_path, monkeypatch
     """
     text = handled(body, "VAR intnum t1;\nVAR num hits;", routines="TRAP tick\n  hits := hits + 1;\nENDTRAP\n")
     seen = []
-    out, c, task = _run_keeping(text, tmp_path, until=60, listen=lambda ev: seen.append(ev.title))
+    out, c, task = run_module(text, tmp_path, until=60, keep=True, listen=lambda ev: seen.append(ev.title))
     task.close()
     assert c.fault is None and "looped" in out and out[-1] == "end", out
     assert c.events.total > 500 and len(c.events.events) <= 200 and c.events.dropped >= 300
@@ -352,3 +318,9 @@ def test_the_hosts_descriptors_exhausted_are_a_rapid_error_not_the_end_of_the_ru
     lines = r.stdout.splitlines()
     assert "Traceback" not in r.stderr, r.stderr[-800:]
     assert "made" in lines and "end" in lines and errno("ERR_SOCK_UNSPEC") in lines, r.stdout[-500:]
+
+
+def test_strtoval_of_an_aggregate_nested_too_deep_is_false(tmp_path):
+    out, c = run_module(handled('ok := StrToVal("' + "[" * 70 + '", p);\nTPWrite "ok " + ValToStr(ok);',
+                                "VAR pos p;\nVAR bool ok;"), tmp_path)
+    assert out == ["ok FALSE", "end"] and c.fault is None, out

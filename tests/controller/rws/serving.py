@@ -26,3 +26,13 @@ def start_rws_consumer(home: Path, *args: str) -> tuple[subprocess.Popen, int]:
             break
     proc.kill()
     raise AssertionError("the consumer never announced its RWS address: " + proc.communicate()[1][-500:])
+
+
+def start_rws_program(folder: Path, name: str, text: str, *args: str) -> tuple[subprocess.Popen, int, Path]:
+    """`start_rws_consumer` on a module of the test's own: ``text`` written to ``folder/name``, the controller's
+    home ``folder/home`` made; (process, port, home)."""
+    (folder / name).write_text(text)
+    home = folder / "home"
+    home.mkdir()
+    proc, port = start_rws_consumer(home, "--program", str(folder / name), *args)
+    return proc, port, home

@@ -9,7 +9,7 @@ import time
 import pytest
 import requests
 
-from tests.controller.rws.serving import start_rws_consumer
+from tests.controller.rws.serving import start_rws_program
 from tests.controller.waiting import wait_for
 
 rws_mod = pytest.importorskip("abb_robot_client.rws")
@@ -36,11 +36,7 @@ ENDMODULE
 
 @pytest.fixture(scope="module")
 def controller(tmp_path_factory):
-    d = tmp_path_factory.mktemp("rws")
-    (d / "counter.mod").write_text(MODULE)
-    home = d / "home"
-    home.mkdir()
-    proc, port = start_rws_consumer(home, "--program", str(d / "counter.mod"), "--seconds", "900")
+    proc, port, home = start_rws_program(tmp_path_factory.mktemp("rws"), "counter.mod", MODULE, "--seconds", "900")
     url = f"http://127.0.0.1:{port}"
     yield url, home, proc
     proc.kill()

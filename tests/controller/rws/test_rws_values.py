@@ -13,7 +13,7 @@ import time
 import pytest
 import requests
 
-from tests.controller.rws.serving import start_rws_consumer
+from tests.controller.rws.serving import start_rws_program
 
 rws_mod = pytest.importorskip("abb_robot_client.rws")
 
@@ -41,11 +41,7 @@ ENDMODULE
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    d = tmp_path_factory.mktemp("rws-values")
-    (d / "values.mod").write_text(MODULE)
-    home = d / "home"
-    home.mkdir()
-    proc, port = start_rws_consumer(home, "--program", str(d / "values.mod"), "--seconds", "1800")
+    proc, port, _ = start_rws_program(tmp_path_factory.mktemp("rws-values"), "values.mod", MODULE, "--seconds", "1800")
     s = requests.Session()
     s.auth = requests.auth.HTTPDigestAuth(USER, PASSWORD)
     yield {"port": port, "proc": proc, "session": s, "client": rws_mod.RWS(f"http://127.0.0.1:{port}")}
@@ -133,3 +129,10 @@ def test_fuzzed_symbol_values_are_a_named_status_and_the_controller_lives(served
     assert r.status_code != 204 or name in ("target", "where", "counter", "calls")
     assert served["proc"].poll() is None
     assert served["client"].get_rapid_variable_num("calls") == 0  # no value ever ran the module's FUNC
+
+
+def test_an_aggregate_nested_too_deep_is_a_400_not_a_crash(served):
+    """5,000 opening brackets (within the literal's length) once reached Python's RecursionError in the reader."""
+    r = _set(served, "where", "[" * 5000)
+    assert r.status_code == 400 and "nested" in r.text, r.text[:200]
+    _counter_moves(served["client"])
