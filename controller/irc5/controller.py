@@ -120,13 +120,13 @@ class IRC5:
         self.planner = MotionPlanner(self.kin, q0, 0.0, profile)
         self.now = 0.0  # set by the driver before each resumption
         self._measure = measure
-        self.program_pointer = "main"
+        self._pointer_at = "main"  # a string, or a RAPID task's `Where` (formatted only when read)
         self.program_name = ""
         self.running = False
         self.motors_on = False
         self.fault: RapidError | None = None
         self.counters = {"frames": 0, "moves": 0, "strtoval_failed": 0, "frames_skipped": 0}
-        #: the networks a module's sockets may bind and connect in (`controller.rapid.lang.sockets`): the loopback
+        #: the networks a module's sockets may bind and connect in (`controller.rapid.lang.builtins.sockets`): the loopback
         #: unless the user allows more (twin consumer --network CIDR)
         self.networks = LOOPBACK_NETWORKS
         #: when set to a list, the controller's side of each frame's latency is appended to it as (stage, t, what):
@@ -184,9 +184,18 @@ class IRC5:
         p = np.round(np.array(seg.target.translation) * 1000.0, 2).tolist()
         return f"segment {i} ({seg.kind}) toward {p} mm"
 
-    def at(self, instruction: str) -> None:
-        """Move the program pointer (for error reports)."""
-        self.program_pointer = instruction
+    def at(self, instruction) -> None:
+        """Move the program pointer (for error reports): a string, or an object whose ``str`` is the instruction
+        (a RAPID task's statement, formatted only when someone reads it)."""
+        self._pointer_at = instruction
+
+    @property
+    def program_pointer(self) -> str:
+        return str(self._pointer_at)
+
+    @program_pointer.setter
+    def program_pointer(self, instruction: str) -> None:
+        self._pointer_at = instruction
 
     # ------------------------------------------------------------------ strings (reference section 3)
     def str_to_val(self, s: str, old: float) -> tuple[bool, float]:

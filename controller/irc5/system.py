@@ -369,7 +369,7 @@ class System:
     """The tasks of a `SystemConfig` on one emulated IRC5 (its robot moved by the motion task)."""
 
     def __init__(self, cfg: SystemConfig, c: IRC5, mounts, out=None):
-        from controller.rapid.lang import interrupts
+        from controller.rapid.lang.builtins import interrupts
         from controller.rapid.lang.interp import load
         from controller.rapid.lang.shared import Shared
 

@@ -201,7 +201,7 @@ def test_closed_files_and_sockets_are_freed_and_open_ones_are_bounded(tmp_path):
 
 
 def _bound(task) -> list:
-    from controller.rapid.lang.sockets import SocketState
+    from controller.rapid.lang.builtins.sockets import SocketState
 
     return [o.sock.getsockname() for o in task.open_objects if isinstance(o, SocketState) and o.sock.fileno() >= 0]
 
@@ -272,7 +272,7 @@ def test_the_event_log_and_the_interrupt_queue_are_bounded(tmp_path, monkeypatch
     """A module that writes an event every cycle, and timers that fire while interrupts are disabled: the events
     kept in memory and the interrupts waiting are bounded, the oldest events dropped, the lost interrupts named."""
     from controller.irc5 import events as E
-    from controller.rapid.lang import interrupts as I
+    from controller.rapid.lang.builtins import interrupts as I
 
     monkeypatch.setattr(E, "MAX_EVENTS_KEPT", 100)
     monkeypatch.setattr(I, "MAX_PENDING", 20)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError, Wait
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import PREDEFINED, P, builtin
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
 
 #: WaitDI/WaitDO poll the signal this often [assumed; the controller reacts to the change itself]
 POLL_S = 0.004
@@ -24,7 +24,7 @@ def _delayed(task, a, sig, value):
         d = a["sdelay"]
         if not 0 < d <= 2000:
             raise RapidError("ERR_ARGVALUE", "\\SDelay is 0.001-2000 s")
-        from controller.rapid.lang.interrupts import _schedule_output
+        from controller.rapid.lang.builtins.interrupts import _schedule_output
 
         _schedule_output(task, task.c.now + d, sig, value)
     else:
@@ -58,7 +58,7 @@ builtin("InvertDO", "proc", [P("Signal", "signaldo")])(lambda task, a: _set(task
                              P("Signal", "signaldo")])
 def _pulse_do(task, a):
     """A pulse of \\PLength s (0.2 s by default, 0.001-2000) [doc]; the program goes on during it."""
-    from controller.rapid.lang.interrupts import _schedule_output
+    from controller.rapid.lang.builtins.interrupts import _schedule_output
 
     length = a.get("plength", 0.2)
     if not 0.001 <= length <= 2000:

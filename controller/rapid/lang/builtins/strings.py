@@ -16,13 +16,14 @@ import pinocchio as pin
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, _str, _whole, builtin
+from controller.rapid.lang.builtins.common import checked_str, whole
+from controller.rapid.lang.builtins.registry import P, builtin
 
 
 @builtin("StrMatch", "func", [P("Str", "string"), P("ChPos", "num"), P("Pattern", "string")], "num")
 def _str_match(task, a):
     """The position of ``Pattern`` in ``Str`` from ChPos, or StrLen + 1 when it is not there [doc]."""
-    s, pos = a["str"], _whole(a["chpos"], "ChPos")
+    s, pos = a["str"], whole(a["chpos"], "ChPos")
     if pos < 1 or pos > len(s) + 1:
         raise RapidError("ERR_OUTOFBND", f"StrMatch: ChPos {pos} is outside the string")
     i = s.find(a["pattern"], pos - 1)
@@ -31,7 +32,7 @@ def _str_match(task, a):
 
 @builtin("StrMemb", "func", [P("Str", "string"), P("ChPos", "num"), P("Set", "string")], "bool")
 def _str_memb(task, a):
-    s, pos = a["str"], _whole(a["chpos"], "ChPos")
+    s, pos = a["str"], whole(a["chpos"], "ChPos")
     if pos < 1 or pos > len(s):
         raise RapidError("ERR_OUTOFBND", f"StrMemb: ChPos {pos} is outside the string")
     return s[pos - 1] in a["set"]
@@ -65,20 +66,20 @@ def _str_format(task, a):
     out = a["formatstr"]
     for i in range(10, 0, -1):
         out = out.replace("{" + str(i) + "}", a.get(f"arg{i}", ""))
-    return _str(task, out)
+    return checked_str(task, out)
 
 
 @builtin("NumToStr", "func", [P("Val", "num"), P("Dec", "num"), P("Exp", "switch", optional=True, switch=True)],
          "string")
 def _num_to_str(task, a):
-    dec = _whole(a["dec"], "NumToStr's Dec")
+    dec = whole(a["dec"], "NumToStr's Dec")
     if dec < 0:
         raise RapidError("ERR_ARGVALUE", "NumToStr's Dec must be >= 0")
     if "exp" in a:
-        return _str(task, f"{a['val']:.{dec}E}".replace("E+0", "E+").replace("E-0", "E-"))  # 1.23E+2 [assumed]
+        return checked_str(task, f"{a['val']:.{dec}E}".replace("E+0", "E+").replace("E-0", "E-"))  # 1.23E+2 [assumed]
     f = 10.0 ** dec
     x = math.floor(abs(a["val"]) * f + 0.5) / f * (1 if a["val"] >= 0 else -1)  # half away from zero [assumed]
-    return _str(task, f"{x:.{dec}f}")
+    return checked_str(task, f"{x:.{dec}f}")
 
 
 @builtin("DecToHex", "func", [P("Str", "string")], "string")

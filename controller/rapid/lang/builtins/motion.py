@@ -12,8 +12,9 @@ import math
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import _MOVE, PREDEFINED, P, builtin, not_emulated, wobj_arg
-from controller.rapid.lang.interrupts import arm_triggers
+from controller.rapid.lang.builtins.common import MOVE_PARAMS, wobj_arg
+from controller.rapid.lang.builtins.interrupts import arm_triggers
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin, not_emulated
 
 #: CirPathMode's switches [doc: RAPID reference, CirPathMode]; the twin turns the tool evenly from start to end
 #: in every mode [assumed], and keeps the mode for GetSysData-like reads
@@ -90,9 +91,9 @@ _TRIGG = [P("ToPoint", "robtarget"), P("ID", "num", optional=True), P("Speed", "
           P("WObj", "wobjdata", optional=True), P("Corr", "switch", optional=True, switch=True)]
 _CIR = [P("CirPoint", "robtarget")]
 
-builtin("MoveJ", "proc", _MOVE, waits=True)(_move("joint"))
-builtin("MoveL", "proc", _MOVE, waits=True)(_move("linear"))
-builtin("MoveC", "proc", _CIR + _MOVE, waits=True)(_move("linear", circular=True))
+builtin("MoveJ", "proc", MOVE_PARAMS, waits=True)(_move("joint"))
+builtin("MoveL", "proc", MOVE_PARAMS, waits=True)(_move("linear"))
+builtin("MoveC", "proc", _CIR + MOVE_PARAMS, waits=True)(_move("linear", circular=True))
 builtin("TriggJ", "proc", _TRIGG, waits=True)(_move("joint", trigg=True))
 builtin("TriggL", "proc", _TRIGG, waits=True)(_move("linear", trigg=True))
 builtin("TriggC", "proc", _CIR + _TRIGG, waits=True)(_move("linear", circular=True, trigg=True))

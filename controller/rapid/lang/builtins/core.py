@@ -1,171 +1,31 @@
-"""Controller room (RAPID language): the predefined routines and data a vision-guided cell uses, with their
-signatures (for the load-time check) and their semantics (after ABB's RAPID reference manuals; details they
-leave open are tagged [assumed]).
-
-A routine's implementation is ``impl(task, args)``: ``args`` maps each parameter's lower-case name to its
-value (an `LRef` for VAR/INOUT parameters; absent optional parameters are missing, switches are True).
-Instructions that wait (moves, WaitTime) are generators, as the drivers expect (`controller.irc5.drivers`).
-"""
+"""Controller room (RAPID language, built-ins): the kernel's chapter — robot positions and their functions
+(CRobT, Offs, RelTool, CalcRobT, CalcJointT...), WaitTime and WaitUntil, the teach pendant, Stop, strings and
+values (StrToVal, StrPart...), mathematics, clocks and Present (after ABB's RAPID reference manuals; details
+they leave open are tagged [assumed])."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 from controller.irc5.controller import RapidError
 from controller.numbers import in_num_range
 from controller.rapid import offs
-from controller.rapid.data import Pose, RobTarget, WobjData
+from controller.rapid.data import Pose, RobTarget
 from controller.rapid.lang import values as V
-from controller.rapid.lang.errors import ERR_NUMBERS
-from controller.rapid.tables import SPEEDS, TOOL0, ZONES
-
-
-@dataclass
-class P:
-    """A parameter: name as written, type ("anytype" for any), access, optional, switch."""
-
-    name: str
-    type: str
-    access: str = "in"  # in, var, inout
-    optional: bool = False
-    switch: bool = False
-    array: int = 0  # an open array parameter {*} (user routines)
-
-
-@dataclass
-class Sig:
-    name: str
-    kind: str  # proc or func
-    params: list = field(default_factory=list)
-    returns: str | None = None
-    impl: object = None
-    waits: bool = False
-
-    @property
-    def required(self) -> list:
-        return [p for p in self.params if not p.optional]
-
-    @property
-    def optional(self) -> dict:
-        return {p.name.lower(): p for p in self.params if p.optional}
-
-
-    noun: str = "argument"  # what a message calls an optional one: "argument" (predefined), "parameter" (user)
-
-
-def routine_sig(r) -> Sig:
-    """A user routine (`controller.rapid.lang.ast.Routine`) as a signature, for the check and the evaluator."""
-    params = [P(p.name, p.type, p.access, p.optional, p.type.lower() == "switch", p.array) for p in r.params]
-    return Sig(r.name, r.kind, params, r.rtype, noun="parameter")
-
-
-def match_args(sig: Sig, args):
-    """The arguments of a call against a signature: required ones by position, optional ones by name.
-
-    Returns ``(pairs, problems)``: ``(parameter, argument)`` for each argument that matches, and
-    ``(argument or None, message)`` for each that does not, and for a missing required one."""
-    req, opt = sig.required, sig.optional
-    pairs, problems = [], []
-    ri = 0
-    for a in args:
-        if a.kind == "req":
-            if ri >= len(req):
-                problems.append((a, f"{sig.name} takes {len(req)} required argument(s); this one is too many"))
-                continue
-            pairs.append((req[ri], a))
-            ri += 1
-        else:
-            p = opt.get(a.name.lower())
-            if p is None:
-                names = [x.name for x in opt.values()]
-                valid = ", ".join("\\" + n for n in names) or "none"
-                problems.append((a, f"{sig.name} has no optional {sig.noun} \\{a.name} (it has {valid})"))
-                continue
-            pairs.append((p, a))
-    if ri < len(req):
-        problems.append((None, f"{sig.name}: the required argument {req[ri].name} ({req[ri].type}) is missing"))
-    return pairs, problems
-
-
-BUILTINS: dict[str, Sig] = {}
-#: predefined data the chapter modules add (name -> (type, value)), merged by `predefined_data`
-PREDEFINED: dict[str, tuple] = {}
-
-
-def builtin(name, kind, params=(), returns=None, waits=False):
-    def deco(fn):
-        BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, fn, waits)
-        return fn
-    return deco
-
-
-def not_emulated(name: str, kind: str, params=(), returns=None, why: str = ""):
-    def impl(task, a):
-        raise RapidError("ERR_NOT_EMULATED", f"{name} is not emulated by the twin{': ' + why if why else ''}")
-    BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, impl)
-
-
-# ---------------------------------------------------------------------- predefined data
-def predefined_data() -> dict:
-    """tool0, wobj0, load0, the speeddata and zonedata tables, TRUE/FALSE, pi, ERR_* and the string sets."""
-    d = {"true": ("bool", True), "false": ("bool", False), "pi": ("num", math.pi),
-         "tool0": ("tooldata", V.from_tool(TOOL0)), "wobj0": ("wobjdata", V.from_wobj(WobjData())),
-         "load0": ("loaddata", V.Rec("loaddata", [0.001, V.Rec("pos", [0.0, 0.0, 0.001]),
-                                                   V.Rec("orient", [1.0, 0.0, 0.0, 0.0]), 0.0, 0.0, 0.0])),
-         "eof_num": ("num", 9.998e36), "str_digit": ("string", "0123456789"),
-         "str_upper": ("string", "ABCDEFGHIJKLMNOPQRSTUVWXYZ"), "str_lower": ("string", "abcdefghijklmnopqrstuvwxyz"),
-         "str_white": ("string", " \t\n\r"), "errno": ("errnum", 0.0)}
-    d["wait_max"] = ("num", 8388608.0)  # WAIT_MAX [doc]: wait for ever
-    from controller.rapid.lang.egm_builtins import EGM_PREDEFINED
-
-    d.update(EGM_PREDEFINED)
-    for name, s in SPEEDS.items():
-        d[name.lower()] = ("speeddata", V.from_speed(s))
-    for name, z in ZONES.items():
-        d[name.lower()] = ("zonedata", V.from_zone(z))
-    for name, num in ERR_NUMBERS.items():
-        d[name] = ("errnum", float(num))
-    d.update(PREDEFINED)
-    return d
-
-
-# ---------------------------------------------------------------------- helpers
-def _whole(x: float, what: str) -> int:
-    if x != int(x):
-        raise RapidError("ERR_NOTINTVAL", f"{what} must be a whole number, got {V.format_num(x)}")
-    return int(x)
-
-
-def _str(task, s: str) -> str:
-    if len(s) > V.STRING_MAX:
-        raise RapidError("ERR_STRTOOLONG", f"a string holds at most {V.STRING_MAX} characters, got {len(s)}")
-    return s
-
-
-# ---------------------------------------------------------------------- motion
-_MOVE = [P("ToPoint", "robtarget"), P("ID", "num", optional=True), P("Speed", "speeddata"),
-         P("V", "num", optional=True), P("T", "num", optional=True), P("Zone", "zonedata"),
-         P("Z", "num", optional=True), P("Inpos", "anytype", optional=True), P("Tool", "tooldata"),
-         P("WObj", "wobjdata", optional=True), P("Conc", "switch", optional=True, switch=True),
-         P("Corr", "switch", optional=True, switch=True)]
-
-
-def _joints_rad(rec: V.Rec):
-    import numpy as np
-
-    return np.radians([float(x) for x in rec.values[0].values])
-
-
-def wobj_arg(a) -> WobjData:
-    """A routine's \\WObj argument, or wobj0 (the base frame) without it."""
-    return V.to_wobj(a["wobj"]) if "wobj" in a else WobjData()
+from controller.rapid.lang.builtins.common import (
+    checked_str,
+    joints_rad,
+    whole,
+    wobj_arg,
+)
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
+from controller.rapid.tables import TOOL0
 
 
 @builtin("CalcRobT", "func", [P("Joint_target", "jointtarget"), P("Tool", "tooldata"), P("WObj", "wobjdata", optional=True)],
          "robtarget")
 def _calc_robt_f(task, a):
-    return V.from_robtarget(task.c.crobt(wobj_arg(a), V.to_tool(a["tool"]), q=_joints_rad(a["joint_target"])))
+    return V.from_robtarget(task.c.crobt(wobj_arg(a), V.to_tool(a["tool"]), q=joints_rad(a["joint_target"])))
 
 
 @builtin("CalcJointT", "func", [P("Rob_target", "robtarget"), P("Tool", "tooldata"), P("WObj", "wobjdata", optional=True)],
@@ -336,7 +196,7 @@ def _str_to_val(task, a):
 
 @builtin("ValToStr", "func", [P("Val", "anytype")], "string")
 def _val_to_str(task, a):
-    return _str(task, V.format_value(a["val"]))
+    return checked_str(task, V.format_value(a["val"]))
 
 
 @builtin("StrLen", "func", [P("Str", "string")], "num")
@@ -346,7 +206,7 @@ def _strlen(task, a):
 
 @builtin("StrPart", "func", [P("Str", "string"), P("ChPos", "num"), P("Len", "num")], "string")
 def _strpart(task, a):
-    s, pos, n = a["str"], _whole(a["chpos"], "ChPos"), _whole(a["len"], "Len")
+    s, pos, n = a["str"], whole(a["chpos"], "ChPos"), whole(a["len"], "Len")
     if pos < 1 or n < 0 or pos - 1 + n > len(s):
         raise RapidError("ERR_OUTOFBND", f"StrPart({s!r}, {pos}, {n}): the part is outside the string")
     return s[pos - 1:pos - 1 + n]
@@ -355,7 +215,7 @@ def _strpart(task, a):
 @builtin("StrFind", "func", [P("Str", "string"), P("ChPos", "num"), P("Set", "string"),
                              P("NotInSet", "switch", optional=True, switch=True)], "num")
 def _strfind(task, a):
-    s, pos, chars = a["str"], _whole(a["chpos"], "ChPos"), a["set"]
+    s, pos, chars = a["str"], whole(a["chpos"], "ChPos"), a["set"]
     if pos < 1 or pos > len(s) + 1:
         raise RapidError("ERR_OUTOFBND", f"StrFind: ChPos {pos} is outside the string")
     for i in range(pos - 1, len(s)):
@@ -467,17 +327,3 @@ def _clk_read(task, a):
 @builtin("Present", "func", [P("OptPar", "anytype")], "bool")
 def _present(task, a):  # handled by the interpreter (it needs the parameter, not its value)
     raise AssertionError("Present is evaluated by the interpreter")
-
-
-
-# the chapters of the manual, each registering its instructions and functions
-from controller.rapid.lang import egm_builtins as _egm_builtins  # noqa: E402,F401
-from controller.rapid.lang import fileio as _fileio  # noqa: E402,F401
-from controller.rapid.lang import sockets as _sockets  # noqa: E402,F401
-from controller.rapid.lang import interrupts as _interrupts  # noqa: E402,F401
-from controller.rapid.lang import iosignals as _iosignals  # noqa: E402,F401
-from controller.rapid.lang import motion as _motion  # noqa: E402,F401
-from controller.rapid.lang import multitask as _multitask  # noqa: E402,F401
-from controller.rapid.lang import rawbytes as _rawbytes  # noqa: E402,F401
-from controller.rapid.lang import rmq as _rmq  # noqa: E402,F401
-from controller.rapid.lang import strings as _strings  # noqa: E402,F401

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError, Wait
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, builtin
-from controller.rapid.lang.interrupts import post
+from controller.rapid.lang.builtins.interrupts import post
+from controller.rapid.lang.builtins.registry import P, builtin
 from controller.rapid.lang.shared import RmqMessage
 
 POLL_S = 0.004
@@ -182,7 +182,7 @@ def _empty(task, a):
 
 @builtin("IRMQMessage", "proc", [P("InterruptDataType", "anytype", "var"), P("Interrupt", "intnum")])
 def _irmq(task, a):
-    from controller.rapid.lang.interrupts import _intno
+    from controller.rapid.lang.builtins.interrupts import _intno
 
     n = _intno(task, a)
     key = shape(a["interruptdatatype"].get())

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError, Wait
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, builtin
+from controller.rapid.lang.builtins.registry import P, builtin
 
 POLL_S = 0.004
 #: GetSysInfo's answers for the twin [assumed: a virtual controller answers "VC" for \LanIp, per the kernel facts]

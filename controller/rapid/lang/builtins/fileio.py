@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, builtin
+from controller.rapid.lang.builtins.registry import P, builtin
+
 
 # ---------------------------------------------------------------------- files
 @builtin("IsFile", "func", [P("Path", "string"), P("Directory", "switch", optional=True, switch=True),

@@ -1,7 +1,7 @@
 """Controller room (RAPID language): interrupts — ``CONNECT``, ``IDelete``, ``ISleep``/``IWatch``,
 ``IDisable``/``IEnable``, ``ITimer``, ``ISignalDI/DO/AI/AO/GI/GO``, ``IError``, ``GetTrapData``,
 ``ReadErrData``, and the triggers on the path (``TriggInt``, ``TriggIO``, ``TriggEquip``; the moves
-``TriggL``/``TriggJ``/``TriggC`` are in `controller.rapid.lang.motion`).
+``TriggL``/``TriggJ``/``TriggC`` are in `controller.rapid.lang.builtins.motion`).
 
 Semantics [doc: RAPID overview, "Interrupts"; kernel facts section 3]: ``CONNECT i WITH t`` gives the intnum
 variable a new interrupt number bound to TRAP t (ERR_ALRDYCNT when the variable is connected already, at most
@@ -21,7 +21,7 @@ import numpy as np
 from controller.irc5.controller import RapidError
 from controller.irc5.events import EventCode
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import PREDEFINED, P, builtin
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
 from controller.rapid.lang.shared import INTERRUPTS_PER_TASK
 
 #: interrupts waiting for their traps in one task, at most: more are lost and named [assumed: the manuals name

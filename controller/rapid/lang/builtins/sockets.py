@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import PREDEFINED, P, _whole, builtin
+from controller.rapid.lang.builtins.common import whole
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
 
 # ---------------------------------------------------------------------- socket messaging
 # RAPID's socket messaging (Application manual - Controller software IRC5, socket messaging): TCP stream
@@ -71,7 +72,7 @@ def _address(task, text: str, what: str, bind: bool = False) -> str:
 
 
 def _port(task, port: float) -> int:
-    p = int(task.socket_port) if getattr(task, "socket_port", None) else _whole(port, "the port")
+    p = int(task.socket_port) if getattr(task, "socket_port", None) else whole(port, "the port")
     if not 0 < p < 65536:
         raise RapidError("ERR_ARGVALUE", f"a port is 1..65535, got {p}")
     return p
@@ -239,7 +240,7 @@ def _socket_receive(task, a):
     if "norecbytes" in a:
         a["norecbytes"].set(float(len(data)))
     if "rawdata" in a:
-        from controller.rapid.lang.rawbytes import raw
+        from controller.rapid.lang.builtins.rawbytes import raw
 
         raw(a["rawdata"]).data[:] = data
         return

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import P, builtin, not_emulated, wobj_arg
+from controller.rapid.lang.builtins.common import wobj_arg
+from controller.rapid.lang.builtins.registry import P, builtin, not_emulated
 
 #: EGM's predefined data [doc names; the numbers are the twin's, assumed]
 EGM_PREDEFINED = {
@@ -68,7 +69,7 @@ def _setup_uc(task, a):
 
 
 def _activate(task, a, names):
-    from controller.rapid.lang.builtins import TOOL0
+    from controller.rapid.tables import TOOL0
 
     s = _egm(task).session(a["egmid"].get())
     s.wobj = wobj_arg(a)

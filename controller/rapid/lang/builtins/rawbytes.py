@@ -17,7 +17,7 @@ import struct
 
 from controller.irc5.controller import RapidError
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins import PREDEFINED, P, builtin, not_emulated
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin, not_emulated
 
 RAWBYTES_MAX = 1024
 #: inttypes (\IntX:=...): name -> (bytes, signed) [doc: the eight integer types]; their values as RAPID

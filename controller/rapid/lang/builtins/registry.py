@@ -1,0 +1,101 @@
+"""Controller room (RAPID language, built-ins): the registry of the predefined routines — their signatures (for
+the load-time check) and their implementations — and of the predefined data the chapters add. It imports no
+chapter: a chapter imports it and registers what it defines (`builtin`, `not_emulated`, `PREDEFINED`), and
+`controller.rapid.lang.builtins` lists the chapters.
+
+A routine's implementation is ``impl(task, args)``: ``args`` maps each parameter's lower-case name to its
+value (an `LRef` for VAR/INOUT parameters; absent optional parameters are missing, switches are True; a
+parameter declared ``lazy`` is an `ast` expression with its frame, evaluated by the routine when it wants it).
+Instructions that wait (moves, WaitTime) are generators, as the drivers expect (`controller.irc5.drivers`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from controller.irc5.controller import RapidError
+
+
+@dataclass
+class P:
+    """A parameter: name as written, type ("anytype" for any), access, optional, switch."""
+
+    name: str
+    type: str
+    access: str = "in"  # in, var, inout
+    optional: bool = False
+    switch: bool = False
+    array: int = 0  # an open array parameter {*} (user routines)
+
+
+@dataclass
+class Sig:
+    name: str
+    kind: str  # proc or func
+    params: list = field(default_factory=list)
+    returns: str | None = None
+    impl: object = None
+    waits: bool = False
+
+    @property
+    def required(self) -> list:
+        return [p for p in self.params if not p.optional]
+
+    @property
+    def optional(self) -> dict:
+        return {p.name.lower(): p for p in self.params if p.optional}
+
+
+    noun: str = "argument"  # what a message calls an optional one: "argument" (predefined), "parameter" (user)
+
+
+def routine_sig(r) -> Sig:
+    """A user routine (`controller.rapid.lang.ast.Routine`) as a signature, for the check and the evaluator."""
+    params = [P(p.name, p.type, p.access, p.optional, p.type.lower() == "switch", p.array) for p in r.params]
+    return Sig(r.name, r.kind, params, r.rtype, noun="parameter")
+
+
+def match_args(sig: Sig, args):
+    """The arguments of a call against a signature: required ones by position, optional ones by name.
+
+    Returns ``(pairs, problems)``: ``(parameter, argument)`` for each argument that matches, and
+    ``(argument or None, message)`` for each that does not, and for a missing required one."""
+    req, opt = sig.required, sig.optional
+    pairs, problems = [], []
+    ri = 0
+    for a in args:
+        if a.kind == "req":
+            if ri >= len(req):
+                problems.append((a, f"{sig.name} takes {len(req)} required argument(s); this one is too many"))
+                continue
+            pairs.append((req[ri], a))
+            ri += 1
+        else:
+            p = opt.get(a.name.lower())
+            if p is None:
+                names = [x.name for x in opt.values()]
+                valid = ", ".join("\\" + n for n in names) or "none"
+                problems.append((a, f"{sig.name} has no optional {sig.noun} \\{a.name} (it has {valid})"))
+                continue
+            pairs.append((p, a))
+    if ri < len(req):
+        problems.append((None, f"{sig.name}: the required argument {req[ri].name} ({req[ri].type}) is missing"))
+    return pairs, problems
+
+
+BUILTINS: dict[str, Sig] = {}
+#: predefined data the chapter modules add (name -> (type, value)), merged by `predefined_data`
+PREDEFINED: dict[str, tuple] = {}
+
+
+def builtin(name, kind, params=(), returns=None, waits=False):
+    def deco(fn):
+        BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, fn, waits)
+        return fn
+    return deco
+
+
+def not_emulated(name: str, kind: str, params=(), returns=None, why: str = ""):
+    def impl(task, a):
+        raise RapidError("ERR_NOT_EMULATED", f"{name} is not emulated by the twin{': ' + why if why else ''}")
+    BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, impl)
