@@ -57,9 +57,8 @@ class Calls:
                 out[key] = True
             elif p.type in V.SIGNAL_TYPES:
                 out[key] = self.signal(a.expr, p.type)
-            elif key == "cond":
-                out[key] = None
-                self.lazy["cond"] = (a.expr, frame)
+            elif p.lazy:
+                out[key] = (a.expr, frame)
             elif p.access in ("var", "inout"):
                 if not isinstance(a.expr, ast.Ref):
                     raise RapidError("ERR_ARGNOTVAR", f"{sig.name}: the argument {p.name} must be a variable")
@@ -119,10 +118,6 @@ class Calls:
         k = e.key
         if frame.fetched and id(e) in frame.fetched:
             return frame.fetched.pop(id(e))
-        if k == "present":
-            if len(e.args) != 1 or not isinstance(e.args[0].expr, ast.Ref):
-                raise RapidError("ERR_ARGNAME", "Present needs one optional parameter")
-            return e.args[0].expr.key in frame.args_present
         if k in self.routines:
             r, m = self.routines[k]
             if r.kind != "func":

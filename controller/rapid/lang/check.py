@@ -429,15 +429,12 @@ class Checker:
     def call(self, e: ast.Call, s: _Scope) -> str | None:
         m = s.module
         k = e.key
-        if k == "present":
-            if len(e.args) != 1 or not isinstance(e.args[0].expr, ast.Ref):
-                self.error(m, e, "Present takes one optional parameter of this routine: Present(name)")
-            else:
-                r = s.routine
-                name = e.args[0].expr.key
-                if r is None or not any(p.key == name and p.optional for p in r.params):
-                    self.error(m, e, f"Present({e.args[0].expr.name}): not an optional parameter of this routine")
-            return "bool"
+        sig = BUILTINS.get(k)
+        if sig is not None and sig.check is not None and k not in self.routines:
+            problem = sig.check(s.routine, e.args)
+            if problem:
+                self.error(m, e, problem)
+                return sig.returns
         r = self.routines.get(k)
         if r is not None:
             if r.kind != "func":

@@ -89,7 +89,6 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
         self.records = dict(V.RECORDS)
         self.routines: dict[str, tuple[ast.Routine, ast.Module]] = {}
         self.globals: dict[str, Cell] = {}
-        self.lazy: dict = {}
         self.last_target = None
         self.depth = 0
         self.steps = 0  # statements since the last wait

@@ -11,6 +11,7 @@ from controller.irc5.controller import RapidError
 from controller.numbers import in_num_range
 from controller.rapid import offs
 from controller.rapid.data import Pose, RobTarget
+from controller.rapid.lang import ast
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins.common import (
     checked_str,
@@ -108,12 +109,12 @@ def _wait_time(task, a):
     yield from task.c.wait_time(t)
 
 
-@builtin("WaitUntil", "proc", [P("InPos", "switch", optional=True, switch=True), P("Cond", "bool"),
+@builtin("WaitUntil", "proc", [P("InPos", "switch", optional=True, switch=True), P("Cond", "bool", lazy=True),
                                P("MaxTime", "num", optional=True), P("TimeFlag", "bool", access="var", optional=True),
                                P("PollRate", "num", optional=True)], waits=True)
 def _wait_until(task, a):
     """``Cond`` is re-evaluated every PollRate (0.1 s by default) until TRUE [doc]."""
-    expr, frame = task.lazy["cond"]
+    expr, frame = a["cond"]
     poll = a.get("pollrate", 0.1)
     start = task.c.now
     while not task.eval(expr, frame):
@@ -324,6 +325,20 @@ def _clk_read(task, a):
     return round(t, 6 if "highres" in a else 3)  # ms resolution, µs with \HighRes [doc]
 
 
-@builtin("Present", "func", [P("OptPar", "anytype")], "bool")
-def _present(task, a):  # handled by the interpreter (it needs the parameter, not its value)
-    raise AssertionError("Present is evaluated by the interpreter")
+def _present_check(routine, args) -> str | None:
+    """Present's argument names an optional parameter of the routine it is called in [doc]."""
+    if len(args) != 1 or not isinstance(args[0].expr, ast.Ref) or args[0].expr.selectors:
+        return "Present takes one optional parameter of this routine: Present(name)"
+    name = args[0].expr.key
+    if routine is None or not any(p.key == name and p.optional for p in routine.params):
+        return f"Present({args[0].expr.name}): not an optional parameter of this routine"
+    return None
+
+
+@builtin("Present", "func", [P("OptPar", "anytype", lazy=True)], "bool", check=_present_check)
+def _present(task, a):
+    """Whether the calling routine's optional parameter was given (it reads the parameter, not its value)."""
+    expr, frame = a["optpar"]
+    if not isinstance(expr, ast.Ref):
+        raise RapidError("ERR_ARGNAME", "Present needs one optional parameter")
+    return expr.key in frame.args_present

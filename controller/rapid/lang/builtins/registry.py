@@ -26,6 +26,9 @@ class P:
     optional: bool = False
     switch: bool = False
     array: int = 0  # an open array parameter {*} (user routines)
+    #: the routine gets the argument's expression and the caller's frame, ``(expr, frame)``, not its value: it
+    #: evaluates it when it wants (WaitUntil's Cond, again and again) or reads what it names (Present's OptPar)
+    lazy: bool = False
 
 
 @dataclass
@@ -36,6 +39,9 @@ class Sig:
     returns: str | None = None
     impl: object = None
     waits: bool = False
+    #: the load-time check of a call beyond the signature: ``check(routine, args)`` -> a message or None (the
+    #: routine is the calling one, an `ast.Routine`, or None at module level)
+    check: object = None
 
     @property
     def required(self) -> list:
@@ -88,9 +94,9 @@ BUILTINS: dict[str, Sig] = {}
 PREDEFINED: dict[str, tuple] = {}
 
 
-def builtin(name, kind, params=(), returns=None, waits=False):
+def builtin(name, kind, params=(), returns=None, waits=False, check=None):
     def deco(fn):
-        BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, fn, waits)
+        BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, fn, waits, check)
         return fn
     return deco
 
