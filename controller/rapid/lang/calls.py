@@ -167,7 +167,7 @@ class Calls:
             raise RapidError("ERR_STACKOVERFLOW", f"{r.name}: {self.depth} routine calls deep, their expressions "
                              "nested so deeply that the interpreter's own stack is nearly full (the controller's "
                              "stack is a bound too)")
-        fr = Frame(r, m)
+        fr = Frame(r, m, caller)
         self._bind_user(r, args, caller, fr, node)
         for d in r.decls:
             fr.locals[d.key] = self._declare(d, fr)

@@ -21,11 +21,17 @@ ERR_NAMES = (
     "ERR_TRAP_MOVE", "ERR_CIRCLE", "ERR_EXTAX", "ERR_MAXTIME", "ERR_FILESIZE", "ERR_TRAP_WAIT",
     # issue 35: a value an argument cannot take (ROS-Industrial's abb_driver handles ERR_ARGVALERR [code])
     "ERR_ARGVALERR",
+    # issue 36: the error-recovery point's "every error" [doc: the kernel manual's error recovery with long jump]
+    "LONG_JMP_ALL_ERR",
 )
 
 #: name (lower case) -> number; the twin numbers them from 1001 up
 ERR_NUMBERS = {n.lower(): 1001 + i for i, n in enumerate(ERR_NAMES)}
 ERR_BY_NUMBER = {v: k.upper() for k, v in ERR_NUMBERS.items()}
+
+
+#: the error number an error list of a handler names to take every error (``ERROR (LONG_JMP_ALL_ERR)``)
+LONG_JMP_ALL_ERR = float(ERR_NUMBERS["long_jmp_all_err"])
 
 
 def errno_of(name: str) -> float:

@@ -13,7 +13,7 @@ from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import BUILTINS
 from controller.rapid.lang.builtins.interrupts import connect
 from controller.rapid.lang.calls import data_error, value_error
-from controller.rapid.lang.errors import ERR_BY_NUMBER, errno_of
+from controller.rapid.lang.errors import ERR_BY_NUMBER, LONG_JMP_ALL_ERR, errno_of
 from controller.rapid.lang.evaluate import equal, type_of
 from controller.rapid.lang.flow import (
     MAX_RETRIES,
@@ -51,6 +51,29 @@ class Where:
 
 class Executor:
     """The task's execution of statements (a part of `controller.rapid.lang.interp.Task`)."""
+
+    def _recovers(self, fr: Frame, num: float) -> bool:
+        """Whether the handler of ``fr``'s routine, with its error list, takes the error ``num`` (the list names
+        it, or LONG_JMP_ALL_ERR: every error)."""
+        wanted = [self.eval(x, fr) for x in fr.routine.error_numbers]
+        return num in wanted or LONG_JMP_ALL_ERR in wanted
+
+    def _long_jump(self, err: RapidError, fr: Frame) -> RapidError:
+        """A RAISE in ``fr``'s ERROR handler: ``err`` goes to the nearest routine up the call chain whose handler
+        is an error recovery point taking it (an error list with its number or LONG_JMP_ALL_ERR), in one step,
+        past the handlers between [doc: RAISE in an error handler "can be used for long jump ... from a deep
+        nested call chain to a higher level in one step"]; without such a point, to the caller's handler as
+        before. Within one execution level: a trap's chain ends at the trap."""
+        num = getattr(err, "errno", None) or errno_of(err.name)
+        up = fr.caller
+        while up is not None:
+            r = up.routine
+            if r is not None and r.error is not None and r.error_numbers and not up.in_handler and \
+                    self._recovers(up, num):
+                err.long_jump = up
+                break
+            up = up.caller
+        return err
 
     def _pointer(self, s, fr: Frame) -> None:
         """The program pointer on ``s``: kept as the statement and its frame, written out only when read
@@ -111,10 +134,13 @@ class Executor:
         num = getattr(err, "errno", None) or errno_of(err.name)
         if r is None or r.error is None or fr.in_handler:
             raise Propagate(err)
-        if r.error_numbers:
-            wanted = [self.eval(x, fr) for x in r.error_numbers]
-            if num not in wanted:
+        jump = getattr(err, "long_jump", None)
+        if jump is not None:
+            if jump is not fr:  # a long jump passes the handlers between the RAISE and its recovery point [doc]
                 raise Propagate(err)
+            err.long_jump = None
+        if r.error_numbers and not self._recovers(fr, num):
+            raise Propagate(err)
         fr.errno = num
         fr.handled = err
         fr.in_handler = True
@@ -268,13 +294,13 @@ class Executor:
             if again is None:
                 again = RapidError(ERR_BY_NUMBER.get(int(fr.errno), f"ERRNO {int(fr.errno)}"), "raised again")
             again.errno = fr.errno
-            raise Propagate(again)
+            raise Propagate(self._long_jump(again, fr))
         n = self._num(self.eval(s.expr, fr), "RAISE's error number")
         name = ERR_BY_NUMBER.get(int(n), f"ERRNO {V.format_num(n)}")
         err = RapidError(name, f"RAISE {V.format_num(n)}")
         err.errno = n
         if fr.in_handler:
-            raise Propagate(err)
+            raise Propagate(self._long_jump(err, fr))
         raise err
 
     def _retry(self, s, fr: Frame):

@@ -77,10 +77,12 @@ class ProgramExit(Exception):
 
 
 class Frame:
-    __slots__ = ("routine", "module", "locals", "errno", "in_handler", "retries", "args_present", "fetched", "handled")
+    __slots__ = ("routine", "module", "locals", "errno", "in_handler", "retries", "args_present", "fetched", "handled",
+                 "caller")
 
-    def __init__(self, routine, module):
+    def __init__(self, routine, module, caller=None):
         self.routine, self.module = routine, module
+        self.caller = caller  # the calling routine's frame (None: the task's entry, a trap: an execution level)
         self.fetched = None  # id(Call node) -> the value of a FUNC run before its expression (`Task._prefetch`)
         self.handled = None  # the error the ERROR handler is taking (RAISE; passes it on as it is)
         self.locals: dict = {}  # name -> its `storage.Cell`, or an `storage.LRef` (a VAR/INOUT argument)
