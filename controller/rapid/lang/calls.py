@@ -76,8 +76,8 @@ class Calls:
             for a in e.args:
                 if a.expr is not None and has_ucall(a.expr, None):
                     yield from self._prefetch(a.expr, fr)
-            if e.key in self.routines:
-                r, m = self.routines[e.key]
+            if e.key in fr.routines:
+                r, m = fr.routines[e.key]
                 if r.kind != "func":
                     raise RapidError("ERR_CALLPROC", f"{r.name} is a {r.kind.upper()}, not a FUNC")
                 gen = self._call(r, m, e.args, fr, e)
@@ -118,8 +118,8 @@ class Calls:
         k = e.key
         if frame.fetched and id(e) in frame.fetched:
             return frame.fetched.pop(id(e))
-        if k in self.routines:
-            r, m = self.routines[k]
+        if k in frame.routines:
+            r, m = frame.routines[k]
             if r.kind != "func":
                 raise RapidError("ERR_CALLPROC", f"{r.name} is a PROC, not a FUNC")
             gen = self._call(r, m, e.args, frame, e)
@@ -167,7 +167,7 @@ class Calls:
             raise RapidError("ERR_STACKOVERFLOW", f"{r.name}: {self.depth} routine calls deep, their expressions "
                              "nested so deeply that the interpreter's own stack is nearly full (the controller's "
                              "stack is a bound too)")
-        fr = Frame(r, m, caller)
+        fr = Frame(r, m, caller, *self.scopes[id(m)])
         self._bind_user(r, args, caller, fr, node)
         for d in r.decls:
             fr.locals[d.key] = self._declare(d, fr)
@@ -214,10 +214,10 @@ class Calls:
             if not isinstance(name, str):
                 raise RapidError("ERR_ARGVALUE", f"a late-bound call names its procedure with a string, got {type_of(name)}")
             k = name.lower()
-            if k not in self.routines and k not in BUILTINS:
+            if k not in fr.routines and k not in BUILTINS:
                 raise RapidError("ERR_REFUNKPRC", f"%{name!r}%: the task has no procedure {name}")
-        if k in self.routines:
-            r, m = self.routines[k]
+        if k in fr.routines:
+            r, m = fr.routines[k]
             if r.kind != "proc":
                 raise RapidError("ERR_CALLPROC", f"{r.name} is a {r.kind.upper()}, not a PROC")
             try:

@@ -87,17 +87,32 @@ class Checker:
             for name, base in m.aliases:
                 if not self.known_type(base):
                     self.error(m, m, f"ALIAS {base} {name}: {base} is not a data type")
+        # LOCAL data and routines are visible in their module only, and there hide a global of the same name
+        # [doc: the kernel manual's scope rules]: two globals of one name are an error, as two names of one module
+        local_data: dict[int, dict] = {}
+        local_routines: dict[int, dict] = {}
+        for m in self.program.modules:
+            own_data, own_routines = local_data.setdefault(id(m), {}), local_routines.setdefault(id(m), {})
+            mine = set()  # the module's own names, global and local
             for d in m.data:
-                if d.key in self.globals and self.globals[d.key][1] != "signal":
-                    self.error(m, d, f"{d.name} is declared twice in the task: rename one")
+                if d.key in mine or (not d.local and d.key in self.globals and self.globals[d.key][1] != "signal"):
+                    self.error(m, d, f"{d.name} is declared twice in the {'module' if d.key in mine else 'task'}: "
+                               "rename one (or make one LOCAL to its module)")
                 if not self.known_type(d.type):
                     self.type_error(m, d, d.type)
-                self.globals[d.key] = (V.canonical(d.type), d.storage, d.name)
+                mine.add(d.key)
+                (own_data if d.local else self.globals)[d.key] = (V.canonical(d.type), d.storage, d.name)
             for r in m.routines:
-                if r.key in self.routines:
-                    self.error(m, r, f"the routine {r.name} is declared twice in the task: rename one")
-                self.routines[r.key] = r
+                if r.key in mine or (not r.local and r.key in self.routines):
+                    self.error(m, r, f"the routine {r.name} is declared twice in the "
+                               f"{'module' if r.key in mine else 'task'}: rename one (or make one LOCAL to its module)")
+                mine.add(r.key)
+                (own_routines if r.local else self.routines)[r.key] = r
+        task_data, task_routines = self.globals, self.routines
         for m in self.program.modules:
+            # the names a module sees: the task's, its own LOCAL ones over them
+            self.globals = {**task_data, **local_data[id(m)]} if local_data[id(m)] else task_data
+            self.routines = {**task_routines, **local_routines[id(m)]} if local_routines[id(m)] else task_routines
             scope = _Scope(self, m, None)
             for d in m.data:
                 self._size(m, d)
@@ -105,6 +120,7 @@ class Checker:
                     self.expr(d.init, scope)
             for r in m.routines:
                 self.routine(m, r)
+        self.globals, self.routines = task_data, task_routines
         return self.diags
 
     def _size(self, m, d) -> None:

@@ -93,8 +93,9 @@ class Evaluator:
         k = name.lower()
         if k in frame.locals:
             return frame.locals[k]
-        if k in self.globals:
-            return self.globals[k]
+        names = frame.names
+        if k in names:
+            return names[k]
         if k == "errno":
             return Cell(frame.errno, "num", "const", name)
         if k == "intno":

@@ -182,7 +182,7 @@ class Executor:
 
     def _proc(self, s: ast.ProcCall, fr: Frame):
         self._pointer(s, fr)
-        if s.uc or s.late is not None or s.key in self.routines:
+        if s.uc or s.late is not None or s.key in fr.routines:
             return self._proc_call(s, fr)
         sig = BUILTINS.get(s.key)
         if sig is None or sig.kind != "proc":

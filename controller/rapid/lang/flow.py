@@ -78,10 +78,12 @@ class ProgramExit(Exception):
 
 class Frame:
     __slots__ = ("routine", "module", "locals", "errno", "in_handler", "retries", "args_present", "fetched", "handled",
-                 "caller")
+                 "caller", "names", "routines")
 
-    def __init__(self, routine, module, caller=None):
+    def __init__(self, routine, module, caller=None, names=None, routines=None):
         self.routine, self.module = routine, module
+        # what the routine's module sees: the task's data and routines, its own LOCAL ones over them
+        self.names, self.routines = names, routines
         self.caller = caller  # the calling routine's frame (None: the task's entry, a trap: an execution level)
         self.fetched = None  # id(Call node) -> the value of a FUNC run before its expression (`Task._prefetch`)
         self.handled = None  # the error the ERROR handler is taking (RAISE; passes it on as it is)

@@ -15,6 +15,8 @@ error [assumed]. The program pointer is a source position (``Module/routine line
 
 from __future__ import annotations
 
+from collections import ChainMap
+
 from controller.irc5.controller import IRC5, RapidError
 from controller.irc5.devices import Mounts, WriteDev
 from controller.rapid.lang import ast
@@ -98,11 +100,22 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
         for m in program.modules:
             for rec in m.records:
                 self.records[rec.name.lower()] = [(n.lower(), t.lower()) for t, n in rec.fields]
+        # LOCAL routines and data [doc: the kernel manual's scope rules]: visible in their module, where they hide
+        # a global of the same name; the task's tables hold the globals (and a LOCAL no other module names)
+        local_routines: dict[int, dict] = {}
+        local_data: dict[int, dict] = {}
+        for m in program.modules:
             for r in m.routines:
-                self.routines[r.key] = (r, m)
+                (local_routines.setdefault(id(m), {}) if r.local else self.routines)[r.key] = (r, m)
+        for table in local_routines.values():
+            for k, v in table.items():
+                self.routines.setdefault(k, v)
         pers = self.shared.pers
         for m in program.modules:
-            frame = Frame(None, m)
+            own = local_data.setdefault(id(m), {})
+            routines = {**self.routines, **local_routines[id(m)]} if id(m) in local_routines else self.routines
+            frame = Frame(None, m, None, ChainMap(own, self.globals) if any(d.local for d in m.data) else self.globals,
+                          routines)
             for d in m.data:
                 if d.storage == "pers" and d.key in pers:  # PERS shared by name with the other tasks [doc]
                     cell = pers[d.key]
@@ -112,6 +125,13 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
                     self.globals[d.key] = cell
                     continue
                 cell = self._declare(d, frame)
-                self.globals[d.key] = cell
+                (own if d.local else self.globals)[d.key] = cell
                 if d.storage == "pers":
                     pers[d.key] = cell
+        for table in local_data.values():
+            for k, v in table.items():
+                self.globals.setdefault(k, v)
+        #: id(module) -> (the data, the routines) its routines see: the task's, or its LOCAL ones over them
+        self.scopes = {id(m): ({**self.globals, **local_data[id(m)]} if local_data[id(m)] else self.globals,
+                               {**self.routines, **local_routines[id(m)]} if id(m) in local_routines else self.routines)
+                       for m in program.modules}
