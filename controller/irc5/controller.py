@@ -120,6 +120,10 @@ class IRC5:
         self.planner = MotionPlanner(self.kin, q0, 0.0, profile)
         self.now = 0.0  # set by the driver before each resumption
         self._measure = measure
+        #: the system's configuration topics (domain -> `controller.irc5.cfg.CfgFile`) for ReadCfgData and
+        #: WriteCfgData; empty for a module run alone (`controller.irc5.system.System` fills it)
+        self.cfg: dict = {}
+        self.cfg_problems: dict = {}
         self._pointer_at = "main"  # a string, or a RAPID task's `Where` (formatted only when read)
         self.program_name = ""
         self.running = False

@@ -35,6 +35,8 @@ TASK_TYPES = ("NORMAL", "STATIC", "SEMISTATIC")
 DEFAULT_TASK_TYPE = "SEMISTATIC"
 RMQ_TYPES = ("None", "Internal", "Remote")
 CFG_FOLDERS = ("", "config_params", "SYSPAR", "config")
+#: the configuration topics read beside SYS.cfg and EIO.cfg when the folder has them (for ReadCfgData)
+OPTIONAL_TOPICS = ("MOC", "PROC", "SIO", "MMC")
 #: a task is resumed at most this many times at one moment (a loop of zero waits cannot hold the clock)
 MAX_PASSES = 1000
 #: on the wall clock: a task's turn lasts at most this long on the host before the others have theirs (s) ...
@@ -64,6 +66,11 @@ class SystemConfig:
     sysout: list  # [(status, signal name, arg1, arg2)]
     files: dict = field(default_factory=dict)  # what was read: name -> path
     texts: dict = field(default_factory=dict)  # module path -> its text, read through the sandbox at load
+    #: the configuration's topics as read (domain -> `CfgFile`: SYS, EIO, and MOC, PROC, SIO, MMC when the folder
+    #: has them), for ReadCfgData/WriteCfgData; a topic file beside them that does not parse is named in
+    #: ``cfg_problems`` (domain -> message) and refused when a module reads it, not at load
+    cfg: dict = field(default_factory=dict)
+    cfg_problems: dict = field(default_factory=dict)
 
     def sources(self, paths) -> list:
         """The modules of ``paths`` as `load` takes them: ``(text, name)`` as read at load, never read again."""
@@ -336,9 +343,23 @@ def _load_system(box: _Sandbox, folder: Path, diags: list) -> SystemConfig:
             texts[p] = box.read((home_sd, p.name), MAX_MODULE_BYTES)[0]
         except LoadError as exc:
             diags.extend(exc.diagnostics)
+    topics = {"SYS": sys_cfg}
+    if eio_at is not None:
+        topics["EIO"] = eio
+    problems: dict = {}
+    for domain in OPTIONAL_TOPICS:
+        at = box.find(f"{domain}.cfg")
+        if at is None:
+            continue
+        try:
+            topics[domain] = _read_cfg(box, at)
+            files[f"{domain}.cfg"] = at[0].path / at[1]
+        except LoadError as exc:
+            d = exc.diagnostics[0]
+            problems[domain] = f"{domain}.cfg line {d.line}: {d.message}"
     if diags:
         raise LoadError(diags)
-    return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts)
+    return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts, topics, problems)
 
 
 def check_names(cfg: SystemConfig) -> dict:
@@ -374,6 +395,7 @@ class System:
         from controller.rapid.lang.shared import Shared
 
         self.cfg, self.c, self.mounts, self.out = cfg, c, mounts, out
+        c.cfg, c.cfg_problems = dict(cfg.cfg), dict(cfg.cfg_problems)
         self.io = IOSystem(cfg.signals)
         self.shared = Shared(self.io)
         self.cycle = "forever"

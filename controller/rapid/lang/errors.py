@@ -23,6 +23,9 @@ ERR_NAMES = (
     "ERR_ARGVALERR",
     # issue 36: the error-recovery point's "every error" [doc: the kernel manual's error recovery with long jump]
     "LONG_JMP_ALL_ERR",
+    # configuration and symbols at run time (ReadCfgData, WriteCfgData, GetDataVal, SetDataVal, SetDataSearch)
+    "ERR_CFG_NOTFND", "ERR_CFG_ILLTYPE", "ERR_CFG_OUTOFBOUNDS", "ERR_CFG_LIMIT", "ERR_CFG_INTERNAL",
+    "ERR_INVDIM", "ERR_SYMBOL_TYPE",
 )
 
 #: name (lower case) -> number; the twin numbers them from 1001 up

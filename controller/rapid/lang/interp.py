@@ -135,3 +135,7 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
         self.scopes = {id(m): ({**self.globals, **local_data[id(m)]} if local_data[id(m)] else self.globals,
                                {**self.routines, **local_routines[id(m)]} if id(m) in local_routines else self.routines)
                        for m in program.modules}
+
+    def scopes_by_name(self) -> dict:
+        """Module name (lower case) -> the data its routines see (the task's, its LOCAL ones over them)."""
+        return {m.name.lower(): self.scopes[id(m)][0] for m in self.program.modules}

@@ -45,7 +45,7 @@ ALIASES = {"errnum": "num", "intnum": "num", "tpnum": "num", "triggmode": "num",
 #: I/O signals (EIO.cfg): a name of one of these types reads as its value in an expression
 SIGNAL_TYPES = ("signaldi", "signaldo", "signalai", "signalao", "signalgi", "signalgo")
 SIGNAL_READS: set = set()  # (parameter type, signal type) pairs accepted besides equal types
-OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir", "rawbytes", "rmqmessage", "trapdata", "triggdata") + SIGNAL_TYPES
+OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir", "rawbytes", "rmqmessage", "trapdata", "triggdata", "datapos") + SIGNAL_TYPES
 
 RECORDS: dict[str, list[tuple[str, str]]] = {
     "pos": [("x", "num"), ("y", "num"), ("z", "num")],

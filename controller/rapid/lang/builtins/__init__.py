@@ -14,6 +14,7 @@ import math
 from controller.rapid.data import WobjData
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import (
+    config,
     core,
     egm,
     fileio,
@@ -40,7 +41,7 @@ from controller.rapid.lang.errors import ERR_NUMBERS
 from controller.rapid.tables import SPEEDS, TOOL0, ZONES
 
 #: the chapters, in the manual's order of topics (each module registers its routines when imported)
-CHAPTERS = (core, motion, iosignals, fileio, strings, sockets, rawbytes, interrupts, multitask, rmq, egm)
+CHAPTERS = (core, motion, iosignals, fileio, strings, sockets, rawbytes, interrupts, multitask, rmq, egm, config)
 
 __all__ = ["BUILTINS", "CHAPTERS", "PREDEFINED", "P", "Sig", "builtin", "match_args", "not_emulated",
            "predefined_data", "routine_sig"]
