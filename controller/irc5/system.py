@@ -289,52 +289,7 @@ def _load_system(box: _Sandbox, folder: Path, diags: list) -> SystemConfig:
         eio = _read_cfg(box, eio_at)
         if eio.domain != "EIO":
             diags.append(Diagnostic(eio.file, 1, 1, f"the header says {eio.domain}; EIO.cfg is EIO:CFG_1.0:..."))
-        seen = set()
-        for inst in eio.instances("EIO_SIGNAL"):
-            name = _str_attr(eio, inst, "Name", diags, required=True)
-            kind = _str_attr(eio, inst, "SignalType", diags, required=True, choices=SIGNAL_KINDS)
-            if name is None or kind is None:
-                continue
-            if name.lower() in seen:
-                diags.append(_err(eio, inst, f"signal {name} is configured twice"))
-                continue
-            seen.add(name.lower())
-            access = _str_attr(eio, inst, "Access", diags, choices=ACCESS, default="Default")
-            default = inst.get("Default", 0.0)
-            if not isinstance(default, float) or not math.isfinite(default):
-                diags.append(_err(eio, inst, f"-Default of {name} is a finite number, got {str(default)[:40]}"))
-                default = 0.0
-            sig = Signal(name, kind, default, access)
-            dm = inst.get("DeviceMap")
-            if kind in ("GI", "GO"):
-                sig.bits = GROUP_BITS_MAX
-                width = _map_width(dm) if isinstance(dm, str) else None
-                if width is not None and width > GROUP_BITS_MAX:
-                    diags.append(_err(eio, inst, f"-DeviceMap \"{dm[:40]}\" of {name} maps {'over a billion' if width >= 10 ** 9 else width} bits: a group "
-                                      f"signal maps 1 to {GROUP_BITS_MAX} bits (as \"0-7\")"))
-                elif width is not None:
-                    sig.bits = width
-            for attr, slot in (("MinLog", "min_log"), ("MaxLog", "max_log")):
-                v = inst.get(attr)
-                if isinstance(v, float) and math.isfinite(v):
-                    setattr(sig, slot, v)
-                elif v is not None:
-                    diags.append(_err(eio, inst, f"-{attr} of {name} is a finite number, got {str(v)[:40]}"))
-            try:
-                sig.check(default)
-            except RapidError as exc:
-                diags.append(_err(eio, inst, f"-Default: {exc.message}"))
-                sig.default = 0.0
-            signals.append(sig)
-        for inst in eio.instances("SYSSIG_OUT"):
-            status = _str_attr(eio, inst, "Status", diags, required=True)
-            signal = _str_attr(eio, inst, "Signal", diags, required=True)
-            if status is None or signal is None:
-                continue
-            if signal.lower() not in seen:
-                diags.append(_err(eio, inst, f"SYSSIG_OUT -Signal \"{signal}\" is not an EIO_SIGNAL"))
-                continue
-            sysout.append((status, signal, inst.get("Arg1"), inst.get("Arg2")))
+        signals, sysout = eio_signals(eio, diags)
     from controller.rapid.lang.parser import MAX_MODULE_BYTES
 
     texts: dict = {}
@@ -360,6 +315,59 @@ def _load_system(box: _Sandbox, folder: Path, diags: list) -> SystemConfig:
     if diags:
         raise LoadError(diags)
     return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts, topics, problems)
+
+
+def eio_signals(eio: CfgFile, diags: list) -> tuple[list, list]:
+    """The signals (EIO_SIGNAL) and system outputs (SYSSIG_OUT) of an EIO.cfg, each problem a diagnostic."""
+    signals: list[Signal] = []
+    sysout: list = []
+    seen = set()
+    for inst in eio.instances("EIO_SIGNAL"):
+        name = _str_attr(eio, inst, "Name", diags, required=True)
+        kind = _str_attr(eio, inst, "SignalType", diags, required=True, choices=SIGNAL_KINDS)
+        if name is None or kind is None:
+            continue
+        if name.lower() in seen:
+            diags.append(_err(eio, inst, f"signal {name} is configured twice"))
+            continue
+        seen.add(name.lower())
+        access = _str_attr(eio, inst, "Access", diags, choices=ACCESS, default="Default")
+        default = inst.get("Default", 0.0)
+        if not isinstance(default, float) or not math.isfinite(default):
+            diags.append(_err(eio, inst, f"-Default of {name} is a finite number, got {str(default)[:40]}"))
+            default = 0.0
+        sig = Signal(name, kind, default, access)
+        dm = inst.get("DeviceMap")
+        if kind in ("GI", "GO"):
+            sig.bits = GROUP_BITS_MAX
+            width = _map_width(dm) if isinstance(dm, str) else None
+            if width is not None and width > GROUP_BITS_MAX:
+                diags.append(_err(eio, inst, f"-DeviceMap \"{dm[:40]}\" of {name} maps {'over a billion' if width >= 10 ** 9 else width} bits: a group "
+                                  f"signal maps 1 to {GROUP_BITS_MAX} bits (as \"0-7\")"))
+            elif width is not None:
+                sig.bits = width
+        for attr, slot in (("MinLog", "min_log"), ("MaxLog", "max_log")):
+            v = inst.get(attr)
+            if isinstance(v, float) and math.isfinite(v):
+                setattr(sig, slot, v)
+            elif v is not None:
+                diags.append(_err(eio, inst, f"-{attr} of {name} is a finite number, got {str(v)[:40]}"))
+        try:
+            sig.check(default)
+        except RapidError as exc:
+            diags.append(_err(eio, inst, f"-Default: {exc.message}"))
+            sig.default = 0.0
+        signals.append(sig)
+    for inst in eio.instances("SYSSIG_OUT"):
+        status = _str_attr(eio, inst, "Status", diags, required=True)
+        signal = _str_attr(eio, inst, "Signal", diags, required=True)
+        if status is None or signal is None:
+            continue
+        if signal.lower() not in seen:
+            diags.append(_err(eio, inst, f"SYSSIG_OUT -Signal \"{signal}\" is not an EIO_SIGNAL"))
+            continue
+        sysout.append((status, signal, inst.get("Arg1"), inst.get("Arg2")))
+    return signals, sysout
 
 
 def check_names(cfg: SystemConfig) -> dict:
@@ -405,7 +413,8 @@ class System:
         self.programs = {}
         for t in cfg.tasks:
             try:
-                self.programs[t.name] = load(cfg.sources(list(cfg.shared) + list(t.modules)), extra=extra, parsed=parsed)
+                self.programs[t.name] = load(cfg.sources(list(cfg.shared) + list(t.modules)), extra=extra, parsed=parsed,
+                                             signals_known="EIO.cfg" in cfg.files)
             except LoadError as exc:
                 diags.extend(Diagnostic(d.file, d.line, d.col, f"[task {t.name}] {d.message}") for d in exc.diagnostics)
         if diags:

@@ -27,6 +27,9 @@ def add_parser(sub) -> None:
                    "check every task it configures")
     c.add_argument("--task", default=None, help="with --system and files: the task the files are added to (default "
                    "the motion task)")
+    c.add_argument("--eio", default=None, metavar="FILE", help="an EIO.cfg to check the modules' signals against (a "
+                   "name not in it is an error); without it, a name given where a signal is expected is taken as "
+                   "that kind of signal, with a warning")
     c.set_defaults(func=cmd_check)
     r = rs.add_parser("run", help="run PROC main on the wall clock against the emulated robot")
     r.add_argument("files", nargs="*", help="module files (.mod, .sys, .prg) or built-in module names")
@@ -91,6 +94,22 @@ def _check_system(args) -> int:
         return 1
 
 
+def _eio_names(path: str) -> dict:
+    """The signals of an EIO.cfg as the check's names (`LoadError` with its problems)."""
+    from controller.irc5.cfg import read_cfg
+    from controller.irc5.system import eio_signals
+    from controller.rapid.lang.parser import Diagnostic, LoadError
+
+    eio = read_cfg(path)
+    diags: list = []
+    if eio.domain != "EIO":
+        diags.append(Diagnostic(path, 1, 1, f"--eio: the header says {eio.domain}; an EIO.cfg is EIO:CFG_1.0:..."))
+    signals, _ = eio_signals(eio, diags)
+    if diags:
+        raise LoadError(diags)
+    return {s.name.lower(): (s.rapid_type, "signal", s.name) for s in signals}
+
+
 def cmd_check(args) -> int:
     from controller.rapid.lang.interp import load
     from controller.rapid.lang.parser import LoadError
@@ -101,7 +120,8 @@ def cmd_check(args) -> int:
         print("twin rapid check: give module files, or --system DIR", file=sys.stderr)
         return 2
     try:
-        prog = load(_sources(args.files))
+        extra = _eio_names(args.eio) if args.eio else None
+        prog = load(_sources(args.files), extra=extra, signals_known=extra is not None)
     except LoadError as exc:
         for d in exc.diagnostics:
             print(d)

@@ -49,8 +49,12 @@ class _Scope:
 
 
 class Checker:
-    def __init__(self, program, extra: dict | None = None):
+    def __init__(self, program, extra: dict | None = None, signals_known: bool = False):
         self.program = program
+        #: whether the task's signals are known (a system's EIO.cfg, `twin rapid check --eio FILE`): a name given
+        #: where a signal is expected and not configured is then an error; without them (a module checked alone)
+        #: it is taken as a signal of that kind, with one warning, in every use alike
+        self.signals_known = signals_known
         self.diags: list[Diagnostic] = []
         self.records = dict(V.RECORDS)
         # the system's names (I/O signals, and what other tasks share): key -> (type, storage, spelling)
@@ -109,6 +113,8 @@ class Checker:
                 mine.add(r.key)
                 (own_routines if r.local else self.routines)[r.key] = r
         task_data, task_routines = self.globals, self.routines
+        if not self.signals_known:
+            self._assume_signals(local_data)
         for m in self.program.modules:
             # the names a module sees: the task's, its own LOCAL ones over them
             self.globals = {**task_data, **local_data[id(m)]} if local_data[id(m)] else task_data
@@ -122,6 +128,34 @@ class Checker:
                 self.routine(m, r)
         self.globals, self.routines = task_data, task_routines
         return self.diags
+
+    def _assume_signals(self, local_data: dict) -> None:
+        """A module checked without its EIO.cfg: every name given to a signal parameter (SetDO's Signal,
+        TestDI's, WaitDI's...) that nothing declares is taken as a signal of that parameter's kind for the whole
+        task — in expressions too — with one warning naming it [assumed: what a module's own controller has
+        in its EIO.cfg]."""
+        declared = {k for table in local_data.values() for k in table} | set(self.globals) | set(_predef())
+        for m in self.program.modules:
+            for r in m.routines:
+                own = {p.key for p in r.params} | {d.key for d in r.decls}
+                for call, args in _calls(r):
+                    sig = BUILTINS.get(call.key)
+                    if sig is None or call.key in self.routines:
+                        continue
+                    pairs, _ = match_args(sig, args)
+                    for p, a in pairs:
+                        want = V.canonical(p.type)
+                        if want not in V.SIGNAL_TYPES or not isinstance(a.expr, ast.Ref) or a.expr.selectors:
+                            continue
+                        k = a.expr.key
+                        if k in declared or k in own:
+                            continue
+                        declared.add(k)
+                        self.globals[k] = (want, "signal", a.expr.name)
+                        self.warnings.append(Diagnostic(
+                            m.source or m.name, a.line, a.col,
+                            f"warning: {a.expr.name} is not in EIO.cfg: taken as a {want} (its instructions raise "
+                            "ERR_SIG_NAME when they run without it; --eio FILE checks against a configuration)"))
 
     def _size(self, m, d) -> None:
         """An array whose sizes are numbers and that holds more than the task's data budget: a load error here,
@@ -338,10 +372,9 @@ class Checker:
         if want in V.SIGNAL_TYPES:
             named = isinstance(a.expr, ast.Ref) and not a.expr.selectors
             info = s.lookup(a.expr.name) if named else None
-            if named and info is None:  # a signal of another configuration: linked, ERR_SIG_NAME when it runs
-                self.warnings.append(Diagnostic(m.source or m.name, a.line, a.col,
-                                                f"warning: {routine}: no signal {a.expr.name!r} is configured (EIO.cfg): "
-                                                "the instruction raises ERR_SIG_NAME when it runs [assumed]"))
+            if named and info is None:  # the configuration is known (`_assume_signals` otherwise): not in it
+                self.error(m, a, f"{routine}: no signal {a.expr.name!r} in EIO.cfg: configure it (EIO_SIGNAL "
+                           f"-Name \"{a.expr.name}\") or use a configured signal")
             elif info is None or info[0] not in V.SIGNAL_TYPES:
                 self.error(m, a, f"{routine}: the argument {p.name} is a {want}: give the name of a configured "
                            "signal (EIO.cfg)")
@@ -513,9 +546,47 @@ def _text(e) -> str:
     return "..."
 
 
-def check_program(program, extra: dict | None = None) -> list[Diagnostic]:
+def _calls(r: ast.Routine):
+    """``(call node, its arguments)`` of every instruction call and function call in the routine (its body and
+    handlers, nested blocks and expressions)."""
+    def exprs(e):
+        if isinstance(e, ast.Call):
+            yield e, e.args
+            for a in e.args:
+                if a.expr is not None:
+                    yield from exprs(a.expr)
+        elif isinstance(e, ast.BinOp):
+            yield from exprs(e.left)
+            yield from exprs(e.right)
+        elif isinstance(e, ast.UnOp):
+            yield from exprs(e.operand)
+        elif isinstance(e, ast.Aggregate):
+            for x in e.items:
+                yield from exprs(x)
+
+    def block(stmts):
+        for st in stmts or ():
+            if isinstance(st, ast.ProcCall):
+                yield st, st.args
+                for a in st.args:
+                    if a.expr is not None:
+                        yield from exprs(a.expr)
+            for name in ("expr", "cond"):
+                if getattr(st, name, None) is not None:
+                    yield from exprs(getattr(st, name))
+            if isinstance(st, ast.If):
+                for cond, _ in st.branches:
+                    yield from exprs(cond)
+            for body in _children(st):
+                yield from block(body)
+
+    for part in (r.body, r.error, r.backward, r.undo):
+        yield from block(part)
+
+
+def check_program(program, extra: dict | None = None, signals_known: bool = False) -> list[Diagnostic]:
     """The errors of the program; its warnings (unresolved references) go to ``program.warnings``."""
-    ch = Checker(program, extra)
+    ch = Checker(program, extra, signals_known)
     diags = ch.run()
     program.warnings = ch.warnings
     return diags

@@ -39,7 +39,8 @@ class Program:
         return Task(self, c, mounts or Mounts({}), out, link, shared, name)
 
 
-def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | None = None) -> Program:
+def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | None = None,
+         signals_known: bool = False) -> Program:
     """Modules from ``sources`` (paths, or ``(text, name)`` pairs), parsed and checked: a `Program`, or a
     `LoadError` with every diagnostic of every module. ``extra`` (name -> (type, storage, spelling)) is what
     the system adds to the task's names (its I/O signals); ``parsed`` (name -> modules) reuses modules already
@@ -64,7 +65,7 @@ def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | 
     mark_calls(modules)
     prog = Program(modules, texts)
     if check:
-        problems = check_program(prog, extra)
+        problems = check_program(prog, extra, signals_known)
         if problems:
             raise LoadError(problems)
     return prog

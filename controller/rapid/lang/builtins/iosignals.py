@@ -95,3 +95,9 @@ builtin("WaitGO", "proc", [P("Signal", "signalgo"), P("Value", "num"), *_MAX], w
 for _name, _t in (("DInput", "signaldi"), ("DOutput", "signaldo"), ("AInput", "signalai"), ("AOutput", "signalao"),
                   ("GInput", "signalgi"), ("GOutput", "signalgo")):
     builtin(_name, "func", [P("Signal", _t)], "num")(lambda task, a: a["signal"].value)
+
+
+@builtin("TestDI", "func", [P("Signal", "signaldi")], "bool")
+def _test_di(task, a):
+    """Whether a digital input is set (1) [doc]."""
+    return a["signal"].value == 1.0
