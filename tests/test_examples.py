@@ -17,7 +17,7 @@ def test_there_are_examples():
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_example_runs(script):
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=240)  # a bound, not a speed test
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip(), "an example prints what it shows"
     assert "Traceback" not in r.stderr

@@ -31,6 +31,7 @@ from controller.errors import (
     OutsideReachError,
 )
 from controller.irc5.events import EventCode, EventLog
+from controller.irc5.worldzones import WorldZones
 from controller.kinematics import Kinematics
 from controller.motion import MotionError, MotionPlanner, MotionProfile
 from controller.numbers import NUM_MAX  # noqa: F401 - RAPID's num range, re-exported for the controller's users
@@ -114,6 +115,9 @@ class IRC5:
             wobj = thesis_wobj_camera()
         self.wobj = wobj
         self.world_zone = world_zone or WorldZone()
+        #: World Zones (option 608-1): the zones the program defined (`controller.irc5.worldzones`)
+        self.world_zones = WorldZones()
+        self.active_tool = TOOL0  # the tool of the last move (the TCP the zones supervise)
         self.events = EventLog(path=Path(event_file) if event_file else None)
         # where the robot stands when the controller starts: its description's start_joints
         q0 = self.kin.robot.q_start if q0 is None else np.asarray(q0, dtype=float)
@@ -277,6 +281,9 @@ class IRC5:
         except KinematicsError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc)) from exc
         self._wrist_events(q_now, sol, check_conf)
+        self.active_tool = tool
+        if self.world_zones.zones:
+            self._zone_check(kind, T, sol.q, q_now, tool, via)
         try:
             release = self.planner.submit(kind, T, sol.q, spd, zn, self.now, via=via, ready_at=self.wall_now)
         except MotionError as exc:
@@ -289,6 +296,36 @@ class IRC5:
         # StopMove holds the instruction (inf); StartMove planned the rest (later); 1 ns: a driver's clock arithmetic
         while self.now + 1e-9 < self.release_at:
             yield MoveWait(self)
+
+    def tcp_mm(self, q: np.ndarray, tool: ToolData | None = None) -> np.ndarray:
+        """The TCP of ``tool`` (the last move's by default) in the base frame, mm, for the joints ``q``."""
+        tf = (tool or self.active_tool).tframe.to_se3()
+        return np.array((self.kin.forward(q) * tf).translation) * 1000.0
+
+    def _zone_check(self, kind: str, T, q_goal: np.ndarray, q_now: np.ndarray, tool: ToolData, via) -> None:
+        """A move whose programmed path would take the TCP into a limited world zone (WZLimSup) is refused before
+        it starts: ERR_WORLDZONE [approximation: a controller stops the robot at the zone's boundary]."""
+        from controller.irc5.worldzones import path_points
+
+        if not self.world_zones.limits():
+            return
+        moving = not self.planner.idle(self.now) and self.planner.segments
+        q0 = self.planner.segments[-1].q_goal if moving else q_now
+        p0 = self.tcp_mm(q0, tool)
+        p1 = self.tcp_mm(q_goal, tool)
+        via_mm = None if via is None else np.asarray(via) * 1000.0 + (p1 - np.array(T.translation) * 1000.0)
+        try:
+            points = path_points(kind, p0, p1, q0, q_goal, lambda q: self.tcp_mm(q, tool), via_mm)
+        except MotionError:
+            points = np.array([p0, p1])
+        hit = self.world_zones.entered(points)
+        if hit is not None:
+            zone, p = hit
+            self.counters["world_zone_stops"] = self.counters.get("world_zone_stops", 0) + 1
+            raise RapidError("ERR_WORLDZONE", f"the move would take the TCP into world zone {zone.name} "
+                             f"({zone.shape.describe()}) at {np.round(p, 1).tolist()} mm: WZLimSup stops the robot "
+                             "before it enters [approximation: the move is refused before it starts]",
+                             EventCode.WORLD_ZONE)
 
     def _wrist_events(self, q_now: np.ndarray, sol, check_conf: bool) -> None:
         """Name what a move does to the wrist: another quarter turn of axis 4 or 6 (only possible with ConfJ/ConfL

@@ -45,7 +45,8 @@ ALIASES = {"errnum": "num", "intnum": "num", "tpnum": "num", "triggmode": "num",
 #: I/O signals (EIO.cfg): a name of one of these types reads as its value in an expression
 SIGNAL_TYPES = ("signaldi", "signaldo", "signalai", "signalao", "signalgi", "signalgo")
 SIGNAL_READS: set = set()  # (parameter type, signal type) pairs accepted besides equal types
-OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir", "rawbytes", "rmqmessage", "trapdata", "triggdata", "datapos") + SIGNAL_TYPES
+OBJECT_TYPES = ("iodev", "socketdev", "clock", "dir", "rawbytes", "rmqmessage", "trapdata", "triggdata", "datapos",
+                "shapedata") + SIGNAL_TYPES
 
 RECORDS: dict[str, list[tuple[str, str]]] = {
     "pos": [("x", "num"), ("y", "num"), ("z", "num")],
@@ -62,6 +63,9 @@ RECORDS: dict[str, list[tuple[str, str]]] = {
     "speeddata": [("v_tcp", "num"), ("v_ori", "num"), ("v_leax", "num"), ("v_reax", "num")],
     "egm_minmax": [("min", "num"), ("max", "num")],
     "tasks": [("taskname", "string")],
+    # World Zones (option 608-1): a zone's identity, set by WZLimSup/WZDOSet [doc: a record of one num, wz]
+    "wztemporary": [("wz", "num")],
+    "wzstationary": [("wz", "num")],
     "rmqheader": [("datatype", "string"), ("ndim", "num"), ("dim1", "num"), ("dim2", "num"), ("dim3", "num"),
                   ("dim4", "num"), ("dim5", "num")],
     "zonedata": [("finep", "bool"), ("pzone_tcp", "num"), ("pzone_ori", "num"), ("pzone_eax", "num"),

@@ -26,6 +26,7 @@ from controller.rapid.lang.builtins import (
     rmq,
     sockets,
     strings,
+    worldzones,
 )
 from controller.rapid.lang.builtins.registry import (
     BUILTINS,
@@ -41,7 +42,7 @@ from controller.rapid.lang.errors import ERR_NUMBERS
 from controller.rapid.tables import SPEEDS, TOOL0, ZONES
 
 #: the chapters, in the manual's order of topics (each module registers its routines when imported)
-CHAPTERS = (core, motion, iosignals, fileio, strings, sockets, rawbytes, interrupts, multitask, rmq, egm, config)
+CHAPTERS = (core, motion, iosignals, fileio, strings, sockets, rawbytes, interrupts, multitask, rmq, egm, config, worldzones)
 
 __all__ = ["BUILTINS", "CHAPTERS", "PREDEFINED", "P", "Sig", "builtin", "match_args", "not_emulated",
            "predefined_data", "routine_sig"]

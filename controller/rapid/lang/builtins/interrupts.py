@@ -89,6 +89,15 @@ def post(task, intno: float, data=None) -> None:
     task.pending.append((intno, data))
 
 
+#: a task timer's number that is no interrupt: the World Zones' look at the TCP (`poll_world_zones`)
+WORLD_ZONE_POLL = -2.0
+
+
+def poll_world_zones(task, now: float) -> None:
+    c = task.c
+    c.world_zones.poll(c.tcp_mm(c.planner.sample(now)[0]), lambda name, v: task.shared.io.set(name, v, by="system"))
+
+
 def fire_timers(task, now: float) -> None:
     """Raise the timed interrupts that are due (ITimer, triggers on the path)."""
     if not task.timers:
@@ -98,7 +107,10 @@ def fire_timers(task, now: float) -> None:
     for tm in sorted(task.timers, key=lambda x: x[0]):
         t, intno, period = tm[0], tm[1], tm[2]
         if t <= now:
-            post(task, intno)
+            if intno == WORLD_ZONE_POLL:  # World Zones' outputs follow the TCP (controller.irc5.worldzones)
+                poll_world_zones(task, now)
+            else:
+                post(task, intno)
             if period:
                 tm[0] = t + period * max(1.0, np.floor((now - t) / period) + 1.0)
                 keep.append(tm)
