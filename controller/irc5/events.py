@@ -43,6 +43,7 @@ class EventCode(enum.IntEnum):
     LINK_RECOVERED = 90024  # the consumer found the handshake stopped mid-way at its start, and finished it
     FRAME_LIMIT = 90025  # the run reached --max-frames: that many frames taken and their moves ended
     CONFIG_CHANGE = 90030  # a move with ConfJ/ConfL \Off ends in another quarter turn of axis 4 or 6 (cf4, cf6)
+    PROCESS = 90032  # a process option's instruction (ArcL...) moved as its base instruction, its process not run
     CFG_WRITTEN = 90031  # WriteCfgData: a configuration value kept in memory (the file is not written)
 
     def __format__(self, spec: str) -> str:  # the number, in logs and files

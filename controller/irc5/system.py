@@ -71,6 +71,8 @@ class SystemConfig:
     #: ``cfg_problems`` (domain -> message) and refused when a module reads it, not at load
     cfg: dict = field(default_factory=dict)
     cfg_problems: dict = field(default_factory=dict)
+    #: the installed options (BACKINFO/system.xml's; `controller.rapid.lang.options`), None: every option the twin has
+    options: frozenset | None = None
 
     def sources(self, paths) -> list:
         """The modules of ``paths`` as `load` takes them: ``(text, name)`` as read at load, never read again."""
@@ -312,9 +314,19 @@ def _load_system(box: _Sandbox, folder: Path, diags: list) -> SystemConfig:
         except LoadError as exc:
             d = exc.diagnostics[0]
             problems[domain] = f"{domain}.cfg line {d.line}: {d.message}"
+    from controller.rapid.lang.options import MAX_SYSTEM_XML, installed, options_of_system_xml
+
+    options = None
+    backinfo = box.sub("BACKINFO")
+    if backinfo is not None and backinfo.exists("system.xml"):
+        try:
+            options = installed(options_of_system_xml(box.read((backinfo, "system.xml"), MAX_SYSTEM_XML * 4)[0]))
+            files["system.xml"] = backinfo.path / "system.xml"
+        except LoadError as exc:
+            diags.extend(exc.diagnostics)
     if diags:
         raise LoadError(diags)
-    return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts, topics, problems)
+    return SystemConfig(folder, home, tasks, shared, signals, sysout, files, texts, topics, problems, options)
 
 
 def eio_signals(eio: CfgFile, diags: list) -> tuple[list, list]:
@@ -414,7 +426,7 @@ class System:
         for t in cfg.tasks:
             try:
                 self.programs[t.name] = load(cfg.sources(list(cfg.shared) + list(t.modules)), extra=extra, parsed=parsed,
-                                             signals_known="EIO.cfg" in cfg.files)
+                                             signals_known="EIO.cfg" in cfg.files, options=cfg.options)
             except LoadError as exc:
                 diags.extend(Diagnostic(d.file, d.line, d.col, f"[task {t.name}] {d.message}") for d in exc.diagnostics)
         if diags:

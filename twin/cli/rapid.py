@@ -30,6 +30,7 @@ def add_parser(sub) -> None:
     c.add_argument("--eio", default=None, metavar="FILE", help="an EIO.cfg to check the modules' signals against (a "
                    "name not in it is an error); without it, a name given where a signal is expected is taken as "
                    "that kind of signal, with a warning")
+    _add_options(c)
     c.set_defaults(func=cmd_check)
     r = rs.add_parser("run", help="run PROC main on the wall clock against the emulated robot")
     r.add_argument("files", nargs="*", help="module files (.mod, .sys, .prg) or built-in module names")
@@ -41,6 +42,7 @@ def add_parser(sub) -> None:
                    help="the port every SocketBind/SocketConnect uses instead of the program's (default: the program's own)")
     r.add_argument("--events", default=None, help="event log file (default DIR/events.log)")
     add_network_option(r)
+    _add_options(r)
     r.set_defaults(func=cmd_run)
     s = rs.add_parser("list", help="the built-in RAPID modules and programs")
     s.set_defaults(func=cmd_list)
@@ -60,6 +62,8 @@ def _check_system(args) -> int:
 
     try:
         cfg = load_system(args.system)
+        if args.options is not None:
+            cfg.options = _options(args)
         if not args.files:
             from controller.irc5 import IRC5
 
@@ -81,7 +85,7 @@ def _check_system(args) -> int:
         mods = list(cfg.shared) + list(t.modules)
         have = {m.resolve() for m in mods}
         mods = cfg.sources(mods) + [f for f in _sources(args.files) if f.resolve() not in have]
-        prog = load(mods, extra=extra)
+        prog = load(mods, extra=extra, signals_known="EIO.cfg" in cfg.files, options=cfg.options)
         for w in prog.warnings or []:
             print(w)
         print(f"ok: task {t.name} with {', '.join(Path(f).name for f in args.files)}: {len(prog.modules)} module(s) "
@@ -92,6 +96,19 @@ def _check_system(args) -> int:
             print(d)
         print(f"{len(exc.diagnostics)} error(s): it does not load", file=sys.stderr)
         return 1
+
+
+def _add_options(p) -> None:
+    p.add_argument("--options", default=None, metavar="LIST",
+                   help="the RobotWare options installed, comma-separated (\"608-1 World Zones,633-4 Arc\"; \"\" for "
+                   "none): a module using another option's types or routines does not load (default: a system "
+                   "folder's BACKINFO/system.xml, else every option the twin emulates)")
+
+
+def _options(args):
+    from controller.rapid.lang.options import installed
+
+    return None if getattr(args, "options", None) is None else installed(args.options.split(","))
 
 
 def _eio_names(path: str) -> dict:
@@ -121,7 +138,7 @@ def cmd_check(args) -> int:
         return 2
     try:
         extra = _eio_names(args.eio) if args.eio else None
-        prog = load(_sources(args.files), extra=extra, signals_known=extra is not None)
+        prog = load(_sources(args.files), extra=extra, signals_known=extra is not None, options=_options(args))
     except LoadError as exc:
         for d in exc.diagnostics:
             print(d)
@@ -151,7 +168,7 @@ def cmd_run(args) -> int:
         return 2
 
     try:
-        prog = load(_sources(args.files))
+        prog = load(_sources(args.files), options=_options(args))
     except LoadError as exc:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)

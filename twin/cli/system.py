@@ -13,7 +13,7 @@ from pathlib import Path
 from twin.cli.common import networks_of
 
 
-def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True, networks=None):
+def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True, networks=None, options=None):
     """The controller, its system and its devices: ``(c, system, devices)``; `LoadError` on a bad folder."""
     from controller.irc5 import IRC5
     from controller.irc5.system import System, load_system
@@ -21,6 +21,10 @@ def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool =
     from controller.rapid.lang.interp import Mounts
 
     cfg = load_system(system_dir)
+    if options is not None:  # --options: what the user says is installed, over the folder's system.xml
+        from controller.rapid.lang.options import installed
+
+        cfg.options = installed(options.split(","))
     d = Path(out_dir) if out_dir else Path("out") / "system"
     ramdisk, temp = d / "RAMDISK", d / "TEMP"
     for f in (ramdisk, temp):
@@ -59,7 +63,8 @@ def _built(args):
     from controller.rapid.lang.parser import LoadError
 
     try:
-        c, system, devices, ev = build(args.system, args.dir, args.events, networks=networks_of(args))
+        c, system, devices, ev = build(args.system, args.dir, args.events, networks=networks_of(args),
+                                   options=getattr(args, "options", None))
     except LoadError as exc:
         for d in exc.diagnostics:
             print(d, file=sys.stderr)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from controller.rapid.lang import ast
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import BUILTINS, match_args, predefined_data, routine_sig
+from controller.rapid.lang.options import BY_ROUTINE, BY_TYPE, missing
 from controller.rapid.lang.parser import Diagnostic, closest
 
 _PREDEF = None
@@ -49,8 +50,11 @@ class _Scope:
 
 
 class Checker:
-    def __init__(self, program, extra: dict | None = None, signals_known: bool = False):
+    def __init__(self, program, extra: dict | None = None, signals_known: bool = False, options=None):
         self.program = program
+        #: the installed options (`controller.rapid.lang.options.installed`), None: every option the twin has
+        self.options = options
+        self._option_noted: set = set()
         #: whether the task's signals are known (a system's EIO.cfg, `twin rapid check --eio FILE`): a name given
         #: where a signal is expected and not configured is then an error; without them (a module checked alone)
         #: it is taken as a signal of that kind, with one warning, in every use alike
@@ -104,6 +108,7 @@ class Checker:
                                "rename one (or make one LOCAL to its module)")
                 if not self.known_type(d.type):
                     self.type_error(m, d, d.type)
+                self.option(m, d, d.type, BY_TYPE)
                 mine.add(d.key)
                 (own_data if d.local else self.globals)[d.key] = (V.canonical(d.type), d.storage, d.name)
             for r in m.routines:
@@ -171,12 +176,14 @@ class Checker:
         for p in r.params:
             if not self.known_type(p.type):
                 self.type_error(m, p, p.type)
+            self.option(m, p, p.type, BY_TYPE)
             s.names[p.key] = (V.canonical(p.type), "param-" + p.access, p.name)
         for d in r.decls:
             if d.key in s.names:
                 self.error(m, d, f"{d.name} is declared twice in {r.name}: rename one")
             if not self.known_type(d.type):
                 self.type_error(m, d, d.type)
+            self.option(m, d, d.type, BY_TYPE)
             self._size(m, d)
             if d.init is not None:
                 self.expr(d.init, s)
@@ -336,7 +343,18 @@ class Checker:
             self.error(m, st, f"{sig.name} is a function: use its value (x := {sig.name}(...);), not as an instruction")
         self.args_builtin(sig, st.args, s, st)
 
+    def option(self, m, node, name: str, table: dict) -> None:
+        """A data type or routine of an option that is not installed: one load error per module and option,
+        naming both."""
+        opt = table.get(name.lower())
+        if opt is None or not missing(opt, self.options) or (id(m), opt.code) in self._option_noted:
+            return
+        self._option_noted.add((id(m), opt.code))
+        self.error(m, node, f"option {opt.title} is not installed: {name} needs it (the system's options: "
+                   f"{', '.join(sorted(self.options)) or 'none'})")
+
     def args_builtin(self, sig, args, s: _Scope, node) -> None:
+        self.option(s.module, node, sig.name, BY_ROUTINE)
         """Arguments against a signature (a predefined routine's, or a user routine's through `routine_sig`)."""
         m = s.module
         pairs, problems = match_args(sig, args)
@@ -584,9 +602,9 @@ def _calls(r: ast.Routine):
         yield from block(part)
 
 
-def check_program(program, extra: dict | None = None, signals_known: bool = False) -> list[Diagnostic]:
+def check_program(program, extra: dict | None = None, signals_known: bool = False, options=None) -> list[Diagnostic]:
     """The errors of the program; its warnings (unresolved references) go to ``program.warnings``."""
-    ch = Checker(program, extra, signals_known)
+    ch = Checker(program, extra, signals_known, options)
     diags = ch.run()
     program.warnings = ch.warnings
     return diags

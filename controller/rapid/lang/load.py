@@ -40,11 +40,13 @@ class Program:
 
 
 def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | None = None,
-         signals_known: bool = False) -> Program:
+         signals_known: bool = False, options=None) -> Program:
     """Modules from ``sources`` (paths, or ``(text, name)`` pairs), parsed and checked: a `Program`, or a
     `LoadError` with every diagnostic of every module. ``extra`` (name -> (type, storage, spelling)) is what
     the system adds to the task's names (its I/O signals); ``parsed`` (name -> modules) reuses modules already
-    parsed (a shared module, parsed once for all tasks)."""
+    parsed (a shared module, parsed once for all tasks); ``signals_known``: the task's signals are all in ``extra``
+    (an EIO.cfg), else a name given to a signal parameter is taken as a signal; ``options``: the installed
+    RobotWare options (`controller.rapid.lang.options.installed`), None for every option the twin has."""
     modules, diags, texts = [], [], {}
     for src in sources:
         try:
@@ -65,7 +67,7 @@ def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | 
     mark_calls(modules)
     prog = Program(modules, texts)
     if check:
-        problems = check_program(prog, extra, signals_known)
+        problems = check_program(prog, extra, signals_known, options)
         if problems:
             raise LoadError(problems)
     return prog

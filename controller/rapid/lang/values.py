@@ -78,9 +78,15 @@ def canonical(type_name: str) -> str:
     return ALIASES.get(t, t)
 
 
+#: the process options' data (Arc, 633-4): held as the aggregates a module writes, their components not read
+#: [approximation: the twin moves ArcL as MoveL and runs no welding process]
+PROCESS_TYPES = ("welddata", "seamdata", "weavedata", "trackdata", "arcdata")
+
+
 def known_type(type_name: str, user_records: dict | None = None) -> bool:
     t = canonical(type_name)
-    return t in ATOMIC or t in RECORDS or t in OBJECT_TYPES or t == "switch" or bool(user_records and t in user_records)
+    return (t in ATOMIC or t in RECORDS or t in OBJECT_TYPES or t == "switch" or t in PROCESS_TYPES
+            or bool(user_records and t in user_records))
 
 
 @dataclass
@@ -126,6 +132,8 @@ def default_value(type_name: str, records: dict | None = None):
         return ATOMIC[t]
     if t in OBJECT_TYPES:
         return ObjectValue(t)
+    if t in PROCESS_TYPES:
+        return []
     if t in records:
         return Rec(t, [default_value(ft, records) for _, ft in records[t]])
     raise KeyError(t)

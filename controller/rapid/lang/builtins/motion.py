@@ -242,3 +242,31 @@ builtin("IsSyncMoveOn", "func", [], "bool")(lambda task, a: False)
 
 PREDEFINED["rob_1"] = ("mecunit", "ROB_1")
 PREDEFINED["t_rob1id"] = ("taskid", "T_ROB1")  # <task>Id of every configured task: the system adds the others
+
+
+# ---------------------------------------------------------------------- process options (Arc, 633-4)
+def _process_move(name: str, kind: str, circular: bool = False, phase: str | None = None):
+    """A process instruction moved as its base instruction (ArcL as MoveL, ArcC as MoveC), its process named in
+    the event log [approximation: no arc, no weld data read, no seam tracking]."""
+    base = _move(kind, circular)
+
+    def impl(task, a):
+        from controller.irc5.events import EventCode
+
+        what = {"start": "the process starts", "end": "the process ends"}.get(phase, "the process goes on")
+        task.c.events.add(task.c.now, EventCode.PROCESS, name, f"{what}; moved as Move{'C' if circular else 'L'} "
+                          "[approximation: the twin runs no welding process]")
+        yield from base(task, a)
+    return impl
+
+
+_ARC = [P("On", "switch", optional=True, switch=True), P("Off", "switch", optional=True, switch=True),
+        P("ToPoint", "robtarget"), P("ID", "num", optional=True), P("Speed", "speeddata"),
+        P("T", "num", optional=True), P("Seam", "seamdata"), P("Weld", "welddata"),
+        P("Weave", "weavedata", optional=True), P("Zone", "zonedata"), P("Z", "num", optional=True),
+        P("Inpos", "anytype", optional=True), P("Tool", "tooldata"), P("WObj", "wobjdata", optional=True),
+        P("Corr", "switch", optional=True, switch=True), P("Track", "trackdata", optional=True),
+        P("SeamName", "string", optional=True), P("TLoad", "loaddata", optional=True)]
+for _name, _circ, _phase in (("ArcL", False, None), ("ArcLStart", False, "start"), ("ArcLEnd", False, "end"),
+                             ("ArcC", True, None), ("ArcCStart", True, "start"), ("ArcCEnd", True, "end")):
+    builtin(_name, "proc", (_CIR if _circ else []) + _ARC, waits=True)(_process_move(_name, "linear", _circ, _phase))
