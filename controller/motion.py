@@ -225,7 +225,7 @@ class MotionPlanner:
 
     # ------------------------------------------------------------------ planning
     def submit(self, kind: str, target: pin.SE3, q_goal: np.ndarray, speed: SpeedData, zone: ZoneData,
-               t: float, via: np.ndarray | None = None, ready_at=None) -> float:
+               t: float, via: np.ndarray | None = None, ready_at=None, duration_s: float | None = None) -> float:
         """Add a MoveJ (``kind="joint"``) or MoveL (``"linear"``) toward ``target``/``q_goal`` at time t.
 
         ``ready_at()`` (the wall clock's run time, None in simulated time) is read when the path is planned: a
@@ -266,7 +266,7 @@ class MotionPlanner:
         p_start = self._point(prev) if prev is not None else self.tcp(self._rest_q)
         seg = Segment(kind, t_start, target, q_goal, zone_m, p_start, via=via)
         if kind == "joint":
-            self._plan_joint(seg, state, speed, p_goal)
+            self._plan_joint(seg, state, speed, p_goal, duration_s)
         else:
             if np.any(np.abs(state[1]) > 1e-9):
                 raise MotionError("internal: a MoveL must start from rest")
@@ -295,7 +295,8 @@ class MotionPlanner:
         q, _, _ = self._eval(prev, prev.t_end)
         return t_start, (q, np.zeros(6), np.zeros(6))
 
-    def _plan_joint(self, seg: Segment, state, speed: SpeedData, p_goal: np.ndarray) -> None:
+    def _plan_joint(self, seg: Segment, state, speed: SpeedData, p_goal: np.ndarray,
+                    duration_s: float | None = None) -> None:
         o = self.profile
         q, v, a = state
         inp = InputParameter(6)
@@ -312,7 +313,10 @@ class MotionPlanner:
         T_now = self.kin.forward(q)
         dist = float(np.linalg.norm(p_goal - np.array(T_now.translation)))
         angle = float(np.linalg.norm(pin.log3(T_now.rotation.T @ seg.target.rotation)))
-        inp.minimum_duration = max(dist / (speed.v_tcp / 1000.0), math.degrees(angle) / speed.v_ori) / o.override
+        if duration_s is not None:  # the instruction's \T: the move's time, in place of its speed [doc]
+            inp.minimum_duration = duration_s / o.override
+        else:
+            inp.minimum_duration = max(dist / (speed.v_tcp / 1000.0), math.degrees(angle) / speed.v_ori) / o.override
         traj = Trajectory(6)
         try:
             res = self._otg.calculate(inp, traj)

@@ -117,7 +117,8 @@ class IRC5:
         self.world_zone = world_zone or WorldZone()
         #: World Zones (option 608-1): the zones the program defined (`controller.irc5.worldzones`)
         self.world_zones = WorldZones()
-        self.active_tool = TOOL0  # the tool of the last move (the TCP the zones supervise)
+        self.active_tool = TOOL0
+        self.move_wait = None  # the wait of the move instruction under way (`move_released`)  # the tool of the last move (the TCP the zones supervise)
         self.events = EventLog(path=Path(event_file) if event_file else None)
         # where the robot stands when the controller starts: its description's start_joints
         q0 = self.kin.robot.q_start if q0 is None else np.asarray(q0, dtype=float)
@@ -234,12 +235,12 @@ class IRC5:
         yield Wait(self.now + max(0.0, float(seconds)))
 
     def move_j(self, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None = None,
-               tool: ToolData = TOOL0):
-        yield from self._move("joint", target, spd, zn, wobj, tool)
+               tool: ToolData = TOOL0, duration_s: float | None = None):
+        yield from self._move("joint", target, spd, zn, wobj, tool, duration_s=duration_s)
 
     def move_l(self, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None = None,
-               tool: ToolData = TOOL0):
-        yield from self._move("linear", target, spd, zn, wobj, tool)
+               tool: ToolData = TOOL0, duration_s: float | None = None):
+        yield from self._move("linear", target, spd, zn, wobj, tool, duration_s=duration_s)
 
     def move_c(self, cir: RobTarget, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None = None,
                tool: ToolData = TOOL0):
@@ -257,7 +258,8 @@ class IRC5:
             self.planner.hold(q, self.now)
 
     def _move(self, kind: str, target: RobTarget, spd: SpeedData, zn: ZoneData, wobj: WobjData | None,
-              tool: ToolData, keep_reference: bool = False, via: np.ndarray | None = None):
+              tool: ToolData, keep_reference: bool = False, via: np.ndarray | None = None,
+              duration_s: float | None = None):
         if not self.motors_on:
             raise RapidError("ERR_MOTIONSUP", "motors are off")
         if not keep_reference:
@@ -284,15 +286,20 @@ class IRC5:
         self.active_tool = tool
         if self.world_zones.zones:
             self._zone_check(kind, T, sol.q, q_now, tool, via)
+        if duration_s is not None and kind == "linear":  # \T: the speed that takes the line in that time
+            length_mm = float(np.linalg.norm(np.array(T.translation) - self.planner.tcp(q_now))) * 1000.0
+            spd = SpeedData(max(length_mm / duration_s, 0.01), spd.v_ori, spd.v_leax, spd.v_reax)
         try:
-            release = self.planner.submit(kind, T, sol.q, spd, zn, self.now, via=via, ready_at=self.wall_now)
+            release = self.planner.submit(kind, T, sol.q, spd, zn, self.now, via=via, ready_at=self.wall_now,
+                                          duration_s=duration_s if kind == "joint" else None)
         except MotionError as exc:
             raise RapidError("ERR_ROBLIMIT", str(exc), EventCode.CORNER_PATH) from exc
         self.counters["moves"] += 1
         self.stamp("move planned", self.planner.segments[-1] if self.planner.segments else None)
         self.release_at, self.resume_move = release, None
         self.last_plan = (kind, T, sol.q, spd, zn, via)
-        yield Wait(release)  # as it always was: one wait, unless a StopMove comes during it
+        self.move_wait = Wait(release)
+        yield self.move_wait  # as it always was: one wait, unless a StopMove comes during it
         # StopMove holds the instruction (inf); StartMove planned the rest (later); 1 ns: a driver's clock arithmetic
         while self.now + 1e-9 < self.release_at:
             yield MoveWait(self)
@@ -351,6 +358,23 @@ class IRC5:
         self.planner.stop(self.now)
         self.resume_move = self.last_plan
         self.release_at = math.inf
+
+    def stop_move_active(self) -> bool:
+        """Whether a StopMove holds the robot (until StartMove or ClearPath)."""
+        return self.resume_move is not None
+
+    def clear_path(self) -> None:
+        """ClearPath: the path is cleared — the robot stops where it is, a held move is dropped, and the move
+        instruction waiting for the path ends now [assumed]."""
+        if not self.planner.idle(self.now):
+            self.planner.stop(self.now)
+        self.resume_move = None
+        self.release_at = self.now
+
+    def move_released(self, w) -> bool:
+        """Whether ``w`` is the wait of the move under way and the path was cleared (ClearPath) during it: the move
+        instruction ends now, not at the time it was planned to."""
+        return w is self.move_wait and self.release_at <= self.now
 
     def start_move(self) -> None:
         """StartMove: the held move goes on to its target from where the robot stopped [assumed: the twin plans it

@@ -15,6 +15,7 @@ from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import BUILTINS, match_args, predefined_data, routine_sig
 from controller.rapid.lang.options import BY_ROUTINE, BY_TYPE, missing
 from controller.rapid.lang.parser import Diagnostic, closest
+from controller.rapid.lang.walk import calls_in, children
 
 _PREDEF = None
 
@@ -143,7 +144,7 @@ class Checker:
         for m in self.program.modules:
             for r in m.routines:
                 own = {p.key for p in r.params} | {d.key for d in r.decls}
-                for call, args in _calls(r):
+                for call, args in calls_in(r):
                     sig = BUILTINS.get(call.key)
                     if sig is None or call.key in self.routines:
                         continue
@@ -205,7 +206,7 @@ class Checker:
         for st in stmts:
             if isinstance(st, ast.Label):
                 out.add(st.name.lower())
-            for sub in _children(st):
+            for sub in children(st):
                 self._labels(sub, out)
 
     # ------------------------------------------------------------------ statements
@@ -533,22 +534,6 @@ class Checker:
         return self.select(V.canonical(sig.returns), e.selectors, s, e) if sig.returns else None
 
 
-def _children(st):
-    if isinstance(st, ast.If):
-        out = [b for _, b in st.branches]
-        if st.orelse is not None:
-            out.append(st.orelse)
-        return out
-    if isinstance(st, (ast.While, ast.For)):
-        return [st.body]
-    if isinstance(st, ast.Test):
-        out = [b for _, b in st.cases]
-        if st.default is not None:
-            out.append(st.default)
-        return out
-    return []
-
-
 def _compatible(want: str, got: str) -> bool:
     nums = ("num", "dnum")
     return want == got or (want in nums and got in nums)
@@ -562,44 +547,6 @@ def _text(e) -> str:
     if isinstance(e, ast.Ref):
         return e.name
     return "..."
-
-
-def _calls(r: ast.Routine):
-    """``(call node, its arguments)`` of every instruction call and function call in the routine (its body and
-    handlers, nested blocks and expressions)."""
-    def exprs(e):
-        if isinstance(e, ast.Call):
-            yield e, e.args
-            for a in e.args:
-                if a.expr is not None:
-                    yield from exprs(a.expr)
-        elif isinstance(e, ast.BinOp):
-            yield from exprs(e.left)
-            yield from exprs(e.right)
-        elif isinstance(e, ast.UnOp):
-            yield from exprs(e.operand)
-        elif isinstance(e, ast.Aggregate):
-            for x in e.items:
-                yield from exprs(x)
-
-    def block(stmts):
-        for st in stmts or ():
-            if isinstance(st, ast.ProcCall):
-                yield st, st.args
-                for a in st.args:
-                    if a.expr is not None:
-                        yield from exprs(a.expr)
-            for name in ("expr", "cond"):
-                if getattr(st, name, None) is not None:
-                    yield from exprs(getattr(st, name))
-            if isinstance(st, ast.If):
-                for cond, _ in st.branches:
-                    yield from exprs(cond)
-            for body in _children(st):
-                yield from block(body)
-
-    for part in (r.body, r.error, r.backward, r.undo):
-        yield from block(part)
 
 
 def check_program(program, extra: dict | None = None, signals_known: bool = False, options=None) -> list[Diagnostic]:

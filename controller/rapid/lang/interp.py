@@ -40,7 +40,7 @@ class _TaskState:
     """A task's interrupts and system data beyond its hot flags (`Task.pending`, `int_enabled`, ...)."""
 
     __slots__ = ("traps", "asleep", "trap_data", "intno_now", "error_subs", "rmq_subs", "rmq_current", "exit_cycle",
-                 "signal_subs", "timed_outputs", "sysdata", "lost")
+                 "signal_subs", "timed_outputs", "sysdata", "lost", "pers_subs")
 
     def __init__(self):
         self.traps: dict[float, str] = {}  # intno -> the trap's key (CONNECT)
@@ -54,6 +54,7 @@ class _TaskState:
         self.signal_subs: dict = {}  # ISignal*: intno -> [unsubscribe]
         self.timed_outputs: list = []  # [(t, signal, value)]: TriggIO, PulseDO, SetDO \SDelay
         self.sysdata: dict = {}  # SetSysData, GripLoad, CirPathMode
+        self.pers_subs: dict = {}  # IPers: intno -> [the persistent's place, its value when last looked at]
         self.lost = 0  # interrupts lost to a full queue (`controller.rapid.lang.builtins.interrupts.MAX_PENDING`)
 
 

@@ -57,7 +57,7 @@ class Scheduler:
             fire_timers(self, self.c.now)
             if self.ready():
                 yield from self._deliver()
-            if self.c.now >= w.until:
+            if self.c.now >= w.until or self.c.move_released(w):
                 return
 
     def _deliver(self):

@@ -116,3 +116,70 @@ def test_a_conditional_argument_on_a_name_that_is_not_a_parameter_is_a_load_erro
         assert text != COND
         load([(text, "c.mod")])
     assert "Nothing" in str(exc.value)
+
+
+# ---------------------------------------------------------------------- what ROS-Industrial's abb_driver uses
+J0 = "[[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]]"
+J1 = "[[20,10,-10,0,40,15],[9E9,9E9,9E9,9E9,9E9,9E9]]"
+
+
+@pytest.mark.parametrize("move, seconds", [(f"MoveAbsJ {J1}, v10, \\T:=3, fine, tool0;", 3.0),
+                                           (f"MoveAbsJ {J1}, v10, \\T:=0.8, fine, tool0;", 0.8),
+                                           ("MoveL Offs(CRobT(), 0, 60, 0), v10, \\T:=1.5, fine, tool0;", 1.5)])
+def test_a_moves_t_is_its_time_in_place_of_its_speed(tmp_path, move, seconds):
+    body = f"""VAR clock clk;
+    MoveAbsJ {J0}, v1000, fine, tool0;
+    ClkStart clk;
+    {move}
+    ClkStop clk;
+    TPWrite "took " \\Num:=ClkRead(clk);"""
+    out, c = run_module(_module(body), tmp_path)
+    took = float(out[0].split()[1])
+    # the planner's cycle (ruckig's time steps) and WaitTime-free program: within a few ms of \T, not v10's time
+    assert abs(took - seconds) < 0.02, (took, seconds)
+
+
+def _module(body, data="", routines=""):
+    from tests.controller.rapid.helpers import module
+
+    return module(body, data, routines)
+
+
+def test_ipers_raises_its_interrupt_when_the_persistent_changes(tmp_path):
+    data = "PERS bool flag := FALSE;\nPERS num level := 0;\nVAR intnum changed;\nVAR num seen := 0;"
+    body = """CONNECT changed WITH OnChange;
+    IPers flag, changed;
+    WaitTime 0.1;
+    flag := TRUE;
+    WaitTime 0.1;
+    level := 3;
+    WaitTime 0.1;
+    flag := FALSE;
+    WaitTime 0.1;
+    IDelete changed;
+    flag := TRUE;
+    WaitTime 0.1;
+    TPWrite "seen " \\Num:=seen;"""
+    routines = "TRAP OnChange\n  seen := seen + 1;\n  TPWrite \"flag is \" \\Bool:=flag;\nENDTRAP"
+    out, c = run_module(_module(body, data, routines), tmp_path)
+    assert out == ["flag is TRUE", "flag is FALSE", "seen 2"], out
+
+
+def test_clearpath_after_stopmove_in_a_trap_ends_the_move_where_the_robot_stands(tmp_path):
+    data = "VAR intnum tick;\nVAR bool held := FALSE;"
+    body = f"""MoveAbsJ {J0}, v1000, fine, tool0;
+    CONNECT tick WITH Halt;
+    ITimer \\Single, 0.5, tick;
+    MoveAbsJ {J1}, v10, \\T:=3, fine, tool0;
+    IF held TPWrite "held";
+    IF NOT IsStopMoveAct(\\FromMoveTask) TPWrite "no stop active";
+    TPWrite "robot OS " \\Bool:=RobOS();"""
+    routines = "TRAP Halt\n  StopMove;\n  held := IsStopMoveAct(\\FromNonMoveTask);\n  ClearPath;\n  StartMove;\nENDTRAP"
+    out, c, task = run_module(_module(body, data, routines), tmp_path, keep=True)
+    task.close()
+    assert out == ["held", "no stop active", "robot OS FALSE"], out
+    import numpy as np
+
+    q = np.degrees(c.planner.sample(c.now)[0])
+    assert 0.0 < q[0] < 20.0, "the robot stopped on its way, short of J1"
+    assert c.now < 2.0, "the move ended when its path was cleared, not at its 3 s"

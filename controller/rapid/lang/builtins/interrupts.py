@@ -93,6 +93,44 @@ def post(task, intno: float, data=None) -> None:
 WORLD_ZONE_POLL = -2.0
 
 
+#: a task timer's number that is no interrupt: IPers's look at its persistents (`poll_pers`)
+PERS_POLL = -3.0
+#: how often IPers looks at its persistents [assumed: a controller raises the interrupt on the write itself; a
+#: value changed and changed back within this time raises none]
+PERS_POLL_S = 0.004
+
+
+def poll_pers(task) -> None:
+    for intno, sub in list(task.irq.pers_subs.items()):
+        place, last = sub
+        now = place.get()
+        if not _same(now, last):
+            sub[1] = V.copy_value(now)
+            post(task, intno)
+
+
+def _same(a, b) -> bool:
+    from controller.rapid.lang.evaluate import equal
+
+    try:
+        return equal(a, b)
+    except RapidError:
+        return False
+
+
+@builtin("IPers", "proc", [P("Name", "anytype", "inout"), P("Interrupt", "intnum")])
+def _ipers(task, a):
+    """An interrupt each time the persistent Name changes [doc], from any task (the twin looks every
+    `PERS_POLL_S` of the controller's time)."""
+    place, n = a["name"], _intno(task, a)
+    if place.cell.storage not in ("pers", "task pers"):
+        raise RapidError("ERR_ARGVALUE", f"IPers: {place.cell.name} is a {place.cell.storage.upper()}; IPers watches a "
+                         "PERS")
+    task.irq.pers_subs[n] = [place, V.copy_value(place.get())]
+    if not any(tm[1] == PERS_POLL for tm in task.timers):
+        task.timers.append([task.c.now + PERS_POLL_S, PERS_POLL, PERS_POLL_S])
+
+
 def poll_world_zones(task, now: float) -> None:
     c = task.c
     c.world_zones.poll(c.tcp_mm(c.planner.sample(now)[0]), lambda name, v: task.shared.io.set(name, v, by="system"))
@@ -109,6 +147,8 @@ def fire_timers(task, now: float) -> None:
         if t <= now:
             if intno == WORLD_ZONE_POLL:  # World Zones' outputs follow the TCP (controller.irc5.worldzones)
                 poll_world_zones(task, now)
+            elif intno == PERS_POLL:
+                poll_pers(task)
             else:
                 post(task, intno)
             if period:
@@ -135,6 +175,7 @@ def _forget(task, n: float) -> None:
         del task.irq.rmq_subs[k]
     for off in task.irq.signal_subs.pop(n, []):
         off()
+    task.irq.pers_subs.pop(n, None)
     task.irq.asleep.discard(n)
 
 

@@ -44,6 +44,15 @@ def _speed(a):
     return spd
 
 
+def _time(a, name: str) -> float | None:
+    """A move's \\T: its time (s) in place of its speed [doc], > 0."""
+    if "t" not in a:
+        return None
+    if not a["t"] > 0:
+        raise RapidError("ERR_ARGVALUE", f"{name}: \\T is the move's time, > 0 s; got {V.format_num(a['t'])}")
+    return float(a["t"])
+
+
 def _triggers(a) -> list:
     out = []
     for k in ("trigg_1", "t2", "t3", "t4", "t5", "t6", "t7", "t8"):
@@ -75,7 +84,7 @@ def _move(kind: str, circular: bool = False, trigg: bool = False):
             _extax(a["cirpoint"].values[3], name)
             gen = c.move_c(V.to_robtarget(a["cirpoint"]), target, spd, zn, wobj, tool)
         else:
-            gen = (c.move_j if kind == "joint" else c.move_l)(target, spd, zn, wobj, tool)
+            gen = (c.move_j if kind == "joint" else c.move_l)(target, spd, zn, wobj, tool, duration_s=_time(a, name))
         first = next(gen)  # the move is planned when the instruction runs: its triggers are armed then
         if trigg:
             arm_triggers(task, _triggers(a), _last_segment(task, before))
@@ -120,7 +129,7 @@ def _move_abs_j(task, a):
     target = task.c.crobt(wobj, tool, q=q)
     zn = V.to_zone(a["zone"])
     task.last_target = None if zn.is_fine else target
-    yield from task.c.move_j(target, _speed(a), zn, wobj, tool)
+    yield from task.c.move_j(target, _speed(a), zn, wobj, tool, duration_s=_time(a, "MoveAbsJ"))
 
 
 @builtin("WaitRob", "proc", [P("InPos", "switch", optional=True, switch=True),
@@ -146,6 +155,24 @@ def _stop_move(task, a):
 @builtin("StartMove", "proc", [P("AllMotionTasks", "switch", optional=True, switch=True)])
 def _start_move(task, a):
     task.c.start_move()
+
+
+@builtin("ClearPath", "proc", [])
+def _clear_path(task, a):
+    """The robot's path is cleared: the move it holds or makes stops where the robot is and is not resumed (the
+    move instruction waiting for it ends there) [doc: ClearPath removes the movements of the current path level;
+    assumed: the twin ends the waiting instruction at once]."""
+    task.c.clear_path()
+
+
+@builtin("IsStopMoveAct", "func", [P("FromMoveTask", "switch", optional=True, switch=True),
+                                   P("FromNonMoveTask", "switch", optional=True, switch=True)], "bool")
+def _is_stop_move_act(task, a):
+    """Whether a StopMove holds the robot [doc]; the twin does not keep which task gave it: both switches ask
+    the same [assumed]."""
+    if ("frommovetask" in a) == ("fromnonmovetask" in a):
+        raise RapidError("ERR_ARGVALUE", "IsStopMoveAct: give one of \\FromMoveTask and \\FromNonMoveTask")
+    return task.c.stop_move_active()
 
 
 @builtin("GripLoad", "proc", [P("Load", "loaddata")])

@@ -120,6 +120,13 @@ def _get_sys_info(task, a):
     return SYSINFO[keys[0]]
 
 
+@builtin("RobOS", "func", [], "bool")
+def _rob_os(task, a):
+    """Whether the program runs on a real controller's RobotWare [doc: FALSE on a virtual controller]: the twin is
+    a virtual controller (GetSysInfo \\LanIp answers "VC"), so FALSE [assumed]."""
+    return False
+
+
 @builtin("Dim", "func", [P("ArrPar", "anytype"), P("DimNo", "num")], "num")
 def _dim(task, a):
     v = a["arrpar"]
