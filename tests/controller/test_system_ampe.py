@@ -1,7 +1,8 @@
 """The acceptance case of a controller configured like a real one: abb-motion-program-exec, unmodified.
 
-Its robot-side files (RAPID modules, SYS.cfg, EIO.cfg: ``../shared/thirdparty/abb_motion_program_exec``, read
-from there, never copied) are the system of ``twin consumer --system ... --rws``, in another process; its Python
+Its robot-side files (RAPID modules in ``HOME/``, SYS.cfg and EIO.cfg in ``config_params/``, that project's
+code: never in this repository) come from the folder named by ``TWIN_AMPE_SYSTEM`` (the test skips, with its
+reason, where it is not set); they are the system of ``twin consumer --system ... --rws``, in another process; its Python
 client (the PyPI package, as its users call it) uploads a binary motion program to RAMDISK:, starts the task
 T_ROB1 with the cycle "once", waits, reads the event log and downloads the joint log that the logger task wrote
 every 4 ms. Oracles: the client's own log against the commanded targets — joint targets to float32's rounding,
@@ -12,6 +13,7 @@ written by the error_reporter task's trap.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 from pathlib import Path
@@ -21,10 +23,13 @@ import pytest
 
 from tests.controller.rws.serving import ROOT, start_rws_consumer
 
-AMPE = ROOT.parent / "shared" / "thirdparty" / "abb_motion_program_exec"
-pytestmark = pytest.mark.skipif(not (AMPE / "config_params" / "SYS.cfg").is_file(),
-                                reason="the third-party files (shared/thirdparty/abb_motion_program_exec) are not "
-                                       "beside the checkout")
+ENV = "TWIN_AMPE_SYSTEM"
+AMPE = Path(os.environ.get(ENV, "")) if os.environ.get(ENV) else None
+pytestmark = pytest.mark.skipif(AMPE is None or not (AMPE / "config_params" / "SYS.cfg").is_file(),
+                                reason=f"{ENV} does not name a system folder of abb_motion_program_exec's robot files "
+                                       "(HOME/*.mod, HOME/motion_program_shared.sys, config_params/SYS.cfg and "
+                                       "EIO.cfg, read from its public repository): they are that project's code, "
+                                       "not in this repository")
 abb = pytest.importorskip("abb_motion_program_exec")
 
 TOOL = abb.tooldata(True, abb.pose([0, 0, 40.0], [1, 0, 0, 0]), abb.loaddata(0.2, [0, 0, 20.0], [1, 0, 0, 0], 0, 0, 0))
