@@ -10,12 +10,14 @@ a missing label; names declared twice.
 
 from __future__ import annotations
 
+import re
+
 from controller.rapid.lang import ast
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins import BUILTINS, match_args, predefined_data, routine_sig
 from controller.rapid.lang.options import BY_ROUTINE, BY_TYPE, missing
 from controller.rapid.lang.parser import Diagnostic, closest
-from controller.rapid.lang.walk import calls_in, children
+from controller.rapid.lang.walk import calls_in, children, refs_in
 
 _PREDEF = None
 
@@ -151,17 +153,38 @@ class Checker:
                     pairs, _ = match_args(sig, args)
                     for p, a in pairs:
                         want = V.canonical(p.type)
-                        if want not in V.SIGNAL_TYPES or not isinstance(a.expr, ast.Ref) or a.expr.selectors:
+                        unit = p.type.lower() == "mecunit"
+                        if (want not in V.SIGNAL_TYPES and not unit) or not isinstance(a.expr, ast.Ref) \
+                                or a.expr.selectors:
                             continue
                         k = a.expr.key
                         if k in declared or k in own:
                             continue
                         declared.add(k)
+                        if unit:  # a mechanical unit of the module's own MOC.cfg (STN1, a positioner...)
+                            self.globals[k] = (want, "const", a.expr.name)
+                            self._assumed(m, a, f"{a.expr.name} is not a mechanical unit of the twin (ROB_1): taken "
+                                          "as one of the module's MOC.cfg (it is not declared when the module runs)")
+                            continue
                         self.globals[k] = (want, "signal", a.expr.name)
-                        self.warnings.append(Diagnostic(
-                            m.source or m.name, a.line, a.col,
-                            f"warning: {a.expr.name} is not in EIO.cfg: taken as a {want} (its instructions raise "
-                            "ERR_SIG_NAME when they run without it; --eio FILE checks against a configuration)"))
+                        self._assumed(m, a, f"{a.expr.name} is not in EIO.cfg: taken as a {want} (its instructions raise "
+                                      "ERR_SIG_NAME when they run without it; --eio FILE checks against a configuration)")
+                # a name no one declares, read in an expression, that is written as signals are named (di1, DO_16,
+                # aiLevel, goCode: di/do/ai/ao/gi/go, then a digit, "_" or a capital) is taken as that signal
+                for ref in refs_in(r):
+                    k = ref.key
+                    if ref.selectors or k in declared or k in own:
+                        continue
+                    kind = _signal_by_name(ref.name)
+                    if kind is None:
+                        continue
+                    declared.add(k)
+                    self.globals[k] = (kind, "signal", ref.name)
+                    self._assumed(m, ref, f"{ref.name} is not in EIO.cfg: taken as a {kind} by its name (--eio FILE "
+                                  "checks against a configuration)")
+
+    def _assumed(self, m, node, text: str) -> None:
+        self.warnings.append(Diagnostic(m.source or m.name, node.line, node.col, "warning: " + text))
 
     def _size(self, m, d) -> None:
         """An array whose sizes are numbers and that holds more than the task's data budget: a load error here,
@@ -532,6 +555,16 @@ class Checker:
             return None
         self.args_builtin(sig, e.args, s, e)
         return self.select(V.canonical(sig.returns), e.selectors, s, e) if sig.returns else None
+
+
+_SIGNAL_NAME = re.compile(r"^(?P<kind>[dag][io])(?:[0-9_]|[A-Z])")
+
+
+def _signal_by_name(name: str) -> str | None:
+    """The signal type a name written as signals are named stands for (``di_1``/``DI_1``/``diStart`` a signaldi,
+    ``DO_16`` a signaldo...), or None."""
+    m = _SIGNAL_NAME.match(name[:2].lower() + name[2:])
+    return f"signal{m.group('kind')}" if m else None
 
 
 def _compatible(want: str, got: str) -> bool:

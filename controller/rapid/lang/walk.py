@@ -22,39 +22,71 @@ def children(st):
     return []
 
 
-def calls_in(r: ast.Routine):
-    """``(call node, its arguments)`` of every instruction call and function call in the routine (its body and
-    handlers, nested blocks and expressions)."""
-    def exprs(e):
-        if isinstance(e, ast.Call):
-            yield e, e.args
-            for a in e.args:
-                if a.expr is not None:
-                    yield from exprs(a.expr)
-        elif isinstance(e, ast.BinOp):
-            yield from exprs(e.left)
-            yield from exprs(e.right)
-        elif isinstance(e, ast.UnOp):
-            yield from exprs(e.operand)
-        elif isinstance(e, ast.Aggregate):
-            for x in e.items:
-                yield from exprs(x)
-
+def statements(r: ast.Routine):
+    """Every statement of the routine, nested blocks and handlers included."""
     def block(stmts):
         for st in stmts or ():
-            if isinstance(st, ast.ProcCall):
-                yield st, st.args
-                for a in st.args:
-                    if a.expr is not None:
-                        yield from exprs(a.expr)
-            for name in ("expr", "cond"):
-                if getattr(st, name, None) is not None:
-                    yield from exprs(getattr(st, name))
-            if isinstance(st, ast.If):
-                for cond, _ in st.branches:
-                    yield from exprs(cond)
+            yield st
             for body in children(st):
                 yield from block(body)
 
     for part in (r.body, r.error, r.backward, r.undo):
         yield from block(part)
+
+
+def expressions(st):
+    """The expressions a statement holds (its arguments, its condition or value, its FOR bounds, its cases)."""
+    if isinstance(st, ast.ProcCall):
+        yield from (a.expr for a in st.args if a.expr is not None)
+        if st.late is not None:
+            yield st.late
+    for name in ("expr", "cond", "start", "stop", "step"):
+        e = getattr(st, name, None)
+        if e is not None and not isinstance(e, (str, list)):
+            yield e
+    if isinstance(st, ast.If):
+        yield from (cond for cond, _ in st.branches)
+    if isinstance(st, ast.Test):
+        yield from (x for values, _ in st.cases for x in values)
+
+
+def nodes(e):
+    """``e`` and every expression inside it."""
+    yield e
+    if isinstance(e, ast.Call):
+        for a in e.args:
+            if a.expr is not None:
+                yield from nodes(a.expr)
+    elif isinstance(e, ast.BinOp):
+        yield from nodes(e.left)
+        yield from nodes(e.right)
+    elif isinstance(e, ast.UnOp):
+        yield from nodes(e.operand)
+    elif isinstance(e, ast.Aggregate):
+        for x in e.items:
+            yield from nodes(x)
+    elif isinstance(e, ast.Ref):
+        for sel in e.selectors:
+            for x in getattr(sel, "exprs", ()):
+                yield from nodes(x)
+
+
+def calls_in(r: ast.Routine):
+    """``(call node, its arguments)`` of every instruction call and function call in the routine (its body and
+    handlers, nested blocks and expressions)."""
+    for st in statements(r):
+        if isinstance(st, ast.ProcCall):
+            yield st, st.args
+        for e in expressions(st):
+            for n in nodes(e):
+                if isinstance(n, ast.Call):
+                    yield n, n.args
+
+
+def refs_in(r: ast.Routine):
+    """Every name the routine's expressions read (`ast.Ref`)."""
+    for st in statements(r):
+        for e in expressions(st):
+            for n in nodes(e):
+                if isinstance(n, ast.Ref):
+                    yield n

@@ -60,3 +60,19 @@ def test_in_a_system_a_signal_its_eio_cfg_lacks_is_a_load_error(tmp_path):
     with pytest.raises(LoadError) as exc:
         run_system(folder)
     assert "diPartPresent" in str(exc.value)
+
+
+def test_a_name_written_as_signals_are_named_is_taken_as_that_signal_in_an_expression():
+    body = "WHILE DI_15 = 0 AND diReady = 1 DO\n  WaitTime 0.1;\nENDWHILE\nIF aoLevel > 2 TPWrite \"high\";"
+    prog = load([(module(body), "m.mod")])
+    warned = " ".join(w.message for w in prog.warnings)
+    assert "DI_15 is not in EIO.cfg: taken as a signaldi by its name" in warned
+    assert "diReady" in warned and "aoLevel is not in EIO.cfg: taken as a signalao" in warned
+    with pytest.raises(LoadError, match="'dinner' is not declared"):  # not a signal's name: a name to declare
+        load([(module("IF dinner = 1 TPWrite \"x\";"), "m.mod")])
+
+
+def test_a_mechanical_unit_of_another_cell_is_taken_as_one_with_a_warning():
+    prog = load([(module("IF IsMechUnitActive(STN1) TPWrite \"positioner\";\nIF IsMechUnitActive(ROB_1) "
+                         "TPWrite \"robot\";"), "m.mod")])
+    assert any("STN1 is not a mechanical unit of the twin" in w.message for w in prog.warnings)

@@ -19,7 +19,7 @@ from controller.rapid.lang.builtins.common import (
     whole,
     wobj_arg,
 )
-from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
+from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin, not_emulated
 from controller.rapid.tables import TOOL0
 
 
@@ -342,3 +342,10 @@ def _present(task, a):
     if not isinstance(expr, ast.Ref):
         raise RapidError("ERR_ARGNAME", "Present needs one optional parameter")
     return expr.key in frame.args_present
+
+
+not_emulated("TPReadFK", "proc", [P("TPAnswer", "num", "var"), P("TPText", "string"),
+                                  *[P(f"TPFK{i}", "string") for i in range(1, 6)],
+                                  P("MaxTime", "num", optional=True), P("DIBreak", "signaldi", optional=True),
+                                  P("DOBreak", "signaldo", optional=True), P("BreakFlag", "errnum", "var", optional=True)],
+             why="the twin has no operator at a FlexPendant to press a key")

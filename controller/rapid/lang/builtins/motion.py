@@ -157,6 +157,12 @@ def _start_move(task, a):
     task.c.start_move()
 
 
+@builtin("IsMechUnitActive", "func", [P("MechUnit", "mecunit")], "bool")
+def _is_mech_unit_active(task, a):
+    """Whether a mechanical unit is active [doc]: the twin's one unit, ROB_1, is; it has no other."""
+    return str(a["mechunit"]).upper() == "ROB_1"
+
+
 @builtin("ClearPath", "proc", [])
 def _clear_path(task, a):
     """The robot's path is cleared: the move it holds or makes stops where the robot is and is not resumed (the
@@ -297,3 +303,8 @@ _ARC = [P("On", "switch", optional=True, switch=True), P("Off", "switch", option
 for _name, _circ, _phase in (("ArcL", False, None), ("ArcLStart", False, "start"), ("ArcLEnd", False, "end"),
                              ("ArcC", True, None), ("ArcCStart", True, "start"), ("ArcCEnd", True, "end")):
     builtin(_name, "proc", (_CIR if _circ else []) + _ARC, waits=True)(_process_move(_name, "linear", _circ, _phase))
+
+# recognised, not emulated: they load, and raise ERR_NOT_EMULATED naming themselves when they run
+not_emulated("StorePath", "proc", [P("KeepSync", "switch", optional=True, switch=True)],
+             why="a trap's moves on a path level of their own")
+not_emulated("RestoPath", "proc", [], why="a trap's moves on a path level of their own")
