@@ -44,7 +44,10 @@ def add_parser(sub) -> None:
     add_network_option(r)
     _add_options(r)
     r.set_defaults(func=cmd_run)
-    s = rs.add_parser("list", help="the built-in RAPID modules and programs")
+    s = rs.add_parser("list", help="the built-in RAPID modules and programs; --coverage: what of RAPID is emulated")
+    s.add_argument("--coverage", action="store_true", help="the manuals' instructions, functions and data types: "
+                   "which the twin emulates and which it only recognises (they load, and raise ERR_NOT_EMULATED)")
+    s.add_argument("--names", action="store_true", help="with --coverage: list the names, not only the counts")
     s.set_defaults(func=cmd_list)
 
 
@@ -196,9 +199,44 @@ def cmd_run(args) -> int:
     return 0
 
 
+def coverage_line() -> str:
+    """The one line of coverage the README carries (checked by the tests)."""
+    from controller.rapid.lang.builtins import BUILTINS
+    from controller.rapid.lang.reference import coverage
+    from controller.rapid.lang.values import held_types
+
+    cov = coverage(BUILTINS, {t for t in _reference_types() if t not in held_types()})
+    i, f, t = cov["instructions"], cov["functions"], cov["types"]
+
+    def frac(d):
+        return f"{len(d['emulated'])} of {len(d['emulated']) + len(d['recognised'])}"
+    return (f"RAPID coverage: {frac(i)} instructions and {frac(f)} functions of the manuals emulated (the others "
+            f"load and raise ERR_NOT_EMULATED when they run), {frac(t)} data types modelled (the others held as "
+            f"aggregates), {len(cov['errors'])} error names, {len(cov['reserved'])} reserved words")
+
+
+def _reference_types():
+    from controller.rapid.lang.reference import reference
+
+    return reference().types
+
+
 def cmd_list(args) -> int:
     from controller.programs import PROGRAMS
     from controller.programs.modules import MODULES
+
+    if args.coverage:
+        print(coverage_line())
+        if args.names:
+            from controller.rapid.lang.builtins import BUILTINS
+            from controller.rapid.lang.reference import coverage
+            from controller.rapid.lang.values import held_types
+
+            cov = coverage(BUILTINS, {t for t in _reference_types() if t not in held_types()})
+            for kind in ("instructions", "functions", "types"):
+                for state in ("emulated", "recognised"):
+                    print(f"{kind}, {state} ({len(cov[kind][state])}): {' '.join(cov[kind][state])}")
+        return 0
 
     print("built-in RAPID modules (twin run/consumer --program NAME, twin rapid check/run NAME):")
     for name, (file, what) in MODULES.items():

@@ -378,9 +378,19 @@ class Checker:
                    f"{', '.join(sorted(self.options)) or 'none'})")
 
     def args_builtin(self, sig, args, s: _Scope, node) -> None:
-        self.option(s.module, node, sig.name, BY_ROUTINE)
         """Arguments against a signature (a predefined routine's, or a user routine's through `routine_sig`)."""
+        self.option(s.module, node, sig.name, BY_ROUTINE)
         m = s.module
+        if sig.recognised_only:  # the manuals' routine the twin does not emulate: its arguments' names still read
+            if (id(m), sig.name) not in self._option_noted:
+                self._option_noted.add((id(m), sig.name))
+                self._assumed(m, node, f"{sig.name} is RAPID's and not emulated by the twin: the module loads, and "
+                              "the instruction raises ERR_NOT_EMULATED when it runs")
+            for a in args:
+                if a.expr is not None and not (isinstance(a.expr, ast.Ref) and s.lookup(a.expr.name) is None
+                                               and _signal_by_name(a.expr.name)):
+                    self.expr(a.expr, s)
+            return
         pairs, problems = match_args(sig, args)
         for a, message in problems:
             if a is not None and a.kind != "req" and sig.optional:

@@ -28,9 +28,24 @@ ERR_NAMES = (
     "ERR_INVDIM", "ERR_SYMBOL_TYPE",
 )
 
+def _all_names() -> tuple:
+    """The twin's names (their numbers kept) and then every other error name of the manuals
+    (`controller.rapid.lang.reference`), so that a program may test any of them in ERRNO."""
+    from controller.rapid.lang.reference import reference
+
+    known = {n.lower() for n in ERR_NAMES}
+    return ERR_NAMES + tuple(sorted(n for n in reference().errors if n.lower() not in known and n not in ALIASES))
+
+
+#: the manual's spelling of an error the twin names otherwise: the same number
+ALIASES = {"ERR_STRTOOLNG": "ERR_STRTOOLONG"}
+
 #: name (lower case) -> number; the twin numbers them from 1001 up
-ERR_NUMBERS = {n.lower(): 1001 + i for i, n in enumerate(ERR_NAMES)}
-ERR_BY_NUMBER = {v: k.upper() for k, v in ERR_NUMBERS.items()}
+ERR_NUMBERS = {n.lower(): 1001 + i for i, n in enumerate(_all_names())}
+ERR_NUMBERS.update({a.lower(): ERR_NUMBERS[b.lower()] for a, b in ALIASES.items()})
+ERR_BY_NUMBER = {}
+for _name, _num in ERR_NUMBERS.items():
+    ERR_BY_NUMBER.setdefault(_num, _name.upper())
 
 
 #: the error number an error list of a handler names to take every error (``ERROR (LONG_JMP_ALL_ERR)``)

@@ -64,7 +64,7 @@ class Evaluator:
     def _coerce(self, v, t: str):
         """An aggregate (a Python list) made into a record of type t; other values checked against t."""
         t = V.canonical(t)
-        if t == "anytype" or t in V.PROCESS_TYPES:
+        if t == "anytype" or t in V.held_types():
             return V.copy_value(v)
         if isinstance(v, list):
             fields = self.records.get(t)

@@ -83,9 +83,25 @@ def canonical(type_name: str) -> str:
 PROCESS_TYPES = ("welddata", "seamdata", "weavedata", "trackdata", "arcdata")
 
 
+def held_types() -> frozenset:
+    """The data types held as the aggregates a module writes, their components not read: the process options'
+    (`PROCESS_TYPES`) and every other type of the manuals (`controller.rapid.lang.reference`) the twin does not
+    model (a module declaring one loads; an instruction that would use it is not emulated)."""
+    global _HELD
+    if _HELD is None:
+        from controller.rapid.lang.reference import reference
+
+        modelled = set(ATOMIC) | set(RECORDS) | set(OBJECT_TYPES) | set(ALIASES) | {"switch"}
+        _HELD = frozenset(PROCESS_TYPES) | frozenset(t for t in reference().types if t not in modelled)
+    return _HELD
+
+
+_HELD = None
+
+
 def known_type(type_name: str, user_records: dict | None = None) -> bool:
     t = canonical(type_name)
-    return (t in ATOMIC or t in RECORDS or t in OBJECT_TYPES or t == "switch" or t in PROCESS_TYPES
+    return (t in ATOMIC or t in RECORDS or t in OBJECT_TYPES or t == "switch" or t in held_types()
             or bool(user_records and t in user_records))
 
 
@@ -132,7 +148,7 @@ def default_value(type_name: str, records: dict | None = None):
         return ATOMIC[t]
     if t in OBJECT_TYPES:
         return ObjectValue(t)
-    if t in PROCESS_TYPES:
+    if t in held_types():
         return []
     if t in records:
         return Rec(t, [default_value(ft, records) for _, ft in records[t]])

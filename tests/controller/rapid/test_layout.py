@@ -85,3 +85,20 @@ def test_every_statement_of_the_tree_has_its_method():
     names = [line.split("(")[0][len("class "):] for line in section.splitlines() if line.startswith("class ")]
     assert len(names) >= 14
     assert {getattr(ast, n) for n in names} == set(EXECUTE)
+
+
+def test_the_readme_carries_the_coverage_the_table_gives():
+    from twin.cli.rapid import coverage_line
+
+    readme = (ROOT.parent.parent / "README.md").read_text()
+    assert coverage_line() in readme, "update the README's line with: uv run twin rapid list --coverage"
+
+
+def test_a_routine_of_the_manuals_the_twin_does_not_emulate_loads_and_is_named_when_it_runs(tmp_path):
+    from tests.controller.rapid.helpers import module, run_module
+
+    text = module('VAR listitem items{2} := [["", "one"], ["", "two"]];\nTPWrite "before";\n'
+                  'SpeedRefresh 50;\nTPWrite "after";\nERROR\nIF ERRNO = ERR_NOT_EMULATED TPWrite "not emulated";'
+                  '\nTRYNEXT;')
+    out, c = run_module(text, tmp_path)
+    assert out == ["before", "not emulated", "after"], out

@@ -41,8 +41,17 @@ from controller.rapid.lang.builtins.registry import (
 from controller.rapid.lang.errors import ERR_NUMBERS
 from controller.rapid.tables import SPEEDS, TOOL0, ZONES
 
+from controller.rapid.lang.builtins.registry import recognise  # noqa: E402
+from controller.rapid.lang.reference import reference  # noqa: E402
+
 #: the chapters, in the manual's order of topics (each module registers its routines when imported)
 CHAPTERS = (core, motion, iosignals, fileio, strings, sockets, rawbytes, interrupts, multitask, rmq, egm, config, worldzones)
+
+# the manuals' other routines: recognised (they load), not emulated (ERR_NOT_EMULATED when they run)
+for _kind, _names in (("proc", reference().instructions), ("func", reference().functions)):
+    for _name in _names:
+        if _name.lower() not in BUILTINS:
+            recognise(_name, _kind)
 
 __all__ = ["BUILTINS", "CHAPTERS", "PREDEFINED", "P", "Sig", "builtin", "match_args", "not_emulated",
            "predefined_data", "routine_sig"]

@@ -42,6 +42,9 @@ class Sig:
     #: the load-time check of a call beyond the signature: ``check(routine, args)`` -> a message or None (the
     #: routine is the calling one, an `ast.Routine`, or None at module level)
     check: object = None
+    #: a name of the manuals the twin does not emulate (`recognise`): any arguments load, and it raises
+    #: ERR_NOT_EMULATED when it runs
+    recognised_only: bool = False
 
     @property
     def required(self) -> list:
@@ -66,6 +69,8 @@ def match_args(sig: Sig, args):
 
     Returns ``(pairs, problems)``: ``(parameter, argument)`` for each argument that matches, and
     ``(argument or None, message)`` for each that does not, and for a missing required one."""
+    if sig.recognised_only:  # its parameters are not modelled: nothing to match, nothing bound
+        return [], []
     req, opt = sig.required, sig.optional
     pairs, problems = [], []
     ri = 0
@@ -99,6 +104,14 @@ def builtin(name, kind, params=(), returns=None, waits=False, check=None):
         BUILTINS[name.lower()] = Sig(name, kind, list(params), returns, fn, waits, check)
         return fn
     return deco
+
+
+def recognise(name: str, kind: str) -> None:
+    """A routine of the manuals (`controller.rapid.lang.reference`) the twin does not emulate: it loads with any
+    arguments, and raises ERR_NOT_EMULATED, naming itself, when it runs."""
+    def impl(task, a):
+        raise RapidError("ERR_NOT_EMULATED", f"{name} is RAPID's (the reference manual's) and not emulated by the twin")
+    BUILTINS[name.lower()] = Sig(name, kind, [], None, impl, recognised_only=True)
 
 
 def not_emulated(name: str, kind: str, params=(), returns=None, why: str = ""):
