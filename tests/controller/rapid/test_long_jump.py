@@ -129,3 +129,21 @@ ENDMODULE
     # the trap's chain ends at the trap: main's recovery point is another level, and the error stops the program
     assert not any(line.startswith("main took") for line in out)
     assert c.fault is not None
+
+
+def test_raise_of_a_predefined_error_is_taken_as_that_error(tmp_path):
+    text = """MODULE T
+  PROC main()
+    Check;
+    TPWrite "went on";
+  ERROR (ERR_FILEACC, ERR_DIVZERO)
+    IF ERRNO = ERR_DIVZERO TPWrite "main took ERR_DIVZERO";
+    TRYNEXT;
+  ENDPROC
+  PROC Check()
+    RAISE ERR_DIVZERO;
+  ENDPROC
+ENDMODULE
+"""
+    out, c = run_module(text, tmp_path)
+    assert out == ["main took ERR_DIVZERO", "went on"] and c.fault is None, (out, c.fault)
