@@ -39,8 +39,8 @@ __all__ = ["Cell", "EXECUTE", "LRef", "Mounts", "Program", "ProgramExit", "Signa
 class _TaskState:
     """A task's interrupts and system data beyond its hot flags (`Task.pending`, `int_enabled`, ...)."""
 
-    __slots__ = ("traps", "asleep", "trap_data", "intno_now", "error_subs", "rmq_subs", "rmq_current", "exit_cycle",
-                 "signal_subs", "timed_outputs", "sysdata", "lost", "pers_subs")
+    __slots__ = ("traps", "asleep", "trap_data", "intno_now", "error_subs", "exit_cycle",
+                 "signal_subs", "timed_outputs", "sysdata", "lost")
 
     def __init__(self):
         self.traps: dict[float, str] = {}  # intno -> the trap's key (CONNECT)
@@ -48,13 +48,10 @@ class _TaskState:
         self.trap_data = None  # the trapdata of the trap running (GetTrapData)
         self.intno_now = 0.0  # INTNO
         self.error_subs: dict[float, tuple] = {}  # IError: intno -> (domain, type, id)
-        self.rmq_subs: dict[tuple, float] = {}  # IRMQMessage: (datatype, dims) -> intno
-        self.rmq_current = None  # the message RMQGetMessage took in this trap
         self.exit_cycle = False
         self.signal_subs: dict = {}  # ISignal*: intno -> [unsubscribe]
         self.timed_outputs: list = []  # [(t, signal, value)]: TriggIO, PulseDO, SetDO \SDelay
         self.sysdata: dict = {}  # SetSysData, GripLoad, CirPathMode
-        self.pers_subs: dict = {}  # IPers: intno -> [the persistent's place, its value when last looked at]
         self.lost = 0  # interrupts lost to a full queue (`controller.rapid.lang.builtins.interrupts.MAX_PENDING`)
 
 
@@ -85,6 +82,7 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
         self.slice_end: float | None = None  # the host's time (perf_counter) when this turn ends (wall clock)
         self.timers: list = []  # [[t, intno, period or None]]: ITimer, triggers on the path
         self.irq = _TaskState()
+        self.chapter_states: dict = {}  # a chapter's state class -> its instance for this task (`state`)
         self.out = out if out is not None else c.tp
         self.predefined = predefined_data()
         # constants: one cell each, read in place (a CONST is never written, and values are copied when stored)
@@ -140,3 +138,10 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
     def scopes_by_name(self) -> dict:
         """Module name (lower case) -> the data its routines see (the task's, its LOCAL ones over them)."""
         return {m.name.lower(): self.scopes[id(m)][0] for m in self.program.modules}
+
+    def state(self, cls):
+        """The state the chapter of ``cls`` (a `registry.ChapterState`) keeps for this task, made on first use."""
+        st = self.chapter_states.get(cls)
+        if st is None:
+            st = self.chapter_states[cls] = cls()
+        return st

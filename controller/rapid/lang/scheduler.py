@@ -69,7 +69,9 @@ class Scheduler:
                 continue
             r, m = self.routines[key]
             self.in_trap = True
-            self.irq.trap_data, self.irq.intno_now, self.irq.rmq_current = data, intno, None
+            self.irq.trap_data, self.irq.intno_now = data, intno
+            for st in self.chapter_states.values():
+                st.trap_starts()
             saved = self.steps
             gen = self._call(r, m, [], None, r)
             try:

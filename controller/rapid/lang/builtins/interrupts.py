@@ -21,7 +21,7 @@ import numpy as np
 from controller.irc5.controller import RapidError
 from controller.irc5.events import EventCode
 from controller.rapid.lang import values as V
-from controller.rapid.lang.builtins.registry import PREDEFINED, P, builtin
+from controller.rapid.lang.builtins.registry import PREDEFINED, ChapterState, P, builtin
 from controller.rapid.lang.shared import INTERRUPTS_PER_TASK
 
 #: interrupts waiting for their traps in one task, at most: more are lost and named [assumed: the manuals name
@@ -100,8 +100,18 @@ PERS_POLL = -3.0
 PERS_POLL_S = 0.004
 
 
+class PersWatch(ChapterState):
+    """IPers's persistents of a task: intno -> [the persistent's place, its value when last looked at]."""
+
+    def __init__(self):
+        self.subs: dict = {}
+
+    def forget(self, intno: float) -> None:
+        self.subs.pop(intno, None)
+
+
 def poll_pers(task) -> None:
-    for intno, sub in list(task.irq.pers_subs.items()):
+    for intno, sub in list(task.state(PersWatch).subs.items()):
         place, last = sub
         now = place.get()
         if not _same(now, last):
@@ -126,7 +136,7 @@ def _ipers(task, a):
     if place.cell.storage not in ("pers", "task pers"):
         raise RapidError("ERR_ARGVALUE", f"IPers: {place.cell.name} is a {place.cell.storage.upper()}; IPers watches a "
                          "PERS")
-    task.irq.pers_subs[n] = [place, V.copy_value(place.get())]
+    task.state(PersWatch).subs[n] = [place, V.copy_value(place.get())]
     if not any(tm[1] == PERS_POLL for tm in task.timers):
         task.timers.append([task.c.now + PERS_POLL_S, PERS_POLL, PERS_POLL_S])
 
@@ -171,11 +181,10 @@ def _forget(task, n: float) -> None:
     task.pending[:] = [p for p in task.pending if p[0] != n]
     task.timers[:] = [t for t in task.timers if t[1] != n]
     task.irq.error_subs.pop(n, None)
-    for k in [k for k, v in task.irq.rmq_subs.items() if v == n]:
-        del task.irq.rmq_subs[k]
     for off in task.irq.signal_subs.pop(n, []):
         off()
-    task.irq.pers_subs.pop(n, None)
+    for st in task.chapter_states.values():
+        st.forget(n)
     task.irq.asleep.discard(n)
 
 

@@ -94,6 +94,18 @@ def match_args(sig: Sig, args):
     return pairs, problems
 
 
+class ChapterState:
+    """What a chapter keeps for each task, declared by the chapter (a subclass) and made on first use by
+    ``task.state(TheState)``. The interpreter tells every state of a task when an interrupt is deleted
+    (`forget`) and when a trap begins (`trap_starts`); the defaults do nothing."""
+
+    def forget(self, intno: float) -> None:
+        """The interrupt ``intno`` was deleted (IDelete): drop what refers to it."""
+
+    def trap_starts(self) -> None:
+        """A trap routine begins."""
+
+
 BUILTINS: dict[str, Sig] = {}
 #: predefined data the chapter modules add (name -> (type, value)), merged by `predefined_data`
 PREDEFINED: dict[str, tuple] = {}

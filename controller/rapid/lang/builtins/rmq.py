@@ -17,7 +17,7 @@ from __future__ import annotations
 from controller.irc5.controller import RapidError, Wait
 from controller.rapid.lang import values as V
 from controller.rapid.lang.builtins.interrupts import post
-from controller.rapid.lang.builtins.registry import P, builtin
+from controller.rapid.lang.builtins.registry import ChapterState, P, builtin
 from controller.rapid.lang.shared import RmqMessage
 
 POLL_S = 0.004
@@ -77,7 +77,7 @@ def send(task, slot: float, value, userdef: float = -1.0) -> RmqMessage:
     q.messages.append(msg)
     receiver = task.shared.tasks.get(q.task.upper())
     if receiver is not None:
-        n = receiver.irq.rmq_subs.get(msg.key)
+        n = receiver.state(RmqState).subs.get(msg.key)
         if n is not None:
             post(receiver, n)
     return msg
@@ -127,6 +127,21 @@ def _read_wait(task, a):
     a["message"].set(V.ObjectValue("rmqmessage", m))
 
 
+class RmqState(ChapterState):
+    """A task's message subscriptions (IRMQMessage: (datatype, dims) -> intno) and the message its trap took."""
+
+    def __init__(self):
+        self.subs: dict[tuple, float] = {}
+        self.current = None
+
+    def forget(self, intno: float) -> None:
+        for k in [k for k, v in self.subs.items() if v == intno]:
+            del self.subs[k]
+
+    def trap_starts(self) -> None:
+        self.current = None
+
+
 @builtin("RMQGetMessage", "proc", [P("Message", "rmqmessage", "var")])
 def _get_message(task, a):
     """In a trap of IRMQMessage: the message that raised it (the first in the queue)."""
@@ -136,7 +151,7 @@ def _get_message(task, a):
     m = _take(task, q) if q is not None else None
     if m is None:
         raise RapidError("ERR_RMQ_NOMSG", "RMQGetMessage: the queue is empty")
-    task.irq.rmq_current = m
+    task.state(RmqState).current = m
     a["message"].set(V.ObjectValue("rmqmessage", m))
 
 
@@ -188,7 +203,7 @@ def _irmq(task, a):
     key = shape(a["interruptdatatype"].get())
     if task.shared.queue_of(task.name) is None:
         raise RapidError("ERR_RMQ_INVALID", f"IRMQMessage: task {task.name} has no message queue (-RmqType \"None\")")
-    task.irq.rmq_subs[key] = n
+    task.state(RmqState).subs[key] = n
     q = task.shared.queue_of(task.name)
     for m in q.messages:  # messages already waiting raise it too [doc: a message to a stopped task raises on start]
         if m.key == key:
