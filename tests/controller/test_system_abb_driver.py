@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from tests.controller.rapid.test_tasks_and_interrupts import make_system
-from tests.controller.waiting import wait_for
+from tests.controller.waiting import connect_when_listening, wait_for
 
 ENV = "TWIN_ABB_DRIVER_RAPID"
 FILES = ("ROS_common.sys", "ROS_socket.sys", "ROS_messages.sys", "ROS_motion.mod", "ROS_motionServer.mod",
@@ -102,12 +102,7 @@ class Reader:
 
 
 def _connect(port: int) -> socket.socket:
-    def attempt():
-        try:
-            return socket.create_connection(("127.0.0.1", port), timeout=5)
-        except OSError:
-            return None
-    return wait_for(attempt, BOUND_S, f"abb_driver's server on port {port}")
+    return connect_when_listening(port, BOUND_S, f"abb_driver's server on port {port}")
 
 
 def test_abb_driver_streams_a_trajectory_reaches_every_point_and_streams_the_joints_back(tmp_path):

@@ -17,7 +17,7 @@ import numpy as np
 
 from tests.controller.rapid.test_sockets import _free_port
 from tests.controller.rapid.test_tasks_and_interrupts import make_system
-from tests.controller.waiting import wait_for
+from tests.controller.waiting import connect_when_listening, wait_for
 
 BOUND_S = 60.0  # a bound on a hang only
 
@@ -96,12 +96,7 @@ ENDMODULE
 
 
 def _connect(port: int) -> socket.socket:
-    def attempt():
-        try:
-            return socket.create_connection(("127.0.0.1", port), timeout=5)
-        except OSError:
-            return None
-    return wait_for(attempt, BOUND_S, f"the RAPID server on port {port}")
+    return connect_when_listening(port, BOUND_S, f"the RAPID server on port {port}")
 
 
 def test_a_socket_server_module_and_its_logger_task_serve_a_python_client(tmp_path):
