@@ -80,6 +80,7 @@ class Zone:
     signal: str = ""
     value: float = 1.0
     state: bool | None = None  # output zones: whether the TCP was last seen in it
+    owner: str = ""  # the task that installed it
 
 
 @dataclass
@@ -97,6 +98,13 @@ class WorldZones:
         n = self.next_number
         self.next_number += 1
         return n
+
+    def erase_temporary(self, task: str) -> None:
+        """A task's program starts from its main routine: the temporary zones it installed are erased [doc: as
+        when a new program is loaded]; stationary ones stay (a controller activates them at power on, from an
+        event routine; the twin takes them from wherever the program installs them [assumed])."""
+        for n in [n for n, z in self.zones.items() if not z.stationary and z.owner.upper() == task.upper()]:
+            del self.zones[n]
 
     def limits(self) -> list:
         return [z for z in self.zones.values() if z.kind == "limit" and z.enabled]

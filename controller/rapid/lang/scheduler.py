@@ -17,6 +17,8 @@ class Scheduler:
         r = self.routines.get(entry.lower())
         if r is None or r[0].kind != "proc":
             raise RapidError("ERR_REFUNKPRC", f"the program has no PROC {entry}()", EventCode.EXECUTION_ERROR)
+        if self.c.world_zones.zones:
+            self.c.world_zones.erase_temporary(self.name)
         gen = self._call(r[0], r[1], [], None, r[0])
         try:
             w = next(gen)

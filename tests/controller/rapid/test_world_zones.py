@@ -108,3 +108,18 @@ def test_wzdoset_drives_its_signal_as_the_tcp_enters_and_leaves(tmp_path, mode):
 def test_a_zone_of_an_unknown_shape_is_refused(tmp_path):
     out, c = run_module(module("WZLimSup \\Temp, zone, volume;\nERROR\nTPWrite \"refused\";", POINTS), tmp_path)
     assert out == ["refused"]
+
+
+def test_temporary_zones_are_erased_when_the_program_starts_again_and_stationary_ones_stay(tmp_path):
+    from controller.irc5.worldzones import Shape, Zone
+
+    c = IRC5(q0=Q_HOME)
+    z = c.world_zones
+    z.add(Zone(z.new_number(), "temp", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=False, owner="T_ROB1"))
+    z.add(Zone(z.new_number(), "stat", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=True, owner="T_ROB1"))
+    z.add(Zone(z.new_number(), "other", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=False, owner="helper"))
+    from controller.rapid.lang.interp import load
+
+    task = load([(module('TPWrite "started";'), "m.mod")]).task(c, Mounts({}), out=[])
+    list(task.run())
+    assert sorted(x.name for x in z.zones.values()) == ["other", "stat"]

@@ -66,7 +66,8 @@ def _install(task, a, name: str, kind: str, **extra) -> Zone:
     if not isinstance(data, V.Rec) or data.type != want:
         raise RapidError("ERR_ARGVALUE", f"{name} \\{'Temp' if 'temp' in a else 'Stat'}: WorldZone is a {want}")
     zones = task.c.world_zones
-    zone = zones.add(Zone(zones.new_number(), ref.cell.name, shape, kind, stationary="stat" in a, **extra))
+    zone = zones.add(Zone(zones.new_number(), ref.cell.name, shape, kind, stationary="stat" in a, owner=task.name,
+                          **extra))
     ref.set(V.Rec(want, [float(zone.number)]))
     return zone
 
