@@ -14,6 +14,13 @@ from controller.rapid.lang.flow import Frame
 from controller.rapid.lang.storage import Cell, LRef, SignalCell, index_value
 
 
+_REF, _NUM, _BINOP, _STR = ast.Ref, ast.Num, ast.BinOp, ast.Str
+#: the operators of two nums that need no check beyond the result's range (division by zero, DIV and MOD are
+#: `Evaluator._binop_general`'s)
+_NUM_OPS = {"+": float.__add__, "-": float.__sub__, "*": float.__mul__, "<": float.__lt__, ">": float.__gt__,
+            "<=": float.__le__, ">=": float.__ge__, "=": float.__eq__, "<>": float.__ne__}
+
+
 class Evaluator:
     """The task's evaluation of data and expressions (a part of `controller.rapid.lang.interp.Task`)."""
 
@@ -147,17 +154,18 @@ class Evaluator:
 
     # ------------------------------------------------------------------ expressions
     def eval(self, e, frame: Frame):
-        if isinstance(e, ast.Num):
-            return e.value
-        if isinstance(e, ast.Str):
-            return e.value
-        if isinstance(e, ast.Ref):
+        cls = e.__class__  # the tree's classes have no subclasses: one identity test each, the common ones first
+        if cls is _REF:
             if not e.selectors:
                 base = self._lookup(e.name, frame)
-                return base.get() if isinstance(base, LRef) else base.value
+                return base.get() if base.__class__ is LRef else base.value
             return self._place(e, frame).get()
-        if isinstance(e, ast.BinOp):
+        if cls is _NUM:
+            return e.value
+        if cls is _BINOP:
             return self._binop(e, frame)
+        if cls is _STR:
+            return e.value
         if isinstance(e, ast.UnOp):
             v = self.eval(e.operand, frame)
             if e.op == "not":
@@ -187,12 +195,32 @@ class Evaluator:
     def _binop(self, e: ast.BinOp, frame):
         op = e.op
         a = self.eval(e.left, frame)
+        if a.__class__ is float:  # two nums (a bool is not a float's class): the common case, decided at once
+            b = self.eval(e.right, frame)
+            if b.__class__ is float:
+                r = _NUM_OPS.get(op)
+                if r is not None:
+                    r = r(a, b)
+                    if r.__class__ is bool:
+                        return r
+                    if r != r or not -NUM_MAX <= r <= NUM_MAX:  # NaN or beyond: as `_binop_general` says
+                        raise RapidError("ERR_OVERFLOW", f"{V.format_num(a)} {op} {V.format_num(b)} is beyond "
+                                         "RAPID's num range")
+                    return r
+            return self._binop_general(op, a, b)
         if op in ("and", "or", "xor"):
             b = self.eval(e.right, frame)
             if not (isinstance(a, bool) and isinstance(b, bool)):
                 raise RapidError("ERR_ARGVALUE", f"{op.upper()} needs two bools")
             return (a and b) if op == "and" else (a or b) if op == "or" else (a != b)
         b = self.eval(e.right, frame)
+        return self._binop_general(op, a, b)
+
+    def _binop_general(self, op: str, a, b):
+        if op in ("and", "or", "xor"):
+            if not (isinstance(a, bool) and isinstance(b, bool)):
+                raise RapidError("ERR_ARGVALUE", f"{op.upper()} needs two bools")
+            return (a and b) if op == "and" else (a or b) if op == "or" else (a != b)
         if op in ("=", "<>"):
             eq = equal(a, b)
             return eq if op == "=" else not eq

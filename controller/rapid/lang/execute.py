@@ -30,7 +30,7 @@ from controller.rapid.lang.flow import (
     TryNext,
 )
 from controller.rapid.lang.load import has_ucall
-from controller.rapid.lang.storage import Cell
+from controller.rapid.lang.storage import Cell, LRef
 
 
 class Where:
@@ -163,7 +163,20 @@ class Executor:
     # the branch of an IF chosen), or the generator of its steps (a wait, a block, a user routine's call).
     def _assign(self, s: ast.Assign, fr: Frame):
         self._pointer(s, fr)
-        place = self._place(s.target, fr)
+        target = s.target
+        if not target.selectors and not s.uc:  # a whole data object (the common case): no reference built
+            cell = self._lookup(target.name, fr)
+            if cell.__class__ is Cell:
+                if cell.storage in _NOT_ASSIGNED:
+                    raise RapidError("ERR_SYM_ACCESS", f"{target.name} is a {cell.storage.upper()}: it cannot be "
+                                     "assigned")
+                v = self.eval(s.expr, fr)
+                if v.__class__ is float and cell.value.__class__ is float:  # a num to a num: nothing to convert
+                    cell.value = v
+                else:
+                    self._store(LRef(cell), v)
+                return None
+        place = self._place(target, fr)
         if place.cell.storage in ("const", "in-const", "signal") or place.cell.storage == "loop":
             raise RapidError("ERR_SYM_ACCESS", f"{s.target.name} is a {place.cell.storage.upper()}: it cannot be assigned")
         if s.uc:
@@ -332,6 +345,10 @@ class Executor:
         if not isinstance(v, bool):
             raise RapidError("ERR_ARGVALUE", f"{what} needs a bool condition, got {type_of(v)}")
         return v
+
+
+#: the storage of data an assignment may not write
+_NOT_ASSIGNED = frozenset(("const", "in-const", "signal", "loop"))
 
 
 def _unknown(task, s, fr):
