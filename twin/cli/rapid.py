@@ -212,7 +212,8 @@ def coverage_line() -> str:
         return f"{len(d['emulated'])} of {len(d['emulated']) + len(d['recognised'])}"
     return (f"RAPID coverage: {frac(i)} instructions and {frac(f)} functions of the manuals emulated (the others "
             f"load and raise ERR_NOT_EMULATED when they run), {frac(t)} data types modelled (the others held as "
-            f"aggregates), {len(cov['errors'])} error names, {len(cov['reserved'])} reserved words")
+            f"aggregates), {len(cov['errors'])} error names, {len(cov['constants'])} enumeration constants, "
+            f"{len(cov['reserved'])} reserved words")
 
 
 def _reference_types():

@@ -17,6 +17,7 @@ class Reference:
     functions: tuple
     types: tuple
     errors: tuple
+    constants: tuple  # ((name, type, number), ...): the enumeration types' symbolic constants
 
 
 @functools.lru_cache(maxsize=1)
@@ -26,8 +27,10 @@ def reference() -> Reference:
 
     def names(key):
         return tuple(dict.fromkeys(raw[key].split()))
+    constants = tuple((name, t, float(i)) for t, listed in raw.get("constants", {}).items()
+                      for i, name in enumerate(listed.split()))
     return Reference(names("reserved"), names("instructions"), names("functions"), tuple(n.lower() for n in
-                     names("types")), names("errors"))
+                     names("types")), names("errors"), constants)
 
 
 def coverage(builtins: dict, emulated_types) -> dict:
@@ -41,5 +44,6 @@ def coverage(builtins: dict, emulated_types) -> dict:
     out["types"] = {"emulated": [t for t in ref.types if t in emulated_types],
                     "recognised": [t for t in ref.types if t not in emulated_types]}
     out["errors"] = list(ref.errors)
+    out["constants"] = [name for name, _, _ in ref.constants]
     out["reserved"] = list(ref.reserved)
     return out

@@ -41,7 +41,11 @@ ALIASES = {"errnum": "num", "intnum": "num", "tpnum": "num", "triggmode": "num",
            "egmident": "num", "egmstopmode": "num", "egmframetype": "num", "egmstate": "num",
            "mecunit": "string", "inttypes": "num", "pathframe": "num", "syncident": "string",
            "taskid": "string", "rmqslot": "num",
-           "aiotrigg": "num", "dionum": "num", "errstr": "string", "cirpathmode": "num"}
+           "aiotrigg": "num", "dionum": "num", "errstr": "string", "cirpathmode": "num",
+           # the manuals' enumeration types, each an alias of num (their constants: `reference.toml`'s [constants])
+           "symnum": "num", "event_type": "num", "handler_type": "num", "exec_level": "num", "icondata": "num",
+           "buttondata": "num", "btnres": "num", "cfgdomain": "num", "signalorigin": "num", "opcalc": "num",
+           "tunetype": "num", "sensorstate": "num"}
 #: I/O signals (EIO.cfg): a name of one of these types reads as its value in an expression
 SIGNAL_TYPES = ("signaldi", "signaldo", "signalai", "signalao", "signalgi", "signalgo")
 SIGNAL_READS: set = set()  # (parameter type, signal type) pairs accepted besides equal types

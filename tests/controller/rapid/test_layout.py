@@ -102,3 +102,12 @@ def test_a_routine_of_the_manuals_the_twin_does_not_emulate_loads_and_is_named_w
                   '\nTRYNEXT;')
     out, c = run_module(text, tmp_path)
     assert out == ["before", "not emulated", "after"], out
+
+
+def test_the_manuals_enumeration_constants_are_predefined(tmp_path):
+    from tests.controller.rapid.helpers import module, run_module
+
+    text = module('VAR btnres answer := resOK;\nVAR exec_level here;\nIF answer = resOK TPWrite "ok";\n'
+                  'IF resYes <> resNo TPWrite "distinct";')
+    out, c = run_module(text, tmp_path)
+    assert out == ["ok", "distinct"], out

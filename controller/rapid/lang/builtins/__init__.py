@@ -75,4 +75,6 @@ def predefined_data() -> dict:
     for name, num in ERR_NUMBERS.items():
         d[name] = ("errnum", float(num))
     d.update(PREDEFINED)
+    for name, t, number in reference().constants:  # the manuals' enumeration constants the chapters do not define
+        d.setdefault(name.lower(), (t, number))
     return d
