@@ -46,13 +46,13 @@ def statements_per_second(n: int) -> float:
     import simpy
 
     from controller.irc5 import IRC5, run_simpy
-    from controller.rapid.lang.interp import Mounts, load
+    from controller.rapid.lang.interp import Mounts, bind, load
 
     text = ("MODULE Tight\nPROC main()\nVAR num i := 0;\nVAR num s := 0;\n"
             f"WHILE i < {n} DO\ni := i + 1;\ns := s + i MOD 7;\nENDWHILE\nTPWrite \"\" \\Num:=s;\nENDPROC\nENDMODULE\n")
     prog = load([(text, "tight.mod")])
     c = IRC5()
-    task = prog.task(c, Mounts({}))
+    task = bind(prog, c, Mounts({}))
     env = simpy.Environment()
     env.process(run_simpy(env, c, task.run()))
     t0 = time.perf_counter()

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-TRANSPORTS = ("files", "socket", "egm")
+from controller.transport.registry import TRANSPORTS
 
 
 def _free(kind=socket.SOCK_STREAM) -> int:
@@ -47,16 +47,9 @@ def wall(transport: str, scenario: str, seconds: float, calibration: str) -> dic
         d = Path(d)
         session, work = d / "session", d / "work"
         work.mkdir()
-        if transport == "files":
-            cons, prod = ["--dir", str(work)], ["--dir", str(work)]
-        elif transport == "socket":
-            port = _free()
-            cons = ["--dir", str(work), "--transport", "socket", "--socket-port", str(port)]
-            prod = ["--transport", "socket", "--controller", f"127.0.0.1:{port}"]
-        else:
-            port = _free(socket.SOCK_DGRAM)
-            cons = ["--dir", str(work), "--transport", "egm", "--egm", f"127.0.0.1:{port}"]
-            prod = ["--transport", "egm", "--listen", f"127.0.0.1:{port}"]
+        t = TRANSPORTS[transport]
+        port = None if t.port_kind is None else _free(socket.SOCK_DGRAM if t.port_kind == "udp" else socket.SOCK_STREAM)
+        cons, prod = t.command_options(work, port)
         consumer = subprocess.Popen([sys.executable, "-m", "twin.cli", "consumer", *cons, "--at-home", "--record",
                                      str(session)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         try:
@@ -81,7 +74,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="thesis-demo", help="scenario (default thesis-demo)")
     ap.add_argument("--seconds", type=float, default=30.0, help="seconds per run, simulated or wall (default 30)")
     ap.add_argument("--calibration", default="truth", help="the vision's rig (default truth: no calibration to make)")
-    ap.add_argument("--transports", default=",".join(TRANSPORTS), help="comma-separated (default files,socket,egm)")
+    ap.add_argument("--transports", default=",".join(TRANSPORTS), help=f"comma-separated (default {','.join(TRANSPORTS)})")
     ap.add_argument("--json", default="benchmarks/results/transports.json", help="where to write the figures")
     args = ap.parse_args(argv)
     rows = []

@@ -57,7 +57,7 @@ MAX_SPEED_NUMERIC = "irb120/max_joint_speed"
 
 
 def default_mjcf_path() -> Path:
-    """The IRB 120 description shipped with the project (``controller/assets/irb120/irb120.xml``)."""
+    """The IRB 120 description shipped with the project (``assets/irb120/irb120.xml``)."""
     from controller.robot import default_robot
 
     return default_robot().mjcf

@@ -21,17 +21,22 @@ ROBOT_TOML = "robot.toml"
 
 
 def default_robot_path() -> Path:
-    """The shipped IRB 120's description (``controller/assets/irb120/robot.toml``), found as the package's data
-    (`importlib.resources`), so that an installed package finds it from any folder. A wheel installs unpacked, so the
-    resource is a file on disk: the MJCF beside it is read by path (MuJoCo and pinocchio take paths)."""
+    """The shipped IRB 120's description (``assets/irb120/robot.toml`` at the project's top level): in an installed
+    wheel it is the package's data (``controller/assets/irb120``, where the build maps it: ``pyproject.toml``),
+    found through `importlib.resources` from any folder; in a checkout (an editable install) it is the top-level
+    folder beside the package. A wheel installs unpacked, so the resource is a file on disk: the MJCF beside it is
+    read by path (MuJoCo and pinocchio take paths)."""
     from importlib.resources import files
 
-    return Path(str(files("controller") / "assets" / "irb120" / ROBOT_TOML))
+    packaged = Path(str(files("controller") / "assets" / "irb120" / ROBOT_TOML))
+    if packaged.is_file():
+        return packaged
+    return Path(str(files("controller"))).parent / "assets" / "irb120" / ROBOT_TOML
 
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """What the packages need to know of a robot beyond its MJCF (see ``controller/assets/irb120/robot.toml``)."""
+    """What the packages need to know of a robot beyond its MJCF (see ``assets/irb120/robot.toml``)."""
 
     name: str
     mjcf: Path
@@ -124,7 +129,7 @@ class RobotDescription:
         toml = m.parent / ROBOT_TOML
         if not toml.is_file():
             raise ModelError(f"{m} has no {ROBOT_TOML} beside it: the joint names, tool site and home keyframe "
-                             f"must be described for the controller too (see controller/assets/irb120/{ROBOT_TOML})")
+                             f"must be described for the controller too (see assets/irb120/{ROBOT_TOML})")
         robot = cls.load(toml)
         if robot.mjcf != m:
             raise ModelError(f"{toml} describes {robot.mjcf.name}, not {m.name}")

@@ -15,14 +15,14 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_the_robot_is_package_data_found_from_any_folder(tmp_path):
-    """From another folder, the robot's description is the controller package's own file."""
+def test_the_robot_is_found_from_any_folder(tmp_path):
+    """From another folder, the robot's description is the checkout's top-level ``assets/irb120`` (an editable
+    install; the wheel carries the same files as the controller package's data: `.ci/package` runs it)."""
     code = ("from controller.robot import default_robot_path, default_robot\n"
             "import controller, pathlib\n"
             "p = default_robot_path(); r = default_robot()\n"
-            "assert pathlib.Path(controller.__file__).parent in p.parents, p\n"
             "assert r.mjcf.is_file() and r.mjcf.parent == p.parent\n"
-            "print(p.relative_to(pathlib.Path(controller.__file__).parent))\n")
+            "print(p.relative_to(pathlib.Path(controller.__file__).parent.parent))\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "assets/irb120/robot.toml"

@@ -11,35 +11,21 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+import lazy_loader  # noqa: E402
+
 from twin.errors import ConfigError, RenderError, TwinError  # noqa: E402
 
-#: What a user imports, by the module that defines it (imported on first use: the station stays MuJoCo-free).
-_EXPORTS = {
-    "Scenario": "twin.experiment.scenario",
-    "scenario": "twin.experiment.scenario",
-    "load_toml": "twin.experiment.scenario",
-    "save_toml": "twin.experiment.scenario",
-    "run": "twin.experiment.loop",
-    "simulate": "twin.experiment.loop",
-    "SceneConfig": "twin.station.config",
-    "Scene": "twin.world.scene",
-    "C270Rig": "twin.world.cameras",
-    "World": "twin.world.physics",
-}
-
-__all__ = sorted([*['ConfigError', 'RenderError', 'TwinError'], *_EXPORTS])
-
-
-def __getattr__(name: str):
-    """The public API, imported on first use (so that ``import twin.<room>`` loads only that room)."""
-    import importlib
-
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+#: What a user imports, by the module that defines it, imported on first use (lazy-loader: so that
+#: ``import twin.<room>`` loads only that room)
+__getattr__, __dir__, _lazy_all = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "experiment.scenario": ["Scenario", "scenario", "load_toml", "save_toml"],
+        "experiment.loop": ["run", "simulate"],
+        "station.config": ["SceneConfig"],
+        "world.scene": ["Scene"],
+        "world.cameras": ["C270Rig"],
+        "world.physics": ["World"],
+    },
+)
+__all__ = sorted([*['ConfigError', 'RenderError', 'TwinError'], *_lazy_all])

@@ -1,7 +1,7 @@
 """The user's cache: what takes seconds to compute and depends only on its key — station calibrations
 (`twin.studies.calibration`) and the cameras' inverse distortion maps (`twin.world.cameras`).
 
-``$TWIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/irb120-twin`` (or ``~/.cache/irb120-twin``). Every entry is
+``$TWIN_CACHE_DIR``, else the user's cache folder (`controller.userdirs.cache_root`: ``~/.cache/irb120-twin``). Every entry is
 named by a hash of everything it depends on, written atomically (a temporary file renamed over the name),
 and checked when read: a file that is missing, truncated, of another shape or type, or larger than its
 entry can be is recomputed and written again, never trusted. A cache that cannot be written (read-only, a
@@ -20,15 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.userdirs import cache_root
+
 log = logging.getLogger(__name__)
 
 
 def cache_dir() -> Path:
     """Where cached results are kept (see the module docstring)."""
-    if os.environ.get("TWIN_CACHE_DIR"):
-        return Path(os.environ["TWIN_CACHE_DIR"])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "irb120-twin"
+    return cache_root()
 
 
 def key_of(doc: dict) -> str:

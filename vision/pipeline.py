@@ -7,66 +7,29 @@ nothing, when the decision's ``send`` is None, as the thesis does while waiting 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vision.camera import THESIS_ITERATIONS, StereoRig
+from vision.camera import StereoRig
 from vision.detect import (
     Detection,
-    DetectionSettings,
     Detector,
     Outcome,
     epipolar_distance,
 )
-from vision.errors import CalibrationError, SettingsError
+from vision.errors import CalibrationError
 from vision.filters import (
-    FilterSettings,
     State,
     SmoothedFilter,
-    SmootherSettings,
     ThesisFilter,
 )
-from vision.pose import PoseResult, PoseStage, PoseTargetSettings
-from vision.triangulate import METHODS, triangulate
+from vision.pose import PoseResult, PoseStage
+from vision.presets import preset
+from vision.settings import MAX_ITERATIONS, PipelineSettings  # noqa: F401 (MAX_ITERATIONS: this module's name for it too)
+from vision.triangulate import triangulate
 
 log = logging.getLogger(__name__)
-
-
-#: comp_distortion_oulu converges in a few steps; more than this is a typo, and a frame would never end.
-MAX_ITERATIONS = 1000
-
-
-@dataclass(frozen=True)
-class PipelineSettings:
-    detection: DetectionSettings = field(default_factory=DetectionSettings)
-    filters: FilterSettings = field(default_factory=FilterSettings)
-    triangulation: str = "midpoint"
-    iterations: int = THESIS_ITERATIONS
-    smoother: SmootherSettings | None = None  # None: the thesis's moving-average band
-    absolute: bool = False  # send toward the estimate from the robot's reported position (needs feedback)
-    # skew compensation: the right image is taken this long after the left one (thesis: 0.071 s); the left
-    # centroid is extrapolated to the right image's instant from its motion between frames (0: off)
-    skew_compensation_s: float = 0.0
-    # the frame's text: significant digits of each number, as MATLAB's dlmwrite writes it by default (5, the
-    # thesis's); 0 writes the shortest text that reads back to the same double (exact)
-    frame_digits: int = 5
-    # the pose target (issue 26): a marker whose position goes through the filters above and whose rotation is
-    # filtered on SO(3) and sent as X:Y:Z:RX:RY:RZ (`vision.pose`); None: the thesis's white ball
-    pose: "PoseTargetSettings | None" = None
-
-    def __post_init__(self):
-        if not isinstance(self.frame_digits, int) or not 0 <= self.frame_digits <= 17:
-            raise SettingsError(f"frame_digits must be a whole number in 0..17 (0: exact), got {self.frame_digits!r}")
-        if self.absolute and self.smoother is None:
-            raise SettingsError("the absolute-target mode needs a smoother (kalman or one-euro) in the filter slot")
-        if self.triangulation not in METHODS:
-            raise SettingsError(f"unknown triangulation {self.triangulation!r}: valid are {', '.join(METHODS)}")
-        if not 0.0 <= self.skew_compensation_s <= 1.0:
-            raise SettingsError(f"skew_compensation_s must be in [0, 1] s, got {self.skew_compensation_s!r}")
-        if not isinstance(self.iterations, int) or not 1 <= self.iterations <= MAX_ITERATIONS:
-            raise SettingsError(f"iterations must be a whole number in 1..{MAX_ITERATIONS} (the thesis's is 20), "
-                                f"got {self.iterations!r}")
 
 
 #: How the thesis's MATLAB prints each state (A.1's disp); "several objects" is its "Target not detected".
@@ -98,10 +61,6 @@ class VisualServoing:
 
     def __init__(self, rig: StereoRig, settings: PipelineSettings | str = "thesis"):
         if isinstance(settings, str):
-            from vision.presets import (
-                preset,  # presets are built from this module's settings
-            )
-
             settings = preset(settings)
         self.rig = rig
         self.settings = settings

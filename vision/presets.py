@@ -18,6 +18,7 @@ A preset file (every key optional; defaults are its ``base``, which defaults to 
 from __future__ import annotations
 
 import difflib
+from dataclasses import replace
 from pathlib import Path
 
 from vision.config import dumps_toml, from_dict, read_toml, to_dict
@@ -25,37 +26,30 @@ from vision.detect import DetectionSettings
 from vision.errors import SettingsError
 from vision.filters import SmootherSettings
 from vision.pose import PoseTargetSettings
-from vision.pipeline import PipelineSettings
+from vision.settings import PipelineSettings
 
 #: Named presets. ``thesis``: the MATLAB program as written (appendix A: both images opened, an empty right band
 #: a NaN that flows on, frames of 5 significant digits); the others write exact frames. ``subpixel``: the same filters with sub-pixel,
 #: 0-based grey-level centroids, the right blob matched along the calibrated rig's true epipolar line
 #: (within 4 px) instead of the rows band, and the optimal triangulation.
+#: the thesis's MATLAB as printed
+THESIS = PipelineSettings()
+#: sub-pixel, 0-based grey-level centroids, the right blob on the calibrated rig's epipolar line (within 4 px),
+#: the optimal triangulation, exact frames: what every preset beyond the thesis's detects with
+SUBPIXEL = PipelineSettings(
+    detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
+    triangulation="optimal", iterations=50, frame_digits=0)
+#: the sub-pixel detection with a Kalman filter in the band's slot and the capture skew compensated
+KALMAN = replace(SUBPIXEL, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071)
+
 PRESETS: dict[str, PipelineSettings] = {
-    "thesis": PipelineSettings(),
-    "subpixel": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal",
-        iterations=50,
-        frame_digits=0,
-    ),
-    "kalman": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071,
-        frame_digits=0,
-    ),
-    "one-euro": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("one-euro"), skew_compensation_s=0.071,
-        frame_digits=0,
-    ),
-    "kalman-absolute": PipelineSettings(
-        detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
-        triangulation="optimal", iterations=50, smoother=SmootherSettings("kalman"), absolute=True,
-        skew_compensation_s=0.071, frame_digits=0,
-    ),
+    "thesis": THESIS,
+    "subpixel": SUBPIXEL,
+    "kalman": KALMAN,
+    "one-euro": replace(KALMAN, smoother=SmootherSettings("one-euro")),
+    "kalman-absolute": replace(KALMAN, absolute=True, skew_compensation_s=0.071),
     # the pose target (issue 26): the thesis's filters for the position, the rotation on SO(3); frames X:Y:Z:RX:RY:RZ
-    "thesis-pose": PipelineSettings(pose=PoseTargetSettings()),
+    "thesis-pose": replace(THESIS, pose=PoseTargetSettings()),
 }
 
 

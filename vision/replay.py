@@ -15,8 +15,10 @@ filter that keeps no ``VabsOld``).
 
 With a pose target (a preset with ``pose``, e.g. ``thesis-pose``; issue 26) the columns are `POSE_COLUMNS`: the
 pair's pose state (ok, ambiguous, lost) and the rotation filter's, the cameras that saw the tag, its corners in each
-image (x y of the four, in cv2.aruco's order, 0-based pixels), the tag's centre (mm, left camera), the filtered
-orientation (quaternion w x y z, tag -> left camera, and as ZYX Euler degrees), and the frame sent (6 fields).
+image (x y of the four, in cv2.aruco's order, 0-based pixels), the tag's centre (mm, left camera), the pair's own
+rotation as measured (``pair_*``: quaternion w x y z, tag -> left camera, and ZYX Euler degrees — what a user compares
+with their ground truth) with its reprojection error (px), the filtered orientation (the same two forms), and the
+frame sent (6 fields).
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from vision.pipeline import THESIS_STATE_TEXT, PipelineSettings, VisualServoing
 COLUMNS = ["frame", "state", "n_left", "area_left", "left_x", "left_y", "right_x", "right_y", "x_mm", "y_mm", "z_mm",
            "sent_x_mm", "sent_y_mm", "sent_z_mm", "vabsold_x_mm", "vabsold_y_mm", "vabsold_z_mm"]
 POSE_COLUMNS = ["frame", "state", "pose_state", "rotation_state", "cameras", "corners_left", "corners_right",
-                "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "rx_deg", "ry_deg", "rz_deg",
-                "sent_x_mm", "sent_y_mm", "sent_z_mm", "sent_rx_deg", "sent_ry_deg", "sent_rz_deg"]
+                "x_mm", "y_mm", "z_mm", "pair_qw", "pair_qx", "pair_qy", "pair_qz", "pair_rx_deg", "pair_ry_deg",
+                "pair_rz_deg", "error_px", "qw", "qx", "qy", "qz", "rx_deg", "ry_deg", "rz_deg", "sent_x_mm", "sent_y_mm", "sent_z_mm", "sent_rx_deg", "sent_ry_deg", "sent_rz_deg"]
 #: The states in which the filter ran (MATLAB's ``Empezar >= 1`` block).
 FILTERED = (State.INITIALISING, State.TRIANGULATING, State.OUT_OF_WORKSPACE)
 
@@ -64,16 +66,18 @@ def _fmt(v) -> str:
 
 def pose_row(name: str, decision) -> dict:
     """A pose target's pair as a `POSE_COLUMNS` row."""
-    from vision.pose import zyx_deg
+    from vision.pose import quat_of, zyx_deg
 
     m = decision.pose
     corners = [" ".join(f"{v:.3f}" for v in c.reshape(-1)) if c is not None else "" for c in m.corners]
     t = m.pose.t if m.pose.t is not None else (None,) * 3
+    pq = quat_of(m.pose.R) if m.pose.R is not None else None
+    pair = (*pq, *zyx_deg(pq)) if pq is not None else (None,) * 7
     q = m.q_filtered if m.q_filtered is not None else (None,) * 4
     e = zyx_deg(m.q_filtered) if m.q_filtered is not None else (None,) * 3
     sent = decision.send if decision.send is not None else (None,) * 6
     values = [name, THESIS_STATE_TEXT[decision.state], m.pose.state, m.rotation_state, m.pose.cameras, *corners,
-              *t, *q, *e, *sent]
+              *t, *pair, m.pose.error_px if m.pose.R is not None else None, *q, *e, *sent]
     text = ("frame", "state", "pose_state", "rotation_state", "cameras", "corners_left", "corners_right")
     return {k: (v if k in text else _fmt(v)) for k, v in zip(POSE_COLUMNS, values)}
 

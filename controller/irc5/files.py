@@ -20,6 +20,7 @@ import os
 from pathlib import Path
 
 from controller.irc5.controller import IRC5, RapidError
+from controller.transport.base import ProgramLink
 from controller.transport.files import (
     CONSUMER_POLL_S,
     COPY_MAX_BYTES,
@@ -211,11 +212,15 @@ class RapidFiles:
         return IODev(raw[:MAX_FRAME_BYTES].decode("latin-1"), size)
 
 
-class RapidFileSource:
-    """The thesis's file protocol on the program's side (see the module docstring)."""
+class RapidFileSource(ProgramLink):
+    """The thesis's file protocol on the program's side (see the module docstring): the frame source of the
+    Python programs (take/release) and the link of a RAPID module reading the same files (names)."""
+
+    transport, carries = "files", "the thesis's files"
 
     def __init__(self, directory: Path | str, names: LinkNames | None = None, poll_s: float = CONSUMER_POLL_S,
                  feedback: str | None = None):
+        super().__init__()
         self.files = RapidFiles(directory)
         self.names = names or LinkNames()
         if not poll_s > 0:

@@ -20,7 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from controller.errors import ControllerError
-from controller.rapid.lang.interp import Mounts, Program, load
+from controller.rapid.lang.interp import Mounts, Program, bind, load
 
 MODULE_DIR = Path(__file__).with_name("rapid")
 
@@ -114,7 +114,7 @@ def module_program(sources, name: str | None = None, out=None):
     def program(c, link):
         names = getattr(link, "names", None)
         check_link(program, names, getattr(link, "feedback", None))
-        task = prog.task(c, mounts_for(link.dir), out=out, link=link)
+        task = bind(prog, c, mounts_for(link.dir), out=out, link=link)
         if names is not None and BUFFER_PARAM.lower() in task.globals:
             task.globals[BUFFER_PARAM.lower()].value = names.buffer  # the program's parameter, before it runs
         task.socket_port = getattr(link, "port", None)  # a socket transport's port, for the module's SocketBind

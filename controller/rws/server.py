@@ -41,17 +41,13 @@ from urllib.parse import parse_qs, unquote, urlsplit
 from controller.errors import ControllerError
 from controller.rws.auth import DEFAULT_PASSWORD, DEFAULT_USER, DigestAuth, Sessions
 from controller.rws.httpd import IDLE_S, MAX_CONNECTIONS, TIMEOUT_S, BodyError, BoundedHandler, BoundedHTTPServer
+from controller.rws import system_routes
+from controller.rws.resources import RwsError, state
 
 SUBSCRIPTION_POLL_S = 0.05
 MAX_SUBSCRIPTIONS = 16
 MAX_BODY_BYTES = 1_000_000
 MAX_WS_MESSAGE = 65536  # a client's WebSocket message beyond this closes the socket (1009); clients send none
-
-
-class RwsError(Exception):
-    def __init__(self, status: int, message: str, code: int = -1073445865):
-        super().__init__(message)
-        self.status, self.message, self.code = status, message, code
 
 
 class RwsConfigError(ControllerError):
@@ -110,10 +106,6 @@ def _literal(text: str) -> Literal:
     except RapidDataError as exc:
         raise RwsError(400, f"value: {str(exc)[:200]}; a value is a literal of the symbol's type (a number, "
                        "TRUE/FALSE, a \"string\" or an aggregate [...] of them), not an expression") from None
-
-
-def state(*items) -> dict:
-    return {"_embedded": {"_state": list(items)}}
 
 
 class RwsController:
@@ -431,8 +423,6 @@ class _Handler(BoundedHandler):
                 module = self.server.ctrl.read_module(form.get("modulepath", ""))  # outside the lock
             self._body = body
             with self.server.ctrl.lock:
-                from controller.rws import system_routes
-
                 if self.server.ctrl.system is not None and system_routes.route(self, self.server.ctrl, path, query, form):
                     return
                 self._route(path, query, body, form, module)

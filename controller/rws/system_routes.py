@@ -15,6 +15,8 @@ several tasks, configured signals with their access levels, the file devices ``$
 
 from __future__ import annotations
 
+from controller.rws.resources import RwsError, state
+
 DEVICE_VARS = ("$RAMDISK", "$TEMP", "$HOME")
 TASK_TYPE_RWS = {"NORMAL": "norm", "STATIC": "stat", "SEMISTATIC": "semi"}
 
@@ -30,8 +32,6 @@ def _task_item(r, i: int) -> dict:
 
 def route(handler, ctrl, path: str, q: dict, form: dict) -> bool:
     """Serve ``path`` when it is one of a system's resources; False to let the server's own routes take it."""
-    from controller.rws.server import RwsError, state
-
     system = ctrl.system
     m = handler.command
     action = q.get("action", [None])[0]

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.transport.base import ProgramLink, Transport, WallOptions
 from controller.transport.files import format_frame
+from controller.transport.safedir import LinkError
 
 SETTLE_S = 1.0
 
@@ -38,31 +40,24 @@ def turned(q_wxyz, rxyz_deg) -> tuple[float, float, float, float]:
     return w, x, y, z
 
 
-class EgmLink:
-    socket_frames = False
+class EgmLink(ProgramLink):
+    """The program's side: the sensor's address (the UDP device EGMSensor), a folder for HOME:, the targets sent."""
+
+    transport, carries = "EGM", "targets streamed to an EGM module (egm-pose)"
 
     def __init__(self, directory: Path | str, sensor_addr: tuple[str, int]):
+        super().__init__()
         self.dir = Path(directory)
         self.uc_devices = {"egmsensor": sensor_addr}
-        self.received: list[str] = []
         self.sink: EgmSensorSink | None = None
 
     def bootstrap(self) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)
 
-    def report(self, c, p, frames: int) -> None:
-        return None
-
     def egm_settle(self, robot_read: int) -> float:
         """Real seconds the robot may wait for a reply the sensor has already sent (it has read ``robot_read``)."""
         s = self.sink
         return SETTLE_S if s is not None and s.replies > robot_read else 0.0
-
-    def take(self, c):
-        from controller.errors import ControllerError
-
-        raise ControllerError("the EGM transport streams targets to an EGM module (egm-pose); the Python programs "
-                              "read files")
 
 
 class _Targets:
@@ -234,8 +229,6 @@ class EgmSensorStream(_Targets):
                     self.socket.bind(addr)
                 except OSError as exc:
                     self.socket.close()
-                    from controller.transport.files import LinkError
-
                     raise LinkError(f"the EGM sensor cannot listen on {addr[0]}:{addr[1]} ({exc.strerror}): "
                                     "give a free local address with --listen HOST:PORT") from None
                 self.send_sequence_number = 0
@@ -276,8 +269,6 @@ class EgmSensorStream(_Targets):
     def wait_for_robot(self, timeout_s: float | None) -> None:
         """Until the controller's first `EgmRobot` (`LinkError` naming the address after ``timeout_s``)."""
         if not self.first.wait(timeout_s):
-            from controller.transport.files import LinkError
-
             raise LinkError(f"no EgmRobot from the controller ({self.controller}) at {self.addr[0]}:{self.addr[1]} in "
                             f"{timeout_s:g} s: is an EGM module running (egm-pose), its UDP device EGMSensor set to this "
                             "address, and --controller its host?")
@@ -361,3 +352,62 @@ class EgmSensorStream(_Targets):
         self._stop.set()
         self._thread.join(timeout=2.0)
         self.egm.close()
+
+
+class EgmTransport(Transport):
+    name = "egm"
+    help = "the vision's targets streamed over EGM, UDP on the controller's 4 ms cycle (program egm-pose)"
+    programs = {"ball": "egm-pose", "strict": "egm-pose", "pose": "egm-pose"}
+    listens = True
+
+    def simulated(self, directory, names, feedback, producer_poll_s, consumer_poll_s, digits):
+        sink = EgmSensorSink(digits=digits)
+        link = EgmLink(directory, sink.addr)
+        link.sink, sink.link = sink, link
+        return sink, link
+
+    def open_early(self, o: WallOptions):
+        """The sensor's thread answers the 4 ms cycle: it starts before the producer lowers its priority."""
+        return EgmSensorStream(o.listen or ("127.0.0.1", EGM_PORT),
+                               o.controller[0] if o.controller else "127.0.0.1", on_event=o.on_event)
+
+    def producer_sink(self, o: WallOptions, early):
+        early.digits = o.digits
+        return early, (f"the controller {early.controller}'s EGM stream at {early.addr[0]}:{early.addr[1]} (the UDP "
+                       "device EGMSensor); waiting for its first EgmRobot"), None
+
+    def wait_ready(self, sink, timeout_s: float | None) -> None:
+        sink.wait_for_robot(timeout_s)
+
+    def summary(self, sink) -> str:
+        text = (f"; EGM: {sink.replies} EgmRobot answered, {sink.restarts} restart(s) of the stream, {sink.unbased} "
+                f"frame(s) before the robot's first pose, {sink.foreign} datagram(s) from other senders, "
+                f"{sink.malformed} malformed")
+        if sink.arrivals.n:
+            lat = np.array(sink.latency_s) * 1000.0
+            text += (f"\nEGM at the sensor: the robot's {sink.arrivals.line()}"
+                     + (f"; a frame to the robot's reference: p50 {np.percentile(lat, 50):.1f} ms, max {lat.max():.1f} "
+                        f"ms over {lat.size} frame(s)" if lat.size else ""))
+        return text
+
+    def consumer_link(self, o: WallOptions):
+        """The module's own files in the folder (RapidFileSource: HOME:), the sensor a UDP device of the controller."""
+        from controller.irc5.files import RapidFileSource
+        from controller.transport.files import LinkNames
+
+        link = RapidFileSource(o.directory, LinkNames(buffer=o.buffer), poll_s=o.poll_s)
+        link.uc_devices = {"egmsensor": o.sensor or ("127.0.0.1", EGM_PORT)}
+        return link
+
+    def consumer_where(self, o: WallOptions) -> str:
+        host, port = o.sensor or ("127.0.0.1", EGM_PORT)
+        return f"streaming EGM to the sensor {host}:{port} (the UDP device EGMSensor)"
+
+    port_kind = "udp"
+
+    def command_options(self, directory, port):
+        return (["--dir", str(directory), "--transport", self.name, "--egm", f"127.0.0.1:{port}"],
+                ["--transport", self.name, "--listen", f"127.0.0.1:{port}"])
+
+
+EGM = EgmTransport()

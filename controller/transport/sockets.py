@@ -19,7 +19,9 @@ import select
 import socket
 from pathlib import Path
 
+from controller.transport.base import ProgramLink, Transport, WallOptions
 from controller.transport.files import format_frame
+from controller.transport.safedir import LinkError
 
 log = logging.getLogger(__name__)
 
@@ -34,23 +36,21 @@ def free_port(host: str = "127.0.0.1") -> int:
         return s.getsockname()[1]
 
 
-class SocketLink:
+class SocketLink(ProgramLink):
     """The program's side: the port, a folder for HOME:/pc1:, what the module received."""
 
     socket_frames = True  # the interpreter counts what SocketReceive returns as frames
+    transport, carries = "socket", "frames for a RAPID module (thesis-socket)"
 
     def __init__(self, directory: Path | str, port: int, host: str = "127.0.0.1"):
+        super().__init__()
         self.dir = Path(directory)
         self.port, self.host = port, host
-        self.received: list[str] = []
         self.acks_sent = 0
         self.producer: SocketProducer | None = None
 
     def bootstrap(self) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)
-
-    def report(self, c, p, frames: int) -> None:
-        return None
 
     def on_ack(self, text: str) -> None:
         if text.startswith(ACK.decode()):
@@ -66,13 +66,6 @@ class SocketLink:
         if what == "SocketReceive" and pr.sent > len(self.received):
             return SETTLE_S
         return 0.0
-
-    # the Python programs take frames through take/release: not over a socket
-    def take(self, c):
-        from controller.errors import ControllerError
-
-        raise ControllerError("the socket transport carries frames for a RAPID module (thesis-socket); the Python "
-                              "programs read files")
 
 
 #: Reconnection: the pause after a refused or dropped connection doubles from the poll period up to this (s).
@@ -142,8 +135,6 @@ class SocketProducer:
         pause, waited = self.poll_s, 0.0
         while not self._connect():
             if self.timeout_s and waited >= self.timeout_s:
-                from controller.transport.files import LinkError
-
                 raise LinkError(f"the controller at {self.addr[0]}:{self.addr[1]} refused the connection for "
                                 f"{waited:.0f} s: is its socket module (thesis-socket) running and listening there?")
             yield pause
@@ -178,3 +169,44 @@ class SocketProducer:
     def close(self) -> None:
         if self.sock is not None:
             self.sock.close()
+
+
+class SocketTransport(Transport):
+    name = "socket"
+    help = "frames over TCP to the module's SocketBind (program thesis-socket; thesis-pose-socket for the pose target)"
+    programs = {"ball": "thesis-socket", "strict": "thesis-socket", "pose": "thesis-pose-socket"}
+    default_port = 1025  # thesis-socket's SocketBind
+
+    def simulated(self, directory, names, feedback, producer_poll_s, consumer_poll_s, digits):
+        if feedback is not None:
+            raise LinkError("the socket transport carries no feedback: use the files for the absolute-target mode")
+        port = free_port()
+        link = SocketLink(directory, port)
+        return SocketProducer(port, poll_s=producer_poll_s, digits=digits, link=link), link
+
+    def producer_sink(self, o: WallOptions, early):
+        if o.absolute:
+            raise LinkError("the absolute-target mode needs the robot's position: the socket carries none; use "
+                            "--transport files with a relative preset's counterpart, or a relative preset")
+        host, port = o.controller or ("127.0.0.1", self.default_port)
+        port = self.default_port if port is None else port
+        sink = SocketProducer(port, host, poll_s=0.01, digits=o.digits, timeout_s=o.timeout_s)
+        return sink, f"the controller at {host}:{port} (socket)", None
+
+    def summary(self, sink) -> str:
+        return f", {sink.dropped} on connections the controller dropped before its ACK" if sink.dropped else ""
+
+    def consumer_link(self, o: WallOptions):
+        return SocketLink(o.directory, o.socket_port)
+
+    def consumer_where(self, o: WallOptions) -> str:
+        return f"listening on 127.0.0.1:{o.socket_port} (socket)"
+
+    port_kind = "tcp"
+
+    def command_options(self, directory, port):
+        return (["--dir", str(directory), "--transport", self.name, "--socket-port", str(port)],
+                ["--transport", self.name, "--controller", f"127.0.0.1:{port}"])
+
+
+SOCKET = SocketTransport()

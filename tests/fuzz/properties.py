@@ -111,7 +111,7 @@ def check_rapid_module(text: str, seconds: float = 3.0) -> str:
 
     from controller.irc5 import IRC5, run_simpy
     from controller.programs.modules import mounts_for
-    from controller.rapid.lang.interp import load
+    from controller.rapid.lang.interp import bind, load
     from controller.rapid.lang.parser import LoadError
 
     try:
@@ -126,7 +126,7 @@ def check_rapid_module(text: str, seconds: float = 3.0) -> str:
         (beside / "keep.txt").write_text("keep")
         c = IRC5()
         c.networks = ("127.0.0.0/8",)
-        task = prog.task(c, mounts_for(home), out=[])
+        task = bind(prog, c, mounts_for(home), out=[])
         env = simpy.Environment()
         env.process(run_simpy(env, c, task.run(), name=prog.name))
         try:

@@ -242,7 +242,8 @@ FLAGS = [
     (["scene", "--baseline-mm", "abc"], "--baseline-mm"),
     (["consumer", "--dir", "{tmp}", "--poll-s", "0"], "--poll-s"),
     (["consumer", "--dir", "{tmp}", "--buffer", "../x.txt", "--seconds", "1"], "../x.txt"),
-    (["consumer", "--dir", "{tmp}/missing", "--seconds", "1"], "missing"),
+    # a missing folder is made (the README's first cell command on a fresh clone); one that cannot be is named
+    (["consumer", "--dir", "/dev/null/cell", "--seconds", "1"], "/dev/null/cell"),
     (["consumer", "--dir", "{tmp}", "--buffer", "events.log", "--seconds", "1"], "events.log"),
     (["consumer", "--dir", "{tmp}", "--events", "{tmp}/no/such/dir/events.log", "--seconds", "1"], "events.log"),
     (["producer", "--dir", "{tmp}/missing", "--seconds", "1"], "missing"),

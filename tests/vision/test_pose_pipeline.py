@@ -91,7 +91,7 @@ def test_twin_vision_on_recorded_pairs_of_a_printed_tag(tmp_path):
         left, right = _pair(spec, R, p)
         cv2.imwrite(str(tmp_path / "frames" / "left" / f"f{k:03d}.png"), left)
         cv2.imwrite(str(tmp_path / "frames" / "right" / f"f{k:03d}.png"), right)
-        truth.append(p)
+        truth.append((p, R))
     save_yaml(tmp_path / "stereo.yaml", RIG, (1280, 960))
     cmd = [sys.executable, "-m", "twin.cli", "vision", "--images", str(tmp_path / "frames"), "--calibration",
            str(tmp_path / "stereo.yaml"), "--out", str(tmp_path / "frames.csv"), "--preset", "thesis-pose"]
@@ -101,10 +101,15 @@ def test_twin_vision_on_recorded_pairs_of_a_printed_tag(tmp_path):
     with open(tmp_path / "frames.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 10 and all(row["pose_state"] in ("ok", "ambiguous") for row in rows)
-    for row, p in zip(rows, truth):
+    for row, (p, R) in zip(rows, truth):
         got = np.array([float(row[f"{a}_mm"]) for a in "xyz"])
         assert np.linalg.norm(got - p) < 15.0, (got, p)
         assert len(row["corners_left"].split()) == 8
+        # the pair's own rotation, as measured (what a user compares with their ground truth), before any filter
+        q = [float(row[f"pair_q{a}"]) for a in "wxyz"]
+        angle = (Rotation.from_quat(q, scalar_first=True).inv() * Rotation.from_matrix(R)).magnitude()
+        assert np.degrees(angle) < 3.0, (row, np.degrees(angle))
+        assert 0 <= float(row["error_px"]) < 2.0
     assert any(row["sent_rx_deg"] != "" for row in rows)
     # the wrong size is a wrong depth: the tag's scale gives its distance (the 70 mm baseline pulls it back only a
     # little: 41 mm of depth per pixel of disparity at 2 m)

@@ -3,6 +3,9 @@
 from __future__ import annotations
 import argparse
 import math
+from pathlib import Path
+
+from twin.errors import ConfigError
 
 
 EXIT_ERROR = 2
@@ -158,11 +161,12 @@ WIDTH = num(64, 4096, int)
 
 def add_tag_options(p: argparse.ArgumentParser) -> None:
     """The printed tag of a pose target (a preset with a pose, e.g. thesis-pose): family, id and size."""
-    from vision.markers import FAMILIES
+    from vision.markers import BOARDS, FAMILIES
 
     g = p.add_argument_group("pose target (with a pose preset such as thesis-pose)")
-    g.add_argument("--tag-family", default=None, choices=sorted(FAMILIES),
-                   help="the marker family printed on the plate (default the preset's, apriltag_36h11)")
+    g.add_argument("--tag-family", default=None, choices=sorted(FAMILIES) + sorted(BOARDS),
+                   help="the marker family printed on the plate: an AprilTag or ArUco dictionary, or a ChArUco board "
+                   "(charuco_*: --tag-size-mm is then the board's side) (default the preset's, apriltag_36h11)")
     g.add_argument("--tag-id", type=num(0, 100000, int), default=None, help="the tag's id (default the preset's, 0)")
     g.add_argument("--tag-size-mm", type=num(1, 2000), default=None,
                    help="the black square's side as printed, mm (default the preset's, 150)")
@@ -211,3 +215,25 @@ def networks_of(args) -> tuple:
     from controller.irc5.controller import LOOPBACK_NETWORKS
 
     return LOOPBACK_NETWORKS + tuple(getattr(args, "network", None) or ())
+
+
+def host_port(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` for an address option."""
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 <= int(port) < 65536:
+        raise argparse.ArgumentTypeError(f"expected HOST:PORT (e.g. 127.0.0.1:6510), got {text!r}")
+    return host, int(port)
+
+
+def read_password(path: str) -> str:
+    """The first line of a password file (`ConfigError` naming the file when it is missing, empty or huge)."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            raw = fh.read(4097)
+    except OSError as exc:
+        raise ConfigError(f"--rws-password-file {path}: {exc.strerror}") from None
+    line = raw.decode("utf-8", "replace").splitlines()[0].strip() if raw.strip() else ""
+    if not line or len(raw) > 4096:
+        raise ConfigError(f"--rws-password-file {path}: expected one line holding the password (1 to 4096 bytes)")
+    return line

@@ -6,7 +6,8 @@ import argparse
 import logging
 import signal
 import sys
-from twin.cli.common import EXIT_ERROR, OneLineParser, add_network_option, add_scene_options, parse_board, SECONDS, SEED, WIDTH, floats_in, num
+from twin.cli.common import EXIT_ERROR, OneLineParser, add_network_option, add_scene_options, host_port, parse_board, SECONDS, SEED, WIDTH, floats_in, num
+from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS, help_text as transport_help
 from twin.cli.station import cmd_calibrate, cmd_scene
 from twin.cli import producer, rapid, view, vision_replay
 from twin.cli.run import cmd_consumer, cmd_run
@@ -57,9 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "written by `twin tune` (default: the scenario's, thesis)")
     p.add_argument("--program", default=None, help="the controller's program: a built-in (twin rapid list) or a RAPID "
                    "module file .mod/.sys (default: the scenario's, thesis; thesis-socket with --transport socket)")
-    p.add_argument("--transport", choices=("files", "socket", "egm"), default=None,
-                   help="how frames reach the controller: the thesis's files, a loopback TCP socket (program "
-                   "thesis-socket) or EGM streaming (program egm-pose) (default: the scenario's, files)")
+    p.add_argument("--transport", choices=list(TRANSPORTS), default=None,
+                   help=f"how frames reach the controller — {transport_help()} (default: the scenario's, "
+                   f"{DEFAULT_TRANSPORT})")
     p.add_argument("--calibration", default=None, help="the vision's rig: rendered (the station calibrated as the thesis "
                    "did, cached), truth (the ideal) or a .yaml/.mat file (default: the scenario's, rendered)")
     p.add_argument("--out", default="out/run", help="output folder (default out/run)")
@@ -191,10 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--egm", type=host_port, default=None, metavar="HOST:PORT",
                    help="the EGM sensor (the UDP unicast device EGMSensor of the egm-joint, egm-pose and egm-pathcorr "
                    "programs)")
-    p.add_argument("--transport", choices=("files", "socket", "egm"), default="files",
-                   help="files: the thesis's semaphores in --dir (default); socket: frames over TCP to the module's "
-                   "SocketBind (default program thesis-socket; thesis-pose-socket for the pose target); egm: the "
-                   "module streams EGM to the sensor at --egm (default program egm-pose, sensor 127.0.0.1:6510)")
+    p.add_argument("--transport", choices=list(TRANSPORTS), default=DEFAULT_TRANSPORT,
+                   help=f"how frames reach the program — {transport_help()} (default {DEFAULT_TRANSPORT}; the folder is "
+                   "--dir, the socket's port --socket-port, EGM's sensor --egm)")
     p.add_argument("--socket-port", type=num(1, 65535, int), default=1025,
                    help="with --transport socket: the port the module's SocketBind listens on, on the loopback "
                    "(default 1025, thesis-socket's)")
@@ -240,14 +240,6 @@ def candidate(text: str):
         return parse_candidate(text)
     except ConfigError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def host_port(text: str) -> tuple[str, int]:
-    """``HOST:PORT`` for an address option."""
-    host, _, port = text.rpartition(":")
-    if not host or not port.isdigit() or not 0 <= int(port) < 65536:
-        raise argparse.ArgumentTypeError(f"expected HOST:PORT (e.g. 127.0.0.1:6510), got {text!r}")
-    return host, int(port)
 
 
 #: The commands whose --out is a folder (the others' is a file, or they have none).

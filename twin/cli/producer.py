@@ -13,15 +13,16 @@ processing) and, in the absolute-target mode, the robot's feedback file beside t
 
 from __future__ import annotations
 
-from twin.cli.common import SECONDS, WIDTH, num
-
-from controller.transport.egm import EGM_PORT
-
 import csv
 import logging
 from pathlib import Path
 
 import numpy as np
+
+from controller.transport.base import WallOptions
+from controller.transport.egm import EGM_PORT
+from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS, help_text as transport_help
+from twin.cli.common import SECONDS, WIDTH, num
 
 log = logging.getLogger(__name__)
 
@@ -55,39 +56,28 @@ def home_mm(scene_cfg) -> np.ndarray:
     return np.array(scene_cfg.wobj_camera().from_base(kin.forward(robot.home_joints())).trans)
 
 
+def wall_options(args, **more) -> WallOptions:
+    """The producer's options as its transport reads them (`controller.transport.base.WallOptions`)."""
+    return WallOptions(directory=Path(args.dir) if args.dir else None, buffer=args.buffer, feedback=args.feedback,
+                       controller=args.controller, listen=args.listen, timeout_s=args.timeout_s or None,
+                       on_event=lambda text: print(f"producer: {text}", flush=True), **more)
+
+
 def run_producer(args) -> int:
-    from controller.transport.files import LinkNames
-    from controller.transport.safedir import SafeDir
-    from twin.errors import ConfigError
-
-    if args.transport == "files":
-        if not args.dir:
-            raise ConfigError("twin producer --transport files needs --dir (the handshake directory)")
-        SafeDir(Path(args.dir)).close()  # the directory and the buffer's name, before any rendering or calibration
-        LinkNames(buffer=args.buffer)
-    elif args.feedback:
-        raise ConfigError(f"--feedback is the files' (the robot's position beside the buffer): {args.transport} "
-                          "carries its own or none")
-    if args.listen and args.transport != "egm":
-        raise ConfigError("--listen is the EGM sensor's address: use it with --transport egm")
-    egm_sink = None
-    if args.transport == "egm":  # before the priority is lowered: its thread answers the 4 ms cycle at the user's
-        from controller.transport.egm import EgmSensorStream
-
-        listen = args.listen or ("127.0.0.1", EGM_PORT)
-        egm_sink = EgmSensorStream(listen, args.controller[0] if args.controller else "127.0.0.1",
-                                   on_event=lambda text: print(f"producer: {text}", flush=True))
+    transport = TRANSPORTS[args.transport]
+    transport.check_producer(wall_options(args))  # the directory, the buffer's name, the options it takes: before any work
+    early = transport.open_early(wall_options(args))  # before the priority is lowered (EGM's 4 ms cycle)
     try:
         if args.nice:
             be_nice(args.nice)
-        return _run_producer(args, egm_sink)
+        return _run_producer(args, transport, early)
     finally:
-        if egm_sink is not None:
-            egm_sink.close()
+        if early is not None:
+            early.close()
 
 
-def _run_producer(args, egm_sink) -> int:
-    from controller.transport.files import LinkNames, Producer, WallClock
+def _run_producer(args, transport, early) -> int:
+    from controller.transport.files import WallClock
     from twin.cli.common import scenario_from_args
     from twin.errors import ConfigError
     from vision.pipeline import VisualServoing
@@ -141,29 +131,9 @@ def _run_producer(args, egm_sink) -> int:
     if args.webcams:
         capture.check_size(rig.left.image_size)
     clock = WallClock()
-    if args.transport == "egm":
-        feedback = None
-        sink = egm_sink
-        sink.digits = settings.frame_digits
-        where = (f"the controller {sink.controller}'s EGM stream at {sink.addr[0]}:{sink.addr[1]} (the UDP device "
-                 "EGMSensor); waiting for its first EgmRobot")
-    elif args.transport == "socket":
-        from controller.transport.sockets import SocketProducer
-
-        if settings.absolute:
-            raise ConfigError("the absolute-target mode needs the robot's position: the socket carries none; use "
-                              "--transport files with a relative preset's counterpart, or a relative preset")
-        feedback = None
-        host, port = args.controller or ("127.0.0.1", 1025)
-        port = 1025 if port is None else port
-        sink = SocketProducer(port, host, poll_s=0.01, digits=settings.frame_digits, timeout_s=args.timeout_s or None)
-        where = f"the controller at {host}:{port} (socket)"
-    else:
-        feedback = args.feedback or ("Feedback.txt" if settings.absolute else None)
-        sink = Producer(Path(args.dir), names=LinkNames(buffer=args.buffer), clock=clock,
-                        poll_s=sc.timing.producer_poll_s, timeout_s=args.timeout_s or None, feedback=feedback,
-                        digits=settings.frame_digits)
-        where = f"{args.dir}; waiting for {sink.names.semaphore_b} from the consumer"
+    sink, where, feedback = transport.producer_sink(
+        wall_options(args, poll_s=sc.timing.producer_poll_s, digits=settings.frame_digits, absolute=settings.absolute),
+        early)
     rows = []
     record = None
     if args.record:
@@ -183,8 +153,7 @@ def _run_producer(args, egm_sink) -> int:
           f"preset {sc.vision.preset if isinstance(sc.vision.preset, str) else 'custom'}, calibration {calibration}"
           f"{', feedback ' + feedback if feedback else ''}; frames to {where}", flush=True)
     try:
-        if args.transport == "egm":
-            sink.wait_for_robot(args.timeout_s or None)
+        transport.wait_ready(sink, args.timeout_s or None)
         started = None if record is None else record.started
         run_on_clock(actor, clock, seconds, until=(lambda: sink.sent >= args.max_frames) if args.max_frames else None,
                      started=started)
@@ -206,17 +175,7 @@ def _run_producer(args, egm_sink) -> int:
             w = csv.writer(fh)
             w.writerow(["cycle", "frame", "state", "sent"])
             w.writerows(rows)
-    dropped = getattr(sink, "dropped", 0)
-    egm = "" if args.transport != "egm" else (
-        f"; EGM: {sink.replies} EgmRobot answered, {sink.restarts} restart(s) of the stream, {sink.unbased} frame(s) "
-        f"before the robot's first pose, {sink.foreign} datagram(s) from other senders, {sink.malformed} malformed")
-    if args.transport == "egm" and sink.arrivals.n:
-        lat = np.array(sink.latency_s) * 1000.0
-        egm += (f"\nEGM at the sensor: the robot's {sink.arrivals.line()}"
-                + (f"; a frame to the robot's reference: p50 {np.percentile(lat, 50):.1f} ms, max {lat.max():.1f} ms over "
-                   f"{lat.size} frame(s)" if lat.size else ""))
-    print(f"{actor.cycles} cycle(s), {sink.sent} frame(s) sent"
-          + (f", {dropped} on connections the controller dropped before its ACK" if dropped else "") + egm
+    print(f"{actor.cycles} cycle(s), {sink.sent} frame(s) sent" + transport.summary(sink)
           + (f"; frames written to {args.frames}" if args.frames else ""))
     return 0
 
@@ -271,11 +230,10 @@ def add_parser(sub) -> None:
     p = sub.add_parser("producer", help="the vision side on the wall clock: rendered cameras, recorded frames or "
                        "webcams, the vision pipeline, frames into a handshake directory")
     p.add_argument("--dir", default=None, help="the handshake directory (the files' transport)")
-    from twin.cli.main import host_port
+    from twin.cli.common import host_port
 
-    p.add_argument("--transport", choices=("files", "socket", "egm"), default="files",
-                   help="files: the thesis's semaphores in --dir (default); socket: the thesis-socket module over TCP; "
-                   "egm: the EGM sensor of the egm-pose module (UDP, the controller's 4 ms cycle)")
+    p.add_argument("--transport", choices=list(TRANSPORTS), default=DEFAULT_TRANSPORT,
+                   help=f"how frames reach the controller — {transport_help()} (default {DEFAULT_TRANSPORT})")
     p.add_argument("--controller", type=host_or_port, default=None, metavar="HOST[:PORT]",
                    help="the controller: with --transport socket its address (default 127.0.0.1:1025, thesis-socket's "
                    "port); with egm its host, the only sender whose EgmRobot is taken (default 127.0.0.1); nothing but "

@@ -159,7 +159,7 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from controller.irc5 import IRC5, EventCode, run_wall
     from controller.programs.modules import mounts_for
-    from controller.rapid.lang.interp import load
+    from controller.rapid.lang.interp import bind, load
     from controller.rapid.lang.parser import LoadError
 
     if args.system:
@@ -181,7 +181,7 @@ def cmd_run(args) -> int:
     events = Path(args.events) if args.events else d / "events.log"
     c = IRC5(event_file=events)
     c.networks = networks_of(args)
-    task = prog.task(c, mounts_for(d), out=lambda s: print(s, flush=True))
+    task = bind(prog, c, mounts_for(d), out=lambda s: print(s, flush=True))
     task.socket_port = args.socket_port
     print(f"emulated IRC5: {prog.name} on {d} (HOME:, pc1:), events to {events}; Ctrl-C stops", file=sys.stderr, flush=True)
     try:

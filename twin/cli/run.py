@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 from pathlib import Path
-from twin.cli.common import networks_of, scenario_from_args
+from twin.cli.common import networks_of, read_password, scenario_from_args
 
 
 def cmd_consumer(args) -> int:
-    from controller.irc5 import IRC5, EventCode, RapidFileSource, run_wall
+    from controller.irc5 import IRC5, EventCode, run_wall
     from controller.programs import check_link, program
+    from controller.transport.base import WallOptions
     from controller.transport.files import LinkNames
+    from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS
 
     from controller.transport.files import LinkError
     from controller.transport.watch import LinkWatch
@@ -23,14 +25,8 @@ def cmd_consumer(args) -> int:
         raise ConfigError("twin consumer needs --dir (the handshake directory), or --system DIR")
     directory = Path(args.dir)
     events = Path(args.events) if args.events else directory / "events.log"
-    transport = getattr(args, "transport", "files")
-    socket_link, egm_link = transport == "socket", transport == "egm"
-    if egm_link and not args.egm:
-        from controller.transport.egm import EGM_PORT
-
-        args.egm = ("127.0.0.1", EGM_PORT)
-    name = args.program or ("thesis-socket" if socket_link else "egm-pose" if egm_link else
-                            "thesis-strict" if args.strict else "thesis")
+    transport = TRANSPORTS[getattr(args, "transport", DEFAULT_TRANSPORT)]
+    name = args.program or transport.default_program(strict=args.strict)
     make = program(name)
     names = LinkNames(buffer=args.buffer)
     taken = {names.semaphore_a: "semaphore A", names.semaphore_b: "semaphore B", names.buffer: "the buffer",
@@ -42,24 +38,18 @@ def cmd_consumer(args) -> int:
     if events.parent.resolve() == directory.resolve() and events.name in taken:
         raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
                         "--events or --buffer")
-    if (socket_link or egm_link) and args.feedback:
-        raise LinkError(f"--feedback is the files' (the robot's position beside the buffer): {transport} carries its "
-                        "own or none")
-    if socket_link or egm_link:
-        directory.mkdir(parents=True, exist_ok=True)  # the program's folder (HOME:) and the event log's
-    else:
+    options = WallOptions(directory=directory, buffer=args.buffer, feedback=args.feedback, poll_s=args.poll_s,
+                          socket_port=args.socket_port, sensor=args.egm)
+    transport.check(options)
+    directory.mkdir(parents=True, exist_ok=True)  # the program's folder (HOME:) and the event log's, made if new
+    if transport.watched:
         check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
     if args.rws:  # the password read and the address checked before anything starts
         from controller.rws.server import DEFAULT_PASSWORD, check_address
 
         password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
         check_address(args.rws[0], password)
-    if socket_link:
-        from controller.transport.sockets import SocketLink
-
-        link = SocketLink(directory, args.socket_port)
-    else:
-        link = RapidFileSource(directory, names, poll_s=args.poll_s, feedback=args.feedback)
+    link = transport.consumer_link(options)
     from controller.irc5.drivers import frames_done
     from controller.kinematics import Kinematics
 
@@ -71,10 +61,9 @@ def cmd_consumer(args) -> int:
     if args.egm:
         c.uc_devices["egmsensor"] = args.egm
     found = link.bootstrap()
-    if socket_link or egm_link:
+    if not transport.watched:
         watch = None
-        where = (f"listening on 127.0.0.1:{args.socket_port} (socket)" if socket_link else
-                 f"streaming EGM to the sensor {args.egm[0]}:{args.egm[1]} (the UDP device EGMSensor)")
+        where = transport.consumer_where(options)
         print(f"emulated IRC5 on {directory}, program {name} {where}, events to {events}; Ctrl-C stops", flush=True)
     else:
         if found not in ("fresh", "resumed"):
@@ -141,22 +130,6 @@ def cmd_consumer(args) -> int:
     for e in c.events.events:
         print(e.line())
     return 1 if c.fault is not None else 0
-
-
-def read_password(path: str) -> str:
-    """The first line of a password file (`ConfigError` naming the file when it is missing, empty or huge)."""
-    from twin.errors import ConfigError
-
-    p = Path(path)
-    try:
-        with open(p, "rb") as fh:
-            raw = fh.read(4097)
-    except OSError as exc:
-        raise ConfigError(f"--rws-password-file {path}: {exc.strerror}") from None
-    line = raw.decode("utf-8", "replace").splitlines()[0].strip() if raw.strip() else ""
-    if not line or len(raw) > 4096:
-        raise ConfigError(f"--rws-password-file {path}: expected one line holding the password (1 to 4096 bytes)")
-    return line
 
 
 def print_summary(m: dict) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from twin.cli.common import networks_of
+from twin.cli.common import networks_of, read_password
 
 
 def build(system_dir: str, out_dir: str | None, events: str | None, echo: bool = True, networks=None, options=None):
@@ -109,7 +109,6 @@ def _run(args, c, system, served) -> int:
     try:
         if served is not None:
             from controller.rws.server import DEFAULT_PASSWORD, RwsServer
-            from twin.cli.run import read_password
 
             password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
             rws = RwsServer(served, *args.rws, password=password, max_connections=args.rws_max_connections,

@@ -26,12 +26,13 @@ import numpy as np
 import simpy
 from scipy.spatial.transform import Rotation
 
-from controller.irc5 import IRC5, RapidFileSource, run_simpy
+from controller.irc5 import IRC5, run_simpy
 from controller.kinematics import Kinematics
 from controller.motion import MotionProfile
 from controller.programs import check_link
 from controller.programs import program as builtin_program
-from controller.transport.files import CONSUMER_LOCK, LinkNames, Producer
+from controller.transport.files import CONSUMER_LOCK, LinkNames
+from controller.transport.registry import TRANSPORTS
 from twin.errors import ConfigError, TwinError
 from twin.experiment.scenario import Scenario
 from twin.experiment.record import regular_or_absent
@@ -169,52 +170,20 @@ class ErrorSplit:
 
 
 def program_name(scenario: Scenario) -> str:
-    """The controller's program: the scenario's, or the thesis's (strict when the scenario says so; the socket
-    variant with the socket transport)."""
+    """The controller's program: the scenario's, or its transport's default (for the pose target when the
+    preset has one; strict when the scenario says so)."""
     if scenario.controller.program:
         return scenario.controller.program
     pose = _vision_settings(scenario).pose is not None  # the frames carry the rotation: a program that applies it
-    if scenario.controller.transport == "socket":
-        return "thesis-pose-socket" if pose else "thesis-socket"
-    if scenario.controller.transport == "egm":
-        return "egm-pose"
-    if pose:
-        return "thesis-pose"
-    return "thesis-strict" if scenario.controller.strict else "thesis"
+    return TRANSPORTS[scenario.controller.transport].default_program(pose=pose, strict=scenario.controller.strict)
 
 
-def file_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
-    """The thesis's files in ``directory``: the producer's end and the program's end (RAPID file instructions)."""
-    sink = Producer(directory, names=names, poll_s=scenario.timing.producer_poll_s, timeout_s=None, feedback=feedback,
-                    digits=_vision_settings(scenario).frame_digits)
-    source = RapidFileSource(directory, names, poll_s=scenario.timing.consumer_poll_s, feedback=feedback)
-    return sink, source
-
-
-def socket_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
-    """The frames over a loopback TCP socket (`controller.transport.sockets`), for the module thesis-socket."""
-    from controller.transport.sockets import SocketLink, SocketProducer, free_port
-
-    if feedback is not None:
-        raise ConfigError("the socket transport carries no feedback: use the files for the absolute-target mode")
-    port = free_port()
-    link = SocketLink(directory, port)
-    sink = SocketProducer(port, poll_s=scenario.timing.producer_poll_s, digits=_vision_settings(scenario).frame_digits,
-                          link=link)
-    return sink, link
-
-
-def egm_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
-    """The vision's targets streamed over EGM (`controller.transport.egm`), for the module egm-pose."""
-    from controller.transport.egm import EgmLink, EgmSensorSink
-
-    sink = EgmSensorSink(digits=_vision_settings(scenario).frame_digits)
-    link = EgmLink(directory, sink.addr)
-    link.sink, sink.link = sink, link
-    return sink, link
-
-
-TRANSPORTS = {"files": file_transport, "socket": socket_transport, "egm": egm_transport}
+def scenario_transport(directory: Path, names: LinkNames, feedback: str | None, scenario: Scenario):
+    """The scenario's transport (`controller.transport.registry`): the producer's sink and the program's link in
+    ``directory``, in simulated time."""
+    return TRANSPORTS[scenario.controller.transport].simulated(
+        directory, names, feedback, producer_poll_s=scenario.timing.producer_poll_s,
+        consumer_poll_s=scenario.timing.consumer_poll_s, digits=_vision_settings(scenario).frame_digits)
 
 
 #: The file a run leaves in its handshake folder, so that a later run into the same --out may remove it.
@@ -250,13 +219,13 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``:
     the thesis's files in ``run_dir/handshake``, or a loopback socket).
     """
-    transport = transport or TRANSPORTS[scenario.controller.transport]
+    transport = transport or scenario_transport
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
     name = program_name(scenario)
     make_program = builtin_program(name)
-    if scenario.controller.transport == "files":  # a module that would ignore the buffer's name: before any work
-        check_link(make_program, names, scenario.controller.feedback)
+    if TRANSPORTS[scenario.controller.transport].feedback:  # the files: a module that would ignore the buffer's
+        check_link(make_program, names, scenario.controller.feedback)  # name or the feedback's, before any work
     handshake = fresh_handshake(run_dir, names, (scenario.controller.feedback,) if scenario.controller.feedback else ())
     w_start = time.perf_counter()
     scene = Scene.build(scenario.scene)
@@ -412,9 +381,11 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
 
     writer = None
     if record:  # the recording's writer starts now: its import of Rerun overlaps the building of the world
-        from twin.experiment.rrd_writer import RrdWriter
+        from twin.experiment.rrd_writer import RrdWriter, framing
 
-        writer = RrdWriter(out / "run.rrd", f"{scenario.name}-seed{scenario.seed}", stream_to)
+        cfg = scenario.scene  # the eye starts on the arc's cameras and the robot (its base and its reach upward)
+        eye = framing([cfg.T_world_camL.translation, cfg.T_world_camR.translation, (0.0, 0.0, 0.0), (0.0, 0.0, 0.8)])
+        writer = RrdWriter(out / "run.rrd", f"{scenario.name}-seed{scenario.seed}", stream_to, eye=eye)
     factory = (lambda scene, wobj_T, cams, vision: Recorder(writer, scenario, scene, wobj_T, cams, vision)
                if record else None)
     try:

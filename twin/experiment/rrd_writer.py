@@ -19,6 +19,7 @@ recursively (a Quaternion inside a Transform3D). The run's side makes specs with
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import subprocess
@@ -92,11 +93,32 @@ def columns(rr, kind: str, values: list):
     raise ValueError(f"unknown kind of row {kind!r}")
 
 
-def blueprint(rrb):
-    """The recording's layout: the cell in 3D beside the images, the thesis's log and the plots."""
+#: the 3D view's eye: from the front and above the cell, so that the arc, its cameras and the robot fill the picture
+EYE_DIRECTION = (0.35, -1.0, 0.55)
+#: the eye's distance in radii of the sphere around what it frames (Rerun's 3D field of view is about 60 degrees
+#: [assumed: its default eye's]; 2.2 radii leaves a margin round the cell)
+EYE_DISTANCE_RADII = 2.2
+
+
+def framing(points) -> dict:
+    """Where the 3D view's eye starts: looking at the centre of ``points`` (m, world) from `EYE_DIRECTION`, far enough
+    for their sphere to fit the view (``position``, ``look_target``, ``eye_up``: `rrb.EyeControls3D`'s fields)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    target = (lo + hi) / 2.0
+    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 0.5)
+    d = np.asarray(EYE_DIRECTION, dtype=float)
+    position = target + d / np.linalg.norm(d) * radius * EYE_DISTANCE_RADII
+    return {"position": position.round(4).tolist(), "look_target": target.round(4).tolist(), "eye_up": [0.0, 0.0, 1.0]}
+
+
+def blueprint(rrb, eye: dict | None = None):
+    """The recording's layout: the cell in 3D beside the images, the thesis's log and the plots; ``eye`` (`framing`)
+    where the 3D view starts (None: Rerun's own choice)."""
+    controls = rrb.EyeControls3D(**eye) if eye else None
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/", contents=["world/**", "station/**"], name="3D"),
+            rrb.Spatial3DView(origin="/", contents=["world/**", "station/**"], name="3D", eye_controls=controls),
             rrb.Vertical(
                 rrb.Horizontal(rrb.Spatial2DView(origin="station/cam_left/image", name="left image"),
                                rrb.Spatial2DView(origin="station/cam_right/image", name="right image")),
@@ -120,14 +142,15 @@ class RrdWriter:
     """The run's end of the pipe: starts the writer at once (its import overlaps what the run does next),
     collects operations and ships them on `flush`; `close` waits for the file to be complete."""
 
-    def __init__(self, path: Path, recording_id: str, stream_to: str | None = None, timeline: str = "sim"):
+    def __init__(self, path: Path, recording_id: str, stream_to: str | None = None, timeline: str = "sim",
+                 eye: dict | None = None):
         if timeline not in TIMELINES:
             raise ValueError(f"timeline must be one of {', '.join(TIMELINES)}, got {timeline!r}")
         self._err = tempfile.TemporaryFile()
         self.ops: list = []
         self.live = bool(stream_to)
         self.proc = subprocess.Popen([sys.executable, "-m", "twin.experiment.rrd_writer", str(path), recording_id,
-                                      stream_to or "", timeline], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                      stream_to or "", timeline, json.dumps(eye or {})], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                      stderr=self._err)
 
     def log(self, path: str, spec, static: bool = False) -> None:
@@ -224,6 +247,7 @@ def wall_blueprint(rrb):
 def main(argv: list[str]) -> int:
     path, recording_id, stream_to = argv[0], argv[1], argv[2] or None
     timeline = argv[3] if len(argv) > 3 else "sim"
+    eye = json.loads(argv[4]) if len(argv) > 4 else {}
     try:  # behind the run on a busy CPU: it catches up while the run waits for nothing
         os.nice(10)
     except OSError:
@@ -235,7 +259,7 @@ def main(argv: list[str]) -> int:
         print(f"rerun is not installed ({exc}): uv sync installs it", file=sys.stderr)
         return 1
     rec = rr.RecordingStream("irb120-twin", recording_id=recording_id)
-    bp = blueprint(rrb) if timeline == "sim" else wall_blueprint(rrb)
+    bp = blueprint(rrb, eye) if timeline == "sim" else wall_blueprint(rrb)
     if stream_to:
         rec.set_sinks(rr.FileSink(path), rr.GrpcSink(stream_to), default_blueprint=bp)
     else:

@@ -17,7 +17,7 @@ setting has the thesis's value as its default. TOML layout (all tables and keys 
     [vision]     # preset (a name or a .toml), calibration ("rendered": the station calibrated and cached, the
                  # default; "truth": the cameras' true parameters; or a .yaml/.mat path)
     [controller] # strict, buffer, dt_lookahead_s, override, feedback, program (a name or a .mod file),
-                 # transport ("files" or "socket")
+                 # transport (a name of controller.transport.registry: `twin run --help` lists them)
     [timing]     # processing_s, producer_poll_s, consumer_poll_s, metrics_hz
 """
 
@@ -29,6 +29,7 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
+from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS
 from twin.station.lens import CaptureSettings
 from twin.errors import ConfigError, read_toml, unknown_name
 from twin.station.operator import OperatorSettings
@@ -68,7 +69,7 @@ class ControllerSettings:
     override: float = 1.0
     feedback: str | None = None  # absolute-target mode: the robot's position file beside the buffer (off)
     program: str | None = None  # a built-in program or a RAPID module file; None: the thesis's ("thesis-strict" with strict)
-    transport: str = "files"  # the thesis's files; "socket": frames over loopback TCP (thesis-socket); "egm": EGM (egm-pose)
+    transport: str = DEFAULT_TRANSPORT  # a name of controller.transport.registry.TRANSPORTS (the thesis's files)
 
     def __post_init__(self):
         from controller.programs import MODULE_SUFFIXES, program_names
@@ -80,8 +81,8 @@ class ControllerSettings:
             if v is not None and not is_plain_name(v):
                 raise ConfigError(f"controller {key} {v!r} is not a plain file name: letters, digits, '_', '-' and "
                                   "'.', inside the handshake folder")
-        if self.transport not in ("files", "socket", "egm"):
-            raise unknown_name("controller transport", str(self.transport), ("files", "socket", "egm"))
+        if self.transport not in TRANSPORTS:
+            raise unknown_name("controller transport", str(self.transport), list(TRANSPORTS))
         if self.program is not None and self.program not in program_names() and \
                 not str(self.program).lower().endswith(MODULE_SUFFIXES):
             raise unknown_name("controller program", str(self.program), program_names() + ["<file>.mod"])

@@ -1,6 +1,6 @@
 """Twin room (world): the world under the arc, built with MuJoCo's MjSpec from a validated `SceneConfig`.
 
-The robot comes from its description (``controller/assets/irb120/robot.toml`` and the MJCF pinocchio reads); this module adds the
+The robot comes from its description (``assets/irb120/robot.toml`` and the MJCF pinocchio reads); this module adds the
 floor, the operator station (an arc holding a left and a right C270-like camera, looking down, and a lamp
 above it), the white target ball (a mocap body) and optional white distractors.
 

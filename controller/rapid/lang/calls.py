@@ -23,7 +23,7 @@ from controller.rapid.lang.flow import (
     Tick,
     host_stack_deep,
 )
-from controller.rapid.lang.load import has_ucall
+from controller.rapid.lang.walk import has_ucall
 from controller.rapid.lang.storage import Cell
 
 

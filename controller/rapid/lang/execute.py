@@ -29,7 +29,7 @@ from controller.rapid.lang.flow import (
     Tick,
     TryNext,
 )
-from controller.rapid.lang.load import has_ucall
+from controller.rapid.lang.walk import has_ucall
 from controller.rapid.lang.storage import Cell, LRef
 
 

@@ -64,7 +64,7 @@ class Hooks:
 
     def on_open(self, files, name, dev) -> None:
         link = self.link
-        if link is not None and getattr(link, "names", None) is not None and name == link.names.buffer:
+        if link.names is not None and name == link.names.buffer:
             link.received.append(dev.text)
             dev.is_frame = True
 
@@ -74,24 +74,21 @@ class Hooks:
 
     def on_is_file(self, name: str, found: bool) -> None:
         link = self.link
-        if found and link is not None and getattr(link, "names", None) is not None and name == link.names.semaphore_a:
+        if found and link.names is not None and name == link.names.semaphore_a:
             self.c.stamp("semaphore seen")
 
     def link_expects(self, what: str) -> float:
         """How long (real s) a socket poll may block because the link knows data is on its way (a frame the
         producer sent under the simulated clock), else 0: the simulated run stays deterministic."""
-        f = getattr(self.link, "expects", None)
-        return f(what) if f is not None else 0.0
+        return self.link.expects(what)
 
     def on_socket_send(self, text: str) -> None:
-        f = getattr(self.link, "on_ack", None)
-        if f is not None:
-            f(text)
+        self.link.on_ack(text)
 
     def on_socket_receive(self, text: str | None) -> None:
         """What SocketReceive gave; a frame is counted at its line feed (TCP may split it). None: the connection
         closed, and a part of a frame it carried is dropped (the frame modules drop it too)."""
-        if not getattr(self.link, "socket_frames", False):
+        if not self.link.socket_frames:
             return
         if text is None:
             self.socket_partial = ""
@@ -109,5 +106,4 @@ class Hooks:
 
     def on_crobt(self, p) -> None:
         self.c.record_shortfall(self.last_target, p)
-        if self.link is not None and hasattr(self.link, "report"):
-            self.link.report(self.c, p, self.c.counters["frames"])
+        self.link.report(self.c, p, self.c.counters["frames"])

@@ -1,7 +1,7 @@
 """Controller room (RAPID language): the evaluator — a loaded program run as the generator the drivers step.
 
 `load(texts)` parses and checks RAPID modules (`LoadError` with every diagnostic) into a `Program`;
-`Program.task(c, ...)` binds it to an emulated controller (`controller.irc5.IRC5`), a disk (the file
+`bind(program, c, ...)` binds it to an emulated controller (`controller.irc5.IRC5`), a disk (the file
 devices, `Mounts`) and the teach pendant's output, and `Task.run()` is a generator of the controller's
 `Wait`s: the same code path under SimPy and the wall clock (`controller.irc5.drivers`).
 
@@ -28,6 +28,7 @@ from controller.rapid.lang.execute import EXECUTE, Executor, Where
 from controller.rapid.lang.flow import Frame, ProgramExit
 from controller.rapid.lang.hooks import Hooks
 from controller.rapid.lang.load import Program, load
+from controller.transport.base import ProgramLink
 from controller.rapid.lang.scheduler import Scheduler
 from controller.rapid.lang.shared import Shared
 from controller.rapid.lang.storage import Cell, LRef, SignalCell
@@ -57,13 +58,14 @@ class _TaskState:
 
 class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
     """One program bound to a controller: its data, its routines' frames, its devices and output; ``link`` is the
-    transport it runs beside (`controller.transport.base.ProgramLink`, every member optional), ``shared`` what
-    it shares with the other tasks of its controller (`controller.rapid.lang.shared.Shared`)."""
+    transport it runs beside (`controller.transport.base.ProgramLink`, whose hooks do nothing where it carries
+    nothing), ``shared`` what it shares with the other tasks of its controller (`controller.rapid.lang.shared.Shared`)."""
 
     StopSignal = ProgramExit
 
     def __init__(self, program: Program, c: IRC5, mounts: Mounts, out, link, shared=None, name: str = "T_ROB1"):
-        self.program, self.c, self.mounts, self.link = program, c, mounts, link
+        self.program, self.c, self.mounts = program, c, mounts
+        self.link = link if link is not None else ProgramLink()  # no link: every hook a no-op
         self.socket_partial = ""  # a socket frame's text received before its line feed
         self.name = name
         self.shared = shared if shared is not None else Shared()
@@ -145,3 +147,10 @@ class Task(Hooks, Scheduler, Executor, Calls, Evaluator):
         if st is None:
             st = self.chapter_states[cls] = cls()
         return st
+
+
+def bind(program: Program, c: IRC5, mounts: Mounts | None = None, out=None, link=None, shared=None,
+         name: str = "T_ROB1") -> Task:
+    """``program`` (a loaded `Program`) bound to the controller ``c`` as a task: its disk ``mounts`` (none by
+    default), the teach pendant's ``out`` (a list or a callable), the station's ``link``."""
+    return Task(program, c, mounts or Mounts({}), out, link, shared, name)

@@ -7,9 +7,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from controller.rapid.lang import ast
-from controller.rapid.lang.builtins import BUILTINS
 from controller.rapid.lang.check import check_program
 from controller.rapid.lang.parser import LoadError, parse_text, read_module_file
+from controller.rapid.lang.walk import has_ucall
 
 
 @dataclass
@@ -28,15 +28,6 @@ class Program:
                 if r.key == name.lower():
                     return r
         return None
-
-    def task(self, c, mounts=None, out=None, link=None, shared=None, name: str = "T_ROB1"):
-        """The program bound to the controller ``c`` (`controller.irc5.controller.IRC5`) as a task
-        (`controller.rapid.lang.interp.Task`; imported here, when a task is made: the interpreter imports this
-        module, not the other way round)."""
-        from controller.irc5.devices import Mounts
-        from controller.rapid.lang.interp import Task
-
-        return Task(self, c, mounts or Mounts({}), out, link, shared, name)
 
 
 def load(sources, check: bool = True, extra: dict | None = None, parsed: dict | None = None,
@@ -120,20 +111,3 @@ def resolve_aliases(modules) -> None:
                 p.type = aliases.get(p.type.lower(), p.type)
             for d in r.decls:
                 d.type = aliases.get(d.type.lower(), d.type)
-
-
-def has_ucall(e, routines) -> bool:
-    """Whether an expression may call a user routine: a call of a name that is not a predefined function (the
-    answer does not depend on a task's routines: a shared module's nodes serve every task). Nothing is stored on
-    the nodes (an attribute added to some instances only would slow every attribute read of their class)."""
-    if isinstance(e, ast.Call):
-        v = e.key not in BUILTINS or any(a.expr is not None and has_ucall(a.expr, routines) for a in e.args)
-    elif isinstance(e, ast.BinOp):
-        v = has_ucall(e.left, routines) or has_ucall(e.right, routines)
-    elif isinstance(e, ast.UnOp):
-        v = has_ucall(e.operand, routines)
-    elif isinstance(e, ast.Aggregate):
-        v = any(has_ucall(x, routines) for x in e.items)
-    else:
-        v = False
-    return v

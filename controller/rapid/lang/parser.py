@@ -47,15 +47,15 @@ class LoadError(ControllerError):
 
 def _lark_cache() -> str | bool:
     """Where lark keeps the built parser between processes (0.5 s a start saved): a file in the user's own cache
-    folder (``$TWIN_CACHE_DIR``, else ``$XDG_CACHE_HOME`` or ``~/.cache``, under ``irb120-twin``), made private;
+    folder (`controller.userdirs.cache_root`), made private;
     never a shared temporary folder, where anyone could plant a pickle. Lark checks the grammar's hash in it, and
     rebuilds (and goes on) when the file is stale or damaged. False (no cache) when the folder cannot be made."""
     import os
     import stat
 
-    base = os.environ.get("TWIN_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "irb120-twin")
-    d = Path(base) / "lark"
+    from controller.userdirs import cache_root
+
+    d = cache_root() / "lark"
     try:
         d.mkdir(parents=True, exist_ok=True, mode=0o700)
         st = os.lstat(d)

@@ -4,6 +4,7 @@ routine (its instructions and the functions in its expressions), for the load-ti
 from __future__ import annotations
 
 from controller.rapid.lang import ast
+from controller.rapid.lang.builtins import BUILTINS
 
 
 def children(st):
@@ -90,3 +91,20 @@ def refs_in(r: ast.Routine):
             for n in nodes(e):
                 if isinstance(n, ast.Ref):
                     yield n
+
+
+def has_ucall(e, routines) -> bool:
+    """Whether an expression may call a user routine: a call of a name that is not a predefined function (the
+    answer does not depend on a task's routines: a shared module's nodes serve every task). Nothing is stored on
+    the nodes (an attribute added to some instances only would slow every attribute read of their class)."""
+    if isinstance(e, ast.Call):
+        v = e.key not in BUILTINS or any(a.expr is not None and has_ucall(a.expr, routines) for a in e.args)
+    elif isinstance(e, ast.BinOp):
+        v = has_ucall(e.left, routines) or has_ucall(e.right, routines)
+    elif isinstance(e, ast.UnOp):
+        v = has_ucall(e.operand, routines)
+    elif isinstance(e, ast.Aggregate):
+        v = any(has_ucall(x, routines) for x in e.items)
+    else:
+        v = False
+    return v

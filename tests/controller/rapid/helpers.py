@@ -6,7 +6,7 @@ import simpy
 
 from controller.irc5 import IRC5, run_simpy
 from controller.programs.modules import mounts_for
-from controller.rapid.lang.interp import load
+from controller.rapid.lang.interp import bind, load
 from tests.controller.test_irc5 import Q_HOME
 
 
@@ -22,7 +22,7 @@ def run_module(text: str, directory, until: float = 30.0, entry: str = "main", k
     if listen is not None:
         c.events.listeners.append(listen)
     out: list[str] = []
-    task = prog.task(c, mounts_for(directory), out=out)
+    task = bind(prog, c, mounts_for(directory), out=out)
     env = simpy.Environment()
     env.process(run_simpy(env, c, task.run(entry), name=prog.name))
     try:

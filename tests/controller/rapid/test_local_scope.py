@@ -9,7 +9,7 @@ import simpy
 
 from controller.irc5 import IRC5, run_simpy
 from controller.programs.modules import mounts_for
-from controller.rapid.lang.interp import load
+from controller.rapid.lang.interp import bind, load
 from controller.rapid.lang.parser import LoadError
 from tests.controller.test_irc5 import Q_HOME
 
@@ -43,7 +43,7 @@ def _run(modules, tmp_path):
     prog = load([(text, f"{i}.mod") for i, text in enumerate(modules)])
     c = IRC5(q0=Q_HOME)
     out: list[str] = []
-    task = prog.task(c, mounts_for(tmp_path), out=out)
+    task = bind(prog, c, mounts_for(tmp_path), out=out)
     env = simpy.Environment()
     env.process(run_simpy(env, c, task.run(), name="t"))
     env.run(until=5)

@@ -159,12 +159,12 @@ SocketClose s;""")
     from controller.irc5 import run_wall
     from controller.irc5 import IRC5
     from controller.programs.modules import mounts_for
-    from controller.rapid.lang.interp import load
+    from controller.rapid.lang.interp import bind, load
 
     prog = load([(text, "t.mod")])
     c = IRC5()
     out: list[str] = []
-    task = prog.task(c, mounts_for(tmp_path), out=out)
+    task = bind(prog, c, mounts_for(tmp_path), out=out)
     run_wall(c, task.run(), seconds=60)
     task.close()
     t.join(30)

@@ -118,8 +118,8 @@ def test_temporary_zones_are_erased_when_the_program_starts_again_and_stationary
     z.add(Zone(z.new_number(), "temp", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=False, owner="T_ROB1"))
     z.add(Zone(z.new_number(), "stat", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=True, owner="T_ROB1"))
     z.add(Zone(z.new_number(), "other", Shape("sphere", (0, 0, 0), r=1), "limit", stationary=False, owner="helper"))
-    from controller.rapid.lang.interp import load
+    from controller.rapid.lang.interp import bind, load
 
-    task = load([(module('TPWrite "started";'), "m.mod")]).task(c, Mounts({}), out=[])
+    task = bind(load([(module('TPWrite "started";'), "m.mod")]), c, Mounts({}), out=[])
     list(task.run())
     assert sorted(x.name for x in z.zones.values()) == ["other", "stat"]
