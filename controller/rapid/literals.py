@@ -1,4 +1,5 @@
-"""Controller room: the reader of RAPID aggregate literals (``[...]`` of numbers, TRUE/FALSE, strings)."""
+"""Controller room: RAPID value literals read (``[...]`` of numbers, TRUE/FALSE, strings) by the RAPID grammar's
+``value_literal``, with the bounds a client's text needs (its length, its depth, the num range)."""
 
 from __future__ import annotations
 
@@ -7,57 +8,19 @@ import re
 from controller.errors import RapidDataError
 from controller.numbers import NUM_MAX, in_num_range
 
-_TOKEN = re.compile(
-    r"""\s*(?:(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|(?P<bool>TRUE|FALSE)
-    |(?P<str>"[^"]*")|(?P<punct>[\[\],]))""",
-    re.VERBOSE | re.IGNORECASE,
-)
-
-
 def parse_aggregate(text: str):
-    """Read a RAPID aggregate literal (``[...]`` of numbers, TRUE/FALSE, strings) into nested lists."""
-    tokens = []
-    pos = 0
-    text = text.strip()
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if not m or m.end() == pos:
-            raise RapidDataError(f"unexpected text in RAPID literal at {pos}: {text[pos:pos + 20]!r}")
-        pos = m.end()
-        if m.group("num") is not None:
-            tokens.append(float(m.group("num")))
-        elif m.group("bool") is not None:
-            tokens.append(m.group("bool").upper() == "TRUE")
-        elif m.group("str") is not None:
-            tokens.append(m.group("str")[1:-1])
-        else:
-            tokens.append(m.group("punct"))
-        while pos < len(text) and text[pos].isspace():
-            pos += 1
+    """Read a RAPID value literal (a number, TRUE/FALSE, a string, or an aggregate ``[...]`` of them) into nested
+    lists: the RAPID grammar's ``value_literal`` (`controller.rapid.lang.parser.parse_value`), the same terminals
+    as a module's (a string's ``""`` is a quote, its ``\\hh`` a character). `RapidDataError` when it is not one."""
+    from controller.errors import ControllerError
+    from controller.rapid.lang.parser import parse_value
 
-    def value(i):
-        tok = tokens[i] if i < len(tokens) else None
-        if tok == "[":
-            items, i = [], i + 1
-            if i < len(tokens) and tokens[i] == "]":
-                return items, i + 1
-            while True:
-                item, i = value(i)
-                items.append(item)
-                if i < len(tokens) and tokens[i] == ",":
-                    i += 1
-                    continue
-                if i < len(tokens) and tokens[i] == "]":
-                    return items, i + 1
-                raise RapidDataError(f"RAPID literal: expected ',' or ']' in {text!r}")
-        if tok is None or tok in (",", "]"):
-            raise RapidDataError(f"RAPID literal: expected a value in {text!r}")
-        return tok, i + 1
-
-    result, end = value(0)
-    if end != len(tokens):
-        raise RapidDataError(f"RAPID literal: trailing text after the value in {text!r}")
-    return result
+    try:
+        return parse_value(str(text).strip())
+    except RapidDataError:
+        raise
+    except ControllerError as exc:
+        raise RapidDataError(str(exc)) from None
 
 
 #: a literal a client or StrToVal may give is at most this long (a robtarget is about 100 characters; an

@@ -74,7 +74,55 @@ def _lark() -> Lark:
     # the basic lexer: RAPID's keywords are reserved words everywhere (a contextual lexer would take IF as a name
     # where only a name can come)
     return Lark(grammar, parser="lalr", lexer="basic", propagate_positions=True, maybe_placeholders=False,
-                cache=_lark_cache())
+                start=["start", "value_literal"], cache=_lark_cache())
+
+
+class _ToValue(Transformer):
+    """A value literal's tree as nested lists of floats, bools and strings."""
+
+    def value_literal(self, c):
+        return c[0]
+
+    def lit_num(self, c):
+        return float(c[0])
+
+    def lit_pos(self, c):
+        return float(c[1])
+
+    def lit_neg(self, c):
+        return -float(c[1])
+
+    def lit_str(self, c):
+        return _unquote(str(c[0]))
+
+    def lit_word(self, c):
+        word = str(c[0]).upper()
+        if word not in ("TRUE", "FALSE"):
+            raise ControllerError(f"the name {str(c[0])[:20]!r}: a literal holds numbers, TRUE/FALSE, strings and "
+                                  "aggregates of them, no names")
+        return word == "TRUE"
+
+    def lit_empty(self, c):
+        return []
+
+    def lit_agg(self, c):
+        return list(c)
+
+
+def parse_value(text: str):
+    """A RAPID value literal (the grammar's ``value_literal``) as nested lists; `ControllerError` with where it is
+    wrong and what is accepted. Linear in the text (LALR); its depth is bounded by the caller."""
+    try:
+        return _ToValue().transform(_lark().parse(text, start="value_literal"))
+    except VisitError as exc:
+        raise exc.orig_exc from None
+    except UnexpectedEOF:
+        raise ControllerError(f"RAPID literal {text[:40]!r}: it ends before the value does (an aggregate not "
+                              "closed?)") from None
+    except UnexpectedInput as exc:
+        at = getattr(exc, "column", "?")
+        raise ControllerError(f"RAPID literal {text[:40]!r}: unexpected text at column {at}; expected a number, "
+                              "TRUE/FALSE, a string or an aggregate [..., ...] of them") from None
 
 
 _BLOCKS = {"module": "endmodule", "proc": "endproc", "func": "endfunc", "trap": "endtrap", "if": "endif",
@@ -494,7 +542,7 @@ def parse_text(text: str, file: str = "<module>") -> list[ast.Module]:
                                     "(.mod, .sys or .prg)")])
     blocks = _block_check(text, file)
     try:
-        tree = _lark().parse(text)
+        tree = _lark().parse(text, start="start")
     except UnexpectedInput as exc:
         raise LoadError(blocks or [_syntax_error(exc, text, file)]) from None
     if blocks:
