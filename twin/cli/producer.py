@@ -63,7 +63,7 @@ def wall_options(args, **more) -> WallOptions:
                        on_event=lambda text: print(f"producer: {text}", flush=True), **more)
 
 
-def run_producer(args) -> int:
+def run(args) -> int:
     transport = TRANSPORTS[args.transport]
     transport.check_producer(wall_options(args))  # the directory, the buffer's name, the options it takes: before any work
     early = transport.open_early(wall_options(args))  # before the priority is lowered (EGM's 4 ms cycle)
@@ -285,4 +285,4 @@ def add_parser(sub) -> None:
                    "twin consumer --record DIR, twin view DIR shows both sides together")
     p.add_argument("--max-frames", type=num(1, 1e9, int), default=None,
                    help="stop once N frames are sent (default: no limit); with --seconds, whichever comes first")
-    p.set_defaults(func=run_producer, operator=None, seed=None, renderer=None)
+    p.set_defaults(func=run, operator=None, seed=None, renderer=None)

@@ -246,3 +246,12 @@ def cmd_list(args) -> int:
     for name, fn in PROGRAMS.items():
         print(f"  {name:22s} {(fn.__doc__ or '').strip().splitlines()[0]}")
     return 0
+
+
+#: twin rapid's subcommands
+SUBCOMMANDS = {"check": cmd_check, "run": cmd_run, "list": cmd_list}
+
+
+def run(args) -> int:
+    """`twin rapid`: its subcommand's."""
+    return SUBCOMMANDS[args.rapid_command](args)

@@ -1,135 +1,44 @@
-"""Twin room (cli): `twin run`, `twin producer`, `twin consumer` — the closed loop, and each side alone on the wall clock."""
+"""Twin room (cli): `twin run` — the closed loop in simulated time, its summary and its files."""
 
 from __future__ import annotations
+
 from pathlib import Path
-from twin.cli.common import networks_of, read_password, scenario_from_args
+
+from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS, help_text as transport_help
+from twin.cli.common import SECONDS, SEED, WIDTH, num, scenario_from_args
 
 
-def cmd_consumer(args) -> int:
-    from controller.irc5 import IRC5, EventCode, run_wall
-    from controller.programs import check_link, program
-    from controller.transport.base import WallOptions
-    from controller.transport.files import LinkNames
-    from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS
+def add_parser(sub) -> None:
+    from twin.experiment.scenario import REGISTRY
+    from vision.presets import PRESETS
 
-    from controller.transport.files import LinkError
-    from controller.transport.watch import LinkWatch
-
-    if getattr(args, "system", None):
-        from twin.cli.system import cmd_consumer_system
-
-        return cmd_consumer_system(args)
-    if not args.dir:
-        from twin.errors import ConfigError
-
-        raise ConfigError("twin consumer needs --dir (the handshake directory), or --system DIR")
-    directory = Path(args.dir)
-    events = Path(args.events) if args.events else directory / "events.log"
-    transport = TRANSPORTS[getattr(args, "transport", DEFAULT_TRANSPORT)]
-    name = args.program or transport.default_program(strict=args.strict)
-    make = program(name)
-    names = LinkNames(buffer=args.buffer)
-    taken = {names.semaphore_a: "semaphore A", names.semaphore_b: "semaphore B", names.buffer: "the buffer",
-             names.copy: "Copy.txt"}
-    if args.feedback in taken:
-        raise LinkError(f"--feedback {args.feedback} is also {taken[args.feedback]}: give it a name of its own")
-    if args.feedback:
-        taken[args.feedback] = "the feedback file"
-    if events.parent.resolve() == directory.resolve() and events.name in taken:
-        raise LinkError(f"the event log {events.name} would be {taken[events.name]} of the handshake: choose another "
-                        "--events or --buffer")
-    options = WallOptions(directory=directory, buffer=args.buffer, feedback=args.feedback, poll_s=args.poll_s,
-                          socket_port=args.socket_port, sensor=args.egm)
-    transport.check(options)
-    directory.mkdir(parents=True, exist_ok=True)  # the program's folder (HOME:) and the event log's, made if new
-    if transport.watched:
-        check_link(make, names, args.feedback)  # a module that would ignore --buffer or --feedback is refused now
-    if args.rws:  # the password read and the address checked before anything starts
-        from controller.rws.server import DEFAULT_PASSWORD, check_address
-
-        password = read_password(args.rws_password_file) if args.rws_password_file else DEFAULT_PASSWORD
-        check_address(args.rws[0], password)
-    link = transport.consumer_link(options)
-    from controller.irc5.drivers import frames_done
-    from controller.kinematics import Kinematics
-
-    kin = Kinematics()
-    c = IRC5(kin=kin, q0=kin.robot.home_joints() if args.at_home else None, event_file=events)
-    c.networks = networks_of(args)
-    until = frames_done(args.max_frames) if args.max_frames else None
-    c.tp_echo = lambda s: print(s, flush=True)
-    if args.egm:
-        c.uc_devices["egmsensor"] = args.egm
-    found = link.bootstrap()
-    if not transport.watched:
-        watch = None
-        where = transport.consumer_where(options)
-        print(f"emulated IRC5 on {directory}, program {name} {where}, events to {events}; Ctrl-C stops", flush=True)
-    else:
-        if found not in ("fresh", "resumed"):
-            c.events.add(0.0, EventCode.LINK_RECOVERED, "Handshake recovered", found, "warning")
-        watch = LinkWatch(link, idle_s=args.idle_s or None, lost_s=args.lost_s or None)
-        print(f"emulated IRC5 on {directory} (buffer {args.buffer}, program {name}"
-              f"{', feedback ' + args.feedback if args.feedback else ''}), events to {events}; Ctrl-C stops", flush=True)
-    rws = None
-    record = None
-    if getattr(args, "record", None):
-        from twin.experiment.wall_record import SAMPLE_S, ConsumerRecord
-
-        record = ConsumerRecord(Path(args.record), c)
-        link_watch = watch
-        watch = record.watch if link_watch is None else (lambda c_, t: (link_watch(c_, t), record.watch(c_, t)))
-    import gc
-
-    gc.collect()  # what is loaded now (the kinematics, the parsed program, the libraries) is kept out of the
-    gc.freeze()  # collector's full passes, which otherwise pause the 4 ms EGM cycle by tens of ms on a big heap
-    try:
-        if args.rws:
-            from controller.irc5.drivers import run_wall_served
-            from controller.rws.server import RwsController, RwsServer
-
-            from controller.programs import module_program
-
-            def loader(module):  # (text, name) as RWS read it once: the file is not opened again
-                prog = module_program([module], name=module[1])
-                return lambda: prog(c, link)
-
-            served = RwsController(c, directory, loader)
-            rws = RwsServer(served, *args.rws, password=password,
-                            max_connections=args.rws_max_connections, timeout_s=args.rws_timeout_s,
-                            idle_s=args.rws_idle_s).start()
-            who = "Default User / robotics" if password == DEFAULT_PASSWORD else "Default User / the password file's"
-            print(f"RWS on http://{rws.host}:{rws.port}/ ({who}; $HOME is {directory})", flush=True)
-            run_wall_served(c, lambda: make(c, link), seconds=args.seconds, name=name, served=served, watch=watch,
-                            until=until, started=None if record is None else record.started)
-        else:
-            run_wall(c, make(c, link), seconds=args.seconds, name=name, watch=watch, until=until,
-                     started=None if record is None else record.started,
-                     **({"watch_period_s": SAMPLE_S} if record is not None else {}))
-    except KeyboardInterrupt:
-        c.events.add(c.now, EventCode.PROGRAM_STOPPED, "Program stopped", "stopped by the user (Ctrl-C)")
-    finally:
-        if rws is not None:
-            rws.close()
-        if record is not None:
-            record.close()
-            print(f"recorded into {record.dir} (samples.csv, stamps.csv, events.csv, run.rrd)", flush=True)
-        gc.unfreeze()  # what was kept from the collector is its again: the libraries' objects are freed at the exit
-    print(f"{c.counters['frames']} frame(s), {c.counters['moves']} move(s), "
-          f"{c.counters['strtoval_failed']} StrToVal failure(s), {c.counters['frames_skipped']} skipped, "
-          f"{c.planner.corner_paths} corner path(s), {c.planner.stop_points} stop point(s)")
-    pt = c.crobt()
-    p, q = pt.trans, pt.rot
-    print(f"robot TCP at {p[0]:.3f}:{p[1]:.3f}:{p[2]:.3f} mm, orient {q[0]:.6f}:{q[1]:.6f}:{q[2]:.6f}:{q[3]:.6f} "
-          "(Wobj_camera)")
-    for ident, s in sorted((c.egm.sessions if c.egm else {}).items()):
-        if s.periods.n:
-            print(f"EGM {ident} cycle on the wall clock, {s.periods.line()}")
-    sf = c.crobt_shortfall_mm
-    print(f"CRobT shortfall {sf[0]:.3f}:{sf[1]:.3f}:{sf[2]:.3f} mm (what CRobT dropped of unfinished moves, summed)")
-    for e in c.events.events:
-        print(e.line())
-    return 1 if c.fault is not None else 0
+    p = sub.add_parser("run", help="the closed loop: operator, cameras, vision, files, emulated IRC5, MuJoCo")
+    p.add_argument("--scenario", default="thesis-demo", help=f"a registered scenario ({', '.join(REGISTRY)}) or a "
+                   "TOML file (default thesis-demo)")
+    p.add_argument("--operator", default=None, help="override the operator: a registered motion or a CSV of t_s,x_mm,y_mm,z_mm")
+    p.add_argument("--seconds", type=SECONDS, default=None, help="simulated seconds (default: the scenario's, 30)")
+    p.add_argument("--seed", type=SEED, default=None, help="seed (default: the scenario's, 0)")
+    p.add_argument("--renderer", choices=("mujoco", "pyrender"), default=None, help="renderer (default mujoco)")
+    p.add_argument("--render", choices=("full", "region"), default=None,
+                   help="render every frame whole, or only where something moved (exact; default: the scenario's, region)")
+    p.add_argument("--width", type=WIDTH, default=None, help="image width in px, field of view kept (default 1280)")
+    p.add_argument("--vision-preset", default=None, help=f"a named preset ({', '.join(PRESETS)}) or a preset TOML "
+                   "written by `twin tune` (default: the scenario's, thesis)")
+    p.add_argument("--program", default=None, help="the controller's program: a built-in (twin rapid list) or a RAPID "
+                   "module file .mod/.sys (default: the scenario's, thesis; thesis-socket with --transport socket)")
+    p.add_argument("--transport", choices=list(TRANSPORTS), default=None,
+                   help=f"how frames reach the controller — {transport_help()} (default: the scenario's, "
+                   f"{DEFAULT_TRANSPORT})")
+    p.add_argument("--calibration", default=None, help="the vision's rig: rendered (the station calibrated as the thesis "
+                   "did, cached), truth (the ideal) or a .yaml/.mat file (default: the scenario's, rendered)")
+    p.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
+    p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    p.add_argument("--serve", action="store_true", help="stream the run live to Rerun's web viewer on 127.0.0.1 (the "
+                   "link is printed at the start; after the run it serves on until Ctrl-C)")
+    p.add_argument("--port", type=num(1, 65534, int), default=9090,
+                   help="with --serve: the viewer page's port; the recording's gRPC takes the next (default 9090)")
+    p.set_defaults(func=run)
 
 
 def print_summary(m: dict) -> None:
@@ -182,11 +91,11 @@ def print_summary(m: dict) -> None:
         print(f"  {k:<{width}}  {v}")
 
 
-def cmd_run(args) -> int:
+def run(args) -> int:
     import contextlib
 
     from twin.errors import TwinError
-    from twin.experiment.loop import run
+    from twin.experiment.loop import run as run_loop
 
     if args.serve and args.no_record:
         raise TwinError("--serve streams the recording, which --no-record turns off: give one of them")
@@ -210,7 +119,7 @@ def cmd_run(args) -> int:
                 print("calibrating this station first (rendered board, the thesis's model; once per station, cached "
                       f"in {cache_dir()})", flush=True)
             station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
-        m = run(sc, out, record=not args.no_record, progress=True, stream_to=server.grpc_url if server else None)
+        m = run_loop(sc, out, record=not args.no_record, progress=True, stream_to=server.grpc_url if server else None)
         print_summary(m)
         print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, latency.csv, plots/*.png"
               + ("" if args.no_record else ", run.rrd"))

@@ -192,7 +192,7 @@ class ViewerServer:
             self._old_term = None
 
 
-def cmd_view(args) -> int:
+def run(args) -> int:
     rrds = recordings_in(Path(args.run_dir))
     if len(rrds) == 2:  # a wall-clock session's two sides: their frames matched first (latency.csv)
         from twin.experiment.wall_record import join, summary
@@ -217,4 +217,4 @@ def add_parser(sub) -> None:
     p.add_argument("--port", type=num(1, 65534, int), default=DEFAULT_PORT,
                    help=f"the page's port; the recording is served on the next one (default {DEFAULT_PORT})")
     p.add_argument("--seconds", type=SECONDS, default=None, help="stop after S seconds (default: until Ctrl-C)")
-    p.set_defaults(func=cmd_view)
+    p.set_defaults(func=run)

@@ -12,7 +12,7 @@ from twin.cli.common import num
 from pathlib import Path
 
 
-def cmd_vision(args) -> int:
+def run(args) -> int:
     from vision.calibration import load_stereo
     from vision.presets import resolve
     from vision.replay import replay, write_csv
@@ -55,4 +55,4 @@ def add_parser(sub) -> None:
 
     add_tag_options(p)
     p.add_argument("--out", default="out/vision/frames.csv", help="the CSV to write (default out/vision/frames.csv)")
-    p.set_defaults(func=cmd_vision)
+    p.set_defaults(func=run)
