@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import shutil
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -209,16 +210,54 @@ def fresh_handshake(run_dir: Path, names: LinkNames, extra: tuple = ()) -> Path:
     return handshake
 
 
-def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
-             transport=None) -> tuple[RunLog, IRC5, World]:
-    """Run a scenario in simulated time with its files in ``run_dir``.
+class Stages:
+    """The wall-clock seconds of a run's stages (`RunLog.wall`), each timed by one context manager:
+    ``with stages.timed("recording"): ...`` adds the block's time to its stage."""
 
-    ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
-    once the world exists; it is closed before this returns. ``progress(t)`` is called with the simulated time.
-    ``transport(directory, names, feedback, scenario)`` gives the producer's `FrameSink` and the program's
-    `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``:
-    the thesis's files in ``run_dir/handshake``, or a loopback socket).
-    """
+    def __init__(self, wall: dict):
+        self.wall = wall
+
+    @contextmanager
+    def timed(self, stage: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.wall[stage] = self.wall.get(stage, 0.0) + time.perf_counter() - t0
+
+
+@dataclass
+class Bench:
+    """The parts of one closed-loop run, built before it runs (`build`): the world (scene, operator, MuJoCo), the
+    controller (kinematics, the emulated IRC5 and its program), the transport's two ends, the cameras and the
+    vision, and what the measurement needs (the error split, the work object, the home position). `run_bench` then
+    wires them to one SimPy clock and runs them. (Named a bench, not a station: in this project the station is the
+    camera arc.)"""
+
+    scenario: Scenario
+    name: str  # the controller's program
+    make_program: object
+    scene: Scene
+    kin: Kinematics
+    irc5: IRC5
+    sink: object  # the producer's end of the transport (`controller.transport.base.FrameSink`)
+    link: object  # the program's end (`controller.transport.base.ProgramLink`)
+    operator: Operator
+    world: World
+    cams: C270Rig
+    capture: RigCapture
+    vision: VisualServoing
+    split: ErrorSplit
+    home_mm: np.ndarray
+    wobj: object  # Wobj_camera in the robot's base (pinocchio SE3)
+    timing: ProducerTiming
+    log: RunLog
+    started: float  # perf_counter when the build began
+
+
+def build(scenario: Scenario, run_dir: Path, transport=None) -> Bench:
+    """Every part of a run of ``scenario`` in ``run_dir``, made and connected, in the order the run's random draws
+    expect (a bench built twice from one scenario runs the same run)."""
     transport = transport or scenario_transport
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
@@ -227,7 +266,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     if TRANSPORTS[scenario.controller.transport].feedback:  # the files: a module that would ignore the buffer's
         check_link(make_program, names, scenario.controller.feedback)  # name or the feedback's, before any work
     handshake = fresh_handshake(run_dir, names, (scenario.controller.feedback,) if scenario.controller.feedback else ())
-    w_start = time.perf_counter()
+    started = time.perf_counter()
     scene = Scene.build(scenario.scene)
     kin = Kinematics(scene.robot)
     q_home = scene.q_home
@@ -247,112 +286,149 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng,
                    render=scenario.cameras.render)
     capture = RigCapture(cams, world)
-    w_cal = time.perf_counter()
-    vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
-    w_cal = time.perf_counter() - w_cal  # the station's calibration when it is not cached yet
+    log_ = RunLog()
+    with Stages(log_.wall).timed("calibration"):  # the station's calibration when it is not cached yet
+        vs = VisualServoing(_rig_for_vision(scenario, cams), vision_settings)
     split = ErrorSplit(cams.true_rig("mm"), cams.left.bouguet, cams.right.bouguet, scenario.scene.target_diameter_mm,
                        vision_settings.triangulation, vision_settings.iterations, scenario.scene.T_drawnL_camL)
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
-    wobj = irc5.wobj.T_base_obj
-    log_ = RunLog()
-    log_.wall["calibration"] = w_cal
-    w_rec = time.perf_counter()
-    recorder = recorder_factory(scene, wobj, cams, vs) if recorder_factory is not None else None
-    log_.wall["recording"] += time.perf_counter() - w_rec  # its set-up (Rerun's import, the static entities)
-    irc5.latency = log_.latency
-    wall = log_.wall
-    this_cycle: dict = {}
+    timing = ProducerTiming(skew_s=scenario.cameras.capture.skew_s, processing_s=scenario.timing.processing_s)
+    return Bench(scenario, name, make_program, scene, kin, irc5, sink, link, operator, world, cams, capture, vs, split,
+                 home_mm, irc5.wobj.T_base_obj, timing, log_, started)
 
-    def on_decision(c: Cycle) -> None:
-        d = c.decision
-        this_cycle["c"] = cycle = {
-            "k": c.k, "t_left": c.t_left, "t_right": c.t_right, "t_decided": env.now, "state": d.state.value,
-            "true_mm": (operator.p_m(c.t_left) * 1000.0).tolist(),
+
+class CycleLog:
+    """The producer's cycles into the run's log: each decision measured against the truth (and recorded), each
+    cycle's frame appended when the producer has sent it."""
+
+    def __init__(self, bench: Bench, env, recorder, stages: Stages):
+        self.b, self.env, self.recorder, self.stages = bench, env, recorder, stages
+        self.current: dict | None = None
+
+    def decision(self, c: Cycle) -> None:
+        b, d = self.b, c.decision
+        self.current = cycle = {
+            "k": c.k, "t_left": c.t_left, "t_right": c.t_right, "t_decided": self.env.now, "state": d.state.value,
+            "true_mm": (b.operator.p_m(c.t_left) * 1000.0).tolist(),
             "raw_mm": None if d.raw_mm is None else d.raw_mm.tolist(),
             "sent": None if d.send is None else [float(v) for v in d.send],
             "step_limited": d.step_scaled, "xL": d.detection.xL, "xR": d.detection.xR,
             "blobs": len(d.detection.left_blobs)}
         if d.pose is not None:  # the pose target: the pair's pose against the truth at the left image's instant
-            cycle.update(pose_terms(d.pose, operator.R(c.t_left)))
-            cycle["t_pose"] = c.t_right + timing.skew_s + min(scenario.timing.pose_s, timing.processing_s)
+            cycle.update(pose_terms(d.pose, b.operator.R(c.t_left)))
+            cycle["t_pose"] = c.t_right + b.timing.skew_s + min(b.scenario.timing.pose_s, b.timing.processing_s)
         if d.raw_mm is not None and d.pixels is not None and np.all(np.isfinite(d.raw_mm)):
-            cycle.update(split.terms(d.raw_mm, d.pixels, operator.p_m(c.t_left), operator.p_m(c.t_right)))
-        if recorder is not None:
-            wr = time.perf_counter()
-            recorder.frame(c.t_left, c.left, c.right, d, cycle)
-            wall["recording"] += time.perf_counter() - wr
+            cycle.update(b.split.terms(d.raw_mm, d.pixels, b.operator.p_m(c.t_left), b.operator.p_m(c.t_right)))
+        if self.recorder is not None:
+            with self.stages.timed("recording"):
+                self.recorder.frame(c.t_left, c.left, c.right, d, cycle)
 
-    def on_cycle(c: Cycle) -> None:
-        cycle = this_cycle.pop("c")
+    def cycle(self, c: Cycle) -> None:
+        cycle, self.current = self.current, None
         if c.text is not None:
-            log_.sent_texts.append(c.text)
+            self.b.log.sent_texts.append(c.text)
             cycle["t_sent"] = c.t_sent
-        log_.cycles.append(cycle)
+        self.b.log.cycles.append(cycle)
 
-    pose_target = vision_settings.pose is not None
-    timing = ProducerTiming(skew_s=scenario.cameras.capture.skew_s, processing_s=scenario.timing.processing_s)
-    actor = ProducerActor(capture, vs, sink, timing, home_mm=home_mm, on_decision=on_decision, on_cycle=on_cycle)
-    env = simpy.Environment()
 
-    def producer_process(env):
-        for pause in actor.steps(lambda: env.now):
-            yield env.timeout(pause)
+class Sampler:
+    """The run's samples at ``[timing] metrics_hz``: the world advanced to each instant, the TCP in Wobj_camera, the
+    target, the joints (and the orientations for a pose target); recorded, and the progress told."""
 
-    def sampler(env):
-        period = 1.0 / scenario.timing.metrics_hz
+    def __init__(self, bench: Bench, recorder, stages: Stages, progress):
+        self.b, self.recorder, self.stages, self.progress = bench, recorder, stages, progress
+        self.pose_target = bench.vision.settings.pose is not None
+
+    def process(self, env):
+        b, log_ = self.b, self.b.log
+        world, wobj, operator = b.world, b.wobj, b.operator
+        period = 1.0 / b.scenario.timing.metrics_hz
         while True:
             world.advance_to(env.now)
             tcp = world.tcp_base()
             log_.t.append(env.now)
             log_.tcp_wobj_mm.append((np.asarray(wobj.actInv(tcp)) * 1000.0).tolist())
             log_.target_mm.append(operator.p_mm(env.now).tolist())
-            if pose_target:
+            if self.pose_target:
                 R_wobj_tcp = np.array(wobj.rotation).T @ world.tcp_rotation_base()
                 log_.tcp_q.append(Rotation.from_matrix(R_wobj_tcp).as_quat(scalar_first=True).tolist())
                 log_.target_q.append(operator.R(env.now).as_quat(scalar_first=True).tolist())
             log_.q.append(world.joints().tolist())
             log_.qd.append(world.joint_speeds().tolist())
-            if recorder is not None:
-                wr = time.perf_counter()
-                recorder.sample(env.now, world, log_)
-                wall["recording"] += time.perf_counter() - wr
-            if progress is not None:
-                progress(env.now)
+            if self.recorder is not None:
+                with self.stages.timed("recording"):
+                    self.recorder.sample(env.now, world, log_)
+            if self.progress is not None:
+                self.progress(env.now)
             yield env.timeout(period)
 
-    env.process(run_simpy(env, irc5, make_program(irc5, link), name=name))
-    if hasattr(sink, "process"):  # a streaming sensor (EGM) has a loop of its own
-        env.process(sink.process(env))
+
+def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, World]:
+    """Run a built bench on one SimPy clock for the scenario's duration: the controller's program, the sensor's
+    own loop where the transport has one (EGM), the producer and the sampler."""
+    log_, scenario = b.log, b.scenario
+    stages = Stages(log_.wall)
+    b.irc5.latency = log_.latency
+    env = simpy.Environment()
+    cycles = CycleLog(b, env, recorder, stages)
+    actor = ProducerActor(b.capture, b.vision, b.sink, b.timing, home_mm=b.home_mm, on_decision=cycles.decision,
+                          on_cycle=cycles.cycle)
+
+    def producer_process(env):
+        for pause in actor.steps(lambda: env.now):
+            yield env.timeout(pause)
+
+    env.process(run_simpy(env, b.irc5, b.make_program(b.irc5, b.link), name=b.name))
+    if hasattr(b.sink, "process"):  # a streaming sensor (EGM) has a loop of its own
+        env.process(b.sink.process(env))
     env.process(producer_process(env))
-    env.process(sampler(env))
+    env.process(Sampler(b, recorder, stages, progress).process(env))
     w_motion0 = time.perf_counter()
     try:
         env.run(until=scenario.duration_s)
-        world.advance_to(scenario.duration_s)
+        b.world.advance_to(scenario.duration_s)
     finally:
         from twin.experiment.metrics import latency_rows
 
         log_.latency_rows = latency_rows(log_.cycles, log_.latency, scenario.duration_s)
         if recorder is not None:
-            wr = time.perf_counter()
-            try:
-                recorder.latency(log_.latency_rows)
-                recorder.frames(log_.cycles, log_.latency)
-            finally:
-                recorder.close()  # the columns kept during the run are sent here
-                wall["recording"] += time.perf_counter() - wr
-        log_.capture = {"render": scenario.cameras.render, **cams.render_counts()}
-        cams.close()
-    wall["total"] = time.perf_counter() - w_start
-    wall["physics"] = world.wall_s
-    wall["render"] = capture.render_s
+            with stages.timed("recording"):
+                try:
+                    recorder.latency(log_.latency_rows)
+                    recorder.frames(log_.cycles, log_.latency)
+                finally:
+                    recorder.close()  # the columns kept during the run are sent here
+        log_.capture = {"render": scenario.cameras.render, **b.cams.render_counts()}
+        b.cams.close()
+    wall = log_.wall
+    wall["total"] = time.perf_counter() - b.started
+    wall["physics"] = b.world.wall_s
+    wall["render"] = b.capture.render_s
     wall["vision"] = actor.wall["vision"]
     wall["protocol"] = actor.wall["protocol"]
     accounted = sum(v for k, v in wall.items() if k not in ("total", "motion", "calibration"))  # before the loop
     wall["motion"] = max(0.0, (time.perf_counter() - w_motion0) - accounted)  # controller + SimPy + sampling
-    log_.received_texts = list(link.received)
-    log_.pending = sink.in_flight()
-    return log_, irc5, world
+    log_.received_texts = list(b.link.received)
+    log_.pending = b.sink.in_flight()
+    return log_, b.irc5, b.world
+
+
+def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
+             transport=None) -> tuple[RunLog, IRC5, World]:
+    """Run a scenario in simulated time with its files in ``run_dir``: `build`, then `run_bench`.
+
+    ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
+    once the world exists; it is closed before this returns. ``progress(t)`` is called with the simulated time.
+    ``transport(directory, names, feedback, scenario)`` gives the producer's `FrameSink` and the program's
+    `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``, from
+    `controller.transport.registry`).
+    """
+    b = build(scenario, run_dir, transport)
+    recorder = None
+    if recorder_factory is not None:
+        with Stages(b.log.wall).timed("recording"):  # its set-up (Rerun's import, the static entities)
+            recorder = recorder_factory(b.scene, b.wobj, b.cams, b.vision)
+    return run_bench(b, recorder, progress)
 
 
 def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False,
