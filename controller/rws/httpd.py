@@ -1,4 +1,6 @@
-"""Controller room (RWS): an HTTP server that no client can hold — bounded connections, deadlines, bodies.
+"""Controller room (RWS): the socket adapter of the RWS application (`RwsHTTPServer`, `RwsHandler`: HTTP in,
+`controller.rws.app.Request` to the application, its `controller.rws.app.Response` out, digest authentication and
+the WebSocket's bytes here), on an HTTP server that no client can hold — bounded connections, deadlines, bodies.
 
 The standard library's threading HTTP server (`http.server`: request line and headers parsed there, at most
 100 headers of 64 KiB), with what it leaves to its user:
@@ -25,6 +27,12 @@ import socket
 import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from urllib.parse import urlsplit
+
+from controller.rws.app import Request, error
+from controller.rws.auth import DigestAuth, Sessions
+from controller.rws.resources import RwsError
+from controller.rws.subscriptions import serve_websocket
 
 log = logging.getLogger(__name__)
 
@@ -195,3 +203,103 @@ class BoundedHandler(BaseHTTPRequestHandler):
             if not chunk:
                 raise ConnectionError("the client closed the connection inside its body")
             n -= len(chunk)
+
+
+# ---------------------------------------------------------------------- the RWS application's socket adapter
+MAX_BODY_BYTES = 1_000_000
+UNAUTHORIZED = b'{"_embedded": {"status": {"code": -1073445865, "msg": "401 Unauthorized: digest authentication required"}}}'
+
+
+class RwsHTTPServer(BoundedHTTPServer):
+    """The bounded server of one RWS application (`controller.rws.app.RwsApp`): its digest authentication and
+    sessions (`controller.rws.auth`); ``closing`` ends the WebSockets."""
+
+    def __init__(self, address, app, user: str, password: str, **bounds):
+        self.app = app
+        self.auth = DigestAuth(user, password)
+        self.sessions = Sessions()
+        self.sessions.on_end = app.subs.free_session  # a session's subscriptions end with it
+        self.closing = False
+        super().__init__(address, RwsHandler, **bounds)
+
+
+class RwsHandler(BoundedHandler):
+    """HTTP in, `controller.rws.app.Request` to the application, its `Response` out: the body's length first,
+    then authentication, then the body (read only when authenticated), then the application; ``logout`` here
+    (it ends the session); a ``poll`` answer's WebSocket served on this connection
+    (`controller.rws.subscriptions.serve_websocket`)."""
+
+    server_version = "IRC5-twin-RWS/1.0"
+    server: RwsHTTPServer
+
+    def _session_cookie(self) -> str | None:
+        for part in self.headers.get("Cookie", "").split(";"):
+            k, _, v = part.strip().partition("=")
+            if k == "ABBCX" and v:
+                return v
+        return None
+
+    def _auth(self) -> str:
+        """``session`` (a live cookie), ``digest`` (a valid answer), ``stale`` or ``bad``."""
+        srv = self.server
+        cookie = self._session_cookie()
+        if cookie is not None and srv.sessions.valid(cookie):
+            return "session"
+        h = self.headers.get("Authorization", "")
+        if not h:
+            return "bad"
+        verdict = srv.auth.check(self.command, self.path, h)
+        return "digest" if verdict == "ok" else verdict
+
+    def _send(self, status: int, body: bytes, content_type: str | None, headers: tuple = ()) -> None:
+        self.send_response(status)
+        for k, v in headers:
+            self.send_header(k, v)
+        if content_type and body:
+            self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(body)))
+        if self.close_connection:
+            self.send_header("Connection", "close")
+        self.end_headers()
+        if body:
+            self.wfile.write(body)
+
+    def _handle(self):
+        srv = self.server
+        try:
+            n = self.content_length(MAX_BODY_BYTES)
+        except BodyError as exc:
+            self.close_connection = True  # where this request's body ends is unknown: the connection cannot go on
+            r = error(exc)
+            return self._send(r.status, r.body(), r.content_type)
+        verdict = self._auth()
+        if verdict not in ("session", "digest"):
+            self.discard_body(n)  # read and forgotten (bounded, under the request's deadline): never kept
+            self.handling()
+            return self._send(401, UNAUTHORIZED, "application/json",
+                              (("WWW-Authenticate", srv.auth.challenge(stale=verdict == "stale")),))
+        body = self.read_body(n)
+        self.handling()
+        if urlsplit(self.path).path.strip("/") == "logout":
+            if verdict == "session":
+                srv.sessions.end(self._session_cookie())  # and its subscriptions with it
+            return self._send(204, b"", None)
+        new_session = srv.sessions.new() if verdict == "digest" else None
+        host = self.headers.get("Host") or f"{srv.server_address[0]}:{srv.server_address[1]}"
+        request = Request(self.command, self.path, body, host, new_session or self._session_cookie())
+        r = srv.app.handle(request)
+        cookie = (("Set-Cookie", f"ABBCX={new_session}; Path=/"),) if new_session else ()
+        if r.websocket is None:
+            return self._send(r.status, r.body(), r.content_type, cookie)
+        # the request head as http.server parsed it, given to the WebSocket protocol as bytes (its parser then goes
+        # on with the frames)
+        self.close_connection = True
+        head = f"GET {self.path} HTTP/1.1\r\n" + "".join(f"{k}: {v}\r\n" for k, v in self.headers.items()) + "\r\n"
+        try:
+            serve_websocket(self.connection, head.encode("latin-1", "replace"), r.websocket, srv.app.subs,
+                            srv.app.ctrl, lambda: srv.closing, lambda: srv.mark(self.request, "websocket"))
+        except RwsError as exc:
+            r = error(exc)
+            self._send(r.status, r.body(), r.content_type, cookie)
+
+    do_GET = do_POST = do_PUT = do_DELETE = lambda self: self._handle()  # noqa: E731
