@@ -1,8 +1,10 @@
 """Example 4: a new smoother in the filter slot — registered by name, used by a preset, run in the loop.
 
-A smoother is a class with ``__init__(settings, p0)`` and ``update(z) -> estimate`` (mm); this one is an
-exponential moving average whose weight comes from the settings' ``beta``. The thesis's start gate, outlier
-gate, step limiter, initialisation and workspace check stay around it (`vision.filters.SmoothedFilter`).
+A smoother is a class with ``__init__(settings, p0)`` and ``update(z) -> estimate`` (mm) and a frozen dataclass
+of its own settings (a `SmootherSettings` subclass whose ``kind`` is its name); this one is an exponential moving
+average with its weight ``alpha``. Registered, it is also what a preset file's ``[smoother] kind = "exponential"``
+reads. The thesis's start gate, outlier gate, step limiter, initialisation and workspace check stay around it
+(`vision.filters.SmoothedFilter`).
 
     uv run python examples/04_new_smoother.py
 """
@@ -10,8 +12,9 @@ gate, step limiter, initialisation and workspace check stay around it (`vision.f
 from __future__ import annotations
 
 import tempfile
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -21,11 +24,22 @@ from vision.filters import SmootherSettings, register_smoother
 from vision.presets import PRESETS
 
 
-class ExponentialSmoother:
-    """x <- x + a (z - x), a = clip(beta * 20, 0.05, 1)."""
+@dataclass(frozen=True)
+class ExponentialSettings(SmootherSettings):
+    kind: ClassVar[str] = "exponential"
+    alpha: float = 0.5
 
-    def __init__(self, settings: SmootherSettings, p0: np.ndarray):
-        self.a = float(np.clip(settings.beta * 20.0, 0.05, 1.0))
+    def __post_init__(self):
+        super().__post_init__()
+        if not 0 < self.alpha <= 1:
+            raise ValueError(f"alpha must be in (0, 1], got {self.alpha!r}")
+
+
+class ExponentialSmoother:
+    """x <- x + alpha (z - x)."""
+
+    def __init__(self, settings: ExponentialSettings, p0: np.ndarray):
+        self.a = settings.alpha
         self.x = np.array(p0, dtype=float)
 
     def update(self, z: np.ndarray) -> np.ndarray:
@@ -34,8 +48,8 @@ class ExponentialSmoother:
 
 
 def main() -> None:
-    register_smoother("exponential", ExponentialSmoother)
-    settings = replace(PRESETS["kalman-absolute"], smoother=SmootherSettings("exponential", beta=0.025))
+    register_smoother("exponential", ExponentialSmoother, ExponentialSettings)
+    settings = replace(PRESETS["kalman-absolute"], smoother=ExponentialSettings(alpha=0.5))
     sc = scenario("figure-eight")
     sc = sc.with_(duration_s=5.0, vision=VisionSettings(settings, "truth"),
                   scene=replace(sc.scene, optics=sc.scene.optics.at_width(320)))

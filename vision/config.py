@@ -1,5 +1,5 @@
 """Vision room: one reader and one writer between frozen dataclasses and TOML (presets here; scenarios and
-sweeps in `twin` use the same two functions).
+sweeps in `twin` use the same two functions), on one `cattrs` converter with strict hooks for TOML's scalars.
 
 - `from_dict(cls, data, where, base=None)`: a nested dict (a TOML document) onto a dataclass value. Every
   key must be a field (an unknown key is named, with the closest valid one); a table goes into a nested
@@ -17,8 +17,11 @@ import numbers
 import tomllib
 import types
 import typing
-from functools import lru_cache
 from pathlib import Path
+
+import cattrs
+from cattrs.errors import ClassValidationError, ForbiddenExtraKeysError, IterableValidationError
+from cattrs.gen import make_dict_structure_fn
 
 from vision.errors import SettingsError, VisionError
 
@@ -46,83 +49,15 @@ def unknown_keys_message(extra, allowed, where: str) -> str:
     return f"{where}: unknown key(s) {', '.join(hints)}; valid are {', '.join(allowed)}"
 
 
-@lru_cache(maxsize=None)
-def _hints(cls) -> dict:
-    """The fields' types; a type named only for type checkers (not importable at run time) is left out."""
-    try:
-        return typing.get_type_hints(cls)
-    except NameError:
-        import sys
-
-        ns = vars(sys.modules[cls.__module__])
-        out = {}
-        for f in dataclasses.fields(cls):
-            try:
-                out[f.name] = eval(f.type, ns) if isinstance(f.type, str) else f.type  # noqa: S307 (annotations)
-            except NameError:
-                continue
-        return out
-
-
-def _dataclass_of(tp):
-    """The dataclass a field holds (``X`` or ``X | None``), or None."""
-    if dataclasses.is_dataclass(tp):
-        return tp
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
-        for a in typing.get_args(tp):
-            if dataclasses.is_dataclass(a):
-                return a
-    return None
-
-
-def _tuples(v):
-    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
-
-
 _NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string in quotes"}
 
 
-def _type_problem(v, tp) -> str | None:
-    """Why the TOML value ``v`` is not a ``tp`` (what is accepted), or None when it is (or when ``tp`` is
-    not one this reader checks). A string is never a boolean, a boolean never a number, a float never
-    silently an integer; an integer is a float."""
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp) and isinstance(tp, type) and isinstance(v, tp):
-        return None  # a value already made (a caller's, not a file's)
-    if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        problems = [_type_problem(v, a) for a in args]
-        if any(pr is None for pr in problems):
-            return None
-        return " or ".join(pr for pr in problems if pr)
-    if origin is typing.Literal:
-        allowed = typing.get_args(tp)
-        return None if v in allowed else "one of " + ", ".join(repr(a) for a in allowed)
-    if tp is bool:
-        return None if isinstance(v, bool) else _NAMES[bool]
-    if tp is int:
-        return None if isinstance(v, numbers.Integral) and not isinstance(v, bool) else _NAMES[int]
-    if tp is float:
-        return None if isinstance(v, numbers.Real) and not isinstance(v, bool) else _NAMES[float]
-    if tp is str:
-        return None if isinstance(v, str) else _NAMES[str]
-    if origin is tuple:
-        if not isinstance(v, (list, tuple)):
-            return "a list [...]"
-        args = typing.get_args(tp)
-        if len(args) == 2 and args[1] is Ellipsis:
-            pairs = [(x, args[0]) for x in v]
-        elif args:
-            if len(v) != len(args):
-                return f"a list of {len(args)} values"
-            pairs = list(zip(v, args))
-        else:
-            return None
-        bad = next((pr for pr in (_type_problem(x, a) for x, a in pairs) if pr), None)
-        return None if bad is None else f"a list whose items are each {bad}"
-    if dataclasses.is_dataclass(tp):
-        return None if isinstance(v, dict) else "a table"
-    return None
+class _Problem(ValueError):
+    """A TOML value that is not of its field's type: ``what`` is accepted, ``v`` was given."""
+
+    def __init__(self, what: str, v):
+        super().__init__(what)
+        self.what, self.v = what, v
 
 
 def _shown(v) -> str:
@@ -139,52 +74,214 @@ def _shown(v) -> str:
     return repr(v)
 
 
+# ---------------------------------------------------------------------- the converter (cattrs)
+def _strict(tp):
+    """TOML's scalars as they are: a string is never a boolean, a boolean never a number, a float never silently
+    an integer; an integer is a float."""
+    def check(v, _):
+        if tp is bool:
+            ok = isinstance(v, bool)
+        elif tp is int:
+            ok = isinstance(v, numbers.Integral) and not isinstance(v, bool)
+        elif tp is float:
+            ok = isinstance(v, numbers.Real) and not isinstance(v, bool)
+        else:
+            ok = isinstance(v, str)
+        if not ok:
+            raise _Problem(_NAMES[tp], v)
+        return float(v) if tp is float and not isinstance(v, float) else v
+    return check
+
+
+def _kinded(tp) -> bool:
+    """A base class whose subclasses are read by the table's ``kind`` (`vision.filters.SmootherSettings`)."""
+    return isinstance(tp, type) and "KINDS" in tp.__dict__
+
+
+def _make_converter() -> cattrs.Converter:
+    c = cattrs.Converter(forbid_extra_keys=True, detailed_validation=True)
+    # the catch-all first (cattrs tries the hooks registered last first): a type this reader does not check
+    # (a callable, an array) takes the value as given
+    c.register_structure_hook_func(lambda tp: True, lambda v, tp: v)
+
+    def dataclass_hook(tp):
+        inner = make_dict_structure_fn(tp, c, _cattrs_forbid_extra_keys=True)
+
+        def structure(v, _):
+            if isinstance(v, tp):
+                return v  # a value already made (a caller's, not a file's)
+            if not isinstance(v, dict):
+                raise _Problem("a table", v)
+            return inner(v, tp)
+        return structure
+
+    c.register_structure_hook_factory(lambda tp: dataclasses.is_dataclass(tp) and not _kinded(tp), dataclass_hook)
+
+    def kinded(v, tp):
+        if isinstance(v, tp):
+            return v
+        if not isinstance(v, dict):
+            raise _Problem("a table", v)
+        v = dict(v)
+        kind = v.pop("kind", tp.DEFAULT_KIND)
+        if kind not in tp.KINDS:
+            raise SettingsError(f"unknown {tp.__name__.removesuffix('Settings').lower()} {kind!r}: valid are "
+                                f"{', '.join(sorted(tp.KINDS))}")
+        return c.structure(v, tp.KINDS[kind])
+
+    c.register_structure_hook_func(_kinded, kinded)
+
+    def literal(v, tp):
+        allowed = typing.get_args(tp)
+        if v not in allowed or isinstance(v, bool) != any(isinstance(a, bool) for a in allowed if a == v):
+            raise _Problem("one of " + ", ".join(repr(a) for a in allowed), v)
+        return v
+
+    c.register_structure_hook_func(lambda tp: typing.get_origin(tp) is typing.Literal, literal)
+
+    def union(v, tp):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if v is None and len(args) < len(typing.get_args(tp)):
+            return None
+        problems = []
+        for a in args:
+            try:
+                return c.structure(v, a)
+            except _Problem as exc:
+                problems.append(exc.what)
+        raise _Problem(" or ".join(problems), v)
+
+    c.register_structure_hook_func(lambda tp: typing.get_origin(tp) in (typing.Union, types.UnionType), union)
+
+    def tuple_(v, tp):
+        if not isinstance(v, (list, tuple)):
+            raise _Problem("a list [...]", v)
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            pairs = [(x, args[0]) for x in v]
+        elif args:
+            if len(v) != len(args):
+                raise _Problem(f"a list of {len(args)} values", v)
+            pairs = list(zip(v, args))
+        else:
+            return tuple(_tuples(x) for x in v)
+        out = []
+        for x, a in pairs:
+            try:
+                out.append(c.structure(x, a))
+            except _Problem as exc:
+                raise _Problem(f"a list whose items are each {exc.what}", v) from None
+        return tuple(out)
+
+    c.register_structure_hook_func(lambda tp: typing.get_origin(tp) is tuple or tp is tuple, tuple_)
+    for tp in (bool, int, float, str):
+        c.register_structure_hook(tp, _strict(tp))
+    # a kinded value writes its kind first (the reader needs it to know the class)
+    # (by the value's own class: a field declares the base)
+    c.register_unstructure_hook_func(lambda tp: _kinded(tp) or _of_a_kind(tp),
+                                     lambda v: {"kind": v.kind, **c.unstructure_attrs_asdict(v)})
+    return c
+
+
+def _of_a_kind(tp) -> bool:
+    """A subclass of a kinded base (`KalmanSettings`: its table says ``kind = "kalman"``)."""
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp) and any(_kinded(t) for t in tp.__mro__[1:])
+
+
+_CONVERTER: cattrs.Converter | None = None
+
+
+def converter() -> cattrs.Converter:
+    """The one converter between TOML documents and the settings dataclasses."""
+    global _CONVERTER
+    if _CONVERTER is None:
+        _CONVERTER = _make_converter()
+    return _CONVERTER
+
+
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
+
+
+def _onto(base, data: dict) -> dict:
+    """``data`` with what it leaves out taken from ``base`` (a dataclass value), table by table: a table whose
+    field holds a value of its own kind is read onto that value; a table of another kind starts from its class's
+    defaults."""
+    out = {f.name: getattr(base, f.name) for f in dataclasses.fields(base) if f.init}
+    for key, v in data.items():
+        current = out.get(key)
+        if (isinstance(v, dict) and dataclasses.is_dataclass(current) and not isinstance(current, type)
+                and v.get("kind", getattr(current, "kind", None)) == getattr(current, "kind", None)):
+            merged = _onto(current, v)
+            if _of_a_kind(type(current)):
+                merged["kind"] = current.kind
+            out[key] = merged
+        else:
+            out[key] = v
+    return out
+
+
+def _message(exc: Exception, where: str) -> str:
+    """One line from cattrs's validation errors: the table (``where [detection]``), the key, what is accepted; an
+    unknown key first (with the closest valid one)."""
+    found: list[tuple[int, str]] = []
+
+    def walk(e, path: list[str]):
+        if isinstance(e, ClassValidationError):
+            with_notes, others = e.group_exceptions()
+            for sub, note in with_notes:
+                walk(sub, path + [note.name])
+            for sub in others:
+                walk(sub, path)
+            return
+        if isinstance(e, IterableValidationError):
+            for sub in e.exceptions:
+                walk(sub, path)
+            return
+        tables = "".join(f" [{t}]" for t in path[:-1]) if isinstance(e, _Problem) else "".join(
+            f" [{t}]" for t in path)
+        here = where + tables
+        if isinstance(e, ForbiddenExtraKeysError):
+            allowed = [f.name for f in dataclasses.fields(e.cl) if f.init]
+            if _of_a_kind(e.cl):
+                allowed.append("kind")
+            found.append((0, unknown_keys_message(e.extra_fields, allowed, here)))
+        elif isinstance(e, _Problem):
+            key = path[-1] if path else "value"
+            found.append((1, f"{here}: {key} must be {e.what}, got {_shown(e.v)}"))
+        else:
+            found.append((2, f"{here}: {e}"))
+
+    walk(exc, [])
+    if not found:
+        return f"{where}: {exc}"
+    return min(found, key=lambda t: t[0])[1]
+
+
 def from_dict(cls, data: dict, where: str, base=None, error: type[Exception] = SettingsError):
     """``data`` onto ``base`` (default: ``cls()``) as a new frozen value of ``cls``; see the module docstring."""
     if not isinstance(data, dict):
         raise error(f"{where} must be a table, got {type(data).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    extra = set(data) - set(names)
-    if extra:
-        raise error(unknown_keys_message(extra, names, where))
-    hints = _hints(cls)
-    values = {}
-    for key, v in data.items():
-        if key in hints:
-            problem = _type_problem(v, hints[key])
-            if problem is not None:
-                raise error(f"{where}: {key} must be {problem}, got {_shown(v)}")
-        sub = _dataclass_of(hints.get(key))
-        if sub is not None and isinstance(v, dict):
-            current = getattr(base, key, None) if base is not None else None
-            values[key] = from_dict(sub, v, f"{where} [{key}]", current if isinstance(current, sub) else None, error)
-        else:
-            values[key] = _tuples(v)
+    doc = _onto(base, data) if base is not None else data
     try:
-        return dataclasses.replace(base, **values) if base is not None else cls(**values)
-    except VisionError as exc:
-        raise error(f"{where}: {exc}") from exc
-    except (TypeError, ValueError) as exc:
+        return converter().structure(doc, cls)
+    except (ClassValidationError, IterableValidationError) as exc:
+        raise error(_message(exc, where)) from None
+    except _Problem as exc:
+        raise error(f"{where}: must be {exc.what}, got {_shown(exc.v)}") from None
+    except (VisionError, TypeError, ValueError) as exc:
         raise error(f"{where}: {exc}") from exc
 
 
 def to_dict(value) -> dict:
-    """A dataclass value as nested dicts and lists (None fields left out: TOML has no null)."""
-    out = {}
-    for f in dataclasses.fields(value):
-        v = getattr(value, f.name)
-        if v is None:
-            continue
-        if dataclasses.is_dataclass(v):
-            out[f.name] = to_dict(v)
-        elif isinstance(v, tuple):
-            out[f.name] = [to_dict(x) if dataclasses.is_dataclass(x) else _lists(x) for x in v]
-        else:
-            out[f.name] = v
-    return out
+    """A dataclass value as nested dicts and lists (None fields left out: TOML has no null); a smoother's
+    table carries its ``kind``."""
+    return _lists(converter().unstructure(value))
 
 
 def _lists(v):
+    if isinstance(v, dict):
+        return {k: _lists(x) for k, x in v.items() if x is not None}
     return [_lists(x) for x in v] if isinstance(v, (tuple, list)) else v
 
 

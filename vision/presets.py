@@ -12,7 +12,7 @@ A preset file (every key optional; defaults are its ``base``, which defaults to 
     [detection]                # threshold, min_blob_px, min_target_px, band_rows, round_centroid,
                                # pixel_origin, right_mode, roi_margin_px, centroid
     [filters]                  # start_radius_mm, max_step_mm, window, outlier_abs_x_mm, ...
-    [smoother]                 # kind (a registered smoother), q_mm_s2, r_mm, ...
+    [smoother]                 # kind (a registered smoother: kalman, one-euro) and its own settings
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 from vision.config import dumps_toml, from_dict, read_toml, to_dict
 from vision.detect import DetectionSettings
 from vision.errors import SettingsError
-from vision.filters import SmootherSettings
+from vision.filters import KalmanSettings, OneEuroSettings
 from vision.pose import PoseTargetSettings
 from vision.settings import PipelineSettings
 
@@ -40,13 +40,13 @@ SUBPIXEL = PipelineSettings(
     detection=DetectionSettings(round_centroid=False, pixel_origin=0, right_mode="epipolar", centroid="weighted"),
     triangulation="optimal", iterations=50, frame_digits=0)
 #: the sub-pixel detection with a Kalman filter in the band's slot and the capture skew compensated
-KALMAN = replace(SUBPIXEL, smoother=SmootherSettings("kalman"), skew_compensation_s=0.071)
+KALMAN = replace(SUBPIXEL, smoother=KalmanSettings(), skew_compensation_s=0.071)
 
 PRESETS: dict[str, PipelineSettings] = {
     "thesis": THESIS,
     "subpixel": SUBPIXEL,
     "kalman": KALMAN,
-    "one-euro": replace(KALMAN, smoother=SmootherSettings("one-euro")),
+    "one-euro": replace(KALMAN, smoother=OneEuroSettings()),
     "kalman-absolute": replace(KALMAN, absolute=True, skew_compensation_s=0.071),
     # the pose target (issue 26): the thesis's filters for the position, the rotation on SO(3); frames X:Y:Z:RX:RY:RZ
     "thesis-pose": replace(THESIS, pose=PoseTargetSettings()),
@@ -71,15 +71,7 @@ def load_preset(path: Path | str) -> PipelineSettings:
         base = preset(str(base_name))
     except SettingsError as exc:
         raise SettingsError(f"{p}: base: {exc}") from exc
-    if isinstance(data.get("smoother"), dict) and base.smoother is None:
-        base = _with_default_smoother(base)
     return from_dict(PipelineSettings, data, str(p), base=base)
-
-
-def _with_default_smoother(base: PipelineSettings) -> PipelineSettings:
-    from dataclasses import replace
-
-    return replace(base, smoother=SmootherSettings())
 
 
 def resolve(value: "str | PipelineSettings") -> PipelineSettings:

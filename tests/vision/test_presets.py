@@ -49,3 +49,25 @@ def test_twin_run_loads_a_preset(tmp_path):
     assert r.returncode == 0, r.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["vision"]["states"].get("initialising") == 3, "a window of 3 initialises in 3 frames"
+
+
+def test_each_smoother_reads_its_own_settings_by_kind(tmp_path):
+    """A [smoother] table is the class its kind names: onto the base's smoother of that kind, from its own
+    defaults for another kind; one smoother's key on another's table is refused naming the valid ones."""
+    from vision.filters import KalmanSettings, OneEuroSettings
+
+    f = tmp_path / "p.toml"
+    f.write_text('base = "kalman-absolute"\n[smoother]\nq_mm_s2 = 500.0\n')
+    assert load_preset(f).smoother == replace(PRESETS["kalman-absolute"].smoother, q_mm_s2=500.0)
+    f.write_text('base = "kalman-absolute"\n[smoother]\nkind = "one-euro"\nbeta = 0.1\n')
+    assert load_preset(f).smoother == OneEuroSettings(beta=0.1)
+    f.write_text('[smoother]\nr_mm = [2.0, 2.0, 30.0]\n')  # the thesis has no smoother: the default kind's
+    assert load_preset(f).smoother == KalmanSettings(r_mm=(2.0, 2.0, 30.0))
+    f.write_text('base = "kalman"\n[smoother]\nbeta = 0.1\n')
+    with pytest.raises(SettingsError, match=r"\[smoother\]: unknown key\(s\) 'beta'; valid are dt_s, kind, q_mm_s2"):
+        load_preset(f)
+    f.write_text('base = "one-euro"\n[smoother]\nbeta = "fast"\n')
+    with pytest.raises(SettingsError, match=r"\[smoother\]: beta must be a number, got \"fast\""):
+        load_preset(f)
+    save_preset(f, replace(PRESETS["one-euro"], smoother=OneEuroSettings(min_cutoff_hz=2.0)))
+    assert 'kind = "one-euro"' in f.read_text() and load_preset(f).smoother == OneEuroSettings(min_cutoff_hz=2.0)

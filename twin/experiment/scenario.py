@@ -27,16 +27,12 @@ import dataclasses
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from typing import TYPE_CHECKING
-
 from controller.transport.registry import DEFAULT as DEFAULT_TRANSPORT, TRANSPORTS
 from twin.station.lens import CaptureSettings
 from twin.errors import ConfigError, read_toml, unknown_name
 from twin.station.operator import OperatorSettings
 from twin.station.config import Distractor, SceneConfig
-
-if TYPE_CHECKING:
-    from vision.pipeline import PipelineSettings
+from vision.settings import PipelineSettings
 
 
 @dataclass(frozen=True)
@@ -47,7 +43,6 @@ class VisionSettings:
     calibration: str = "rendered"
 
     def __post_init__(self):
-        from vision.pipeline import PipelineSettings
         from vision.presets import PRESETS
 
         cal = self.calibration

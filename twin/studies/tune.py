@@ -86,15 +86,17 @@ def _check_key(key: str) -> None:
     top = {f.name for f in fields(PipelineSettings)}
     if "." in key:
         table, name = key.split(".", 1)
-        classes = {"detection": "DetectionSettings", "filters": "FilterSettings", "smoother": "SmootherSettings"}
-        if table not in classes:
-            raise unknown_name("settings table", table, classes)
         import vision.detect as d
         import vision.filters as f
 
-        cls = {"detection": d.DetectionSettings, "filters": f.FilterSettings, "smoother": f.SmootherSettings}[table]
-        if name not in {x.name for x in fields(cls)}:
-            raise unknown_name(f"{table} setting", name, {x.name for x in fields(cls)})
+        if table == "smoother":  # a setting of any registered smoother (a preset's applies where it has it)
+            names = {"kind"} | {x.name for cls in f.SmootherSettings.KINDS.values() for x in fields(cls)}
+        elif table in ("detection", "filters"):
+            names = {x.name for x in fields({"detection": d.DetectionSettings, "filters": f.FilterSettings}[table])}
+        else:
+            raise unknown_name("settings table", table, ("detection", "filters", "smoother"))
+        if name not in names:
+            raise unknown_name(f"{table} setting", name, names)
     elif key not in top:
         raise unknown_name("setting", key, top | {"preset"})
 
@@ -111,7 +113,7 @@ def config_id(config: dict) -> str:
 def build_settings(config: dict) -> PipelineSettings:
     """PipelineSettings from a configuration: its base preset, then the dotted overrides as tables
     (through `vision.config.from_dict`, like presets and scenarios). A smoother setting on a preset
-    without a smoother does not apply."""
+    whose smoother does not have it (or that has none) does not apply."""
     from vision.config import from_dict
 
     name = config.get("preset", "thesis")
@@ -124,8 +126,10 @@ def build_settings(config: dict) -> PipelineSettings:
             continue
         if "." in key:
             table, field_name = key.split(".", 1)
-            if getattr(base, table, None) is None:
-                continue
+            current = getattr(base, table, None)
+            if current is None or (table == "smoother" and field_name != "kind" and not hasattr(current, field_name)
+                                   and "smoother.kind" not in config):
+                continue  # a smoother setting on a preset without that smoother does not apply
             tables.setdefault(table, {})[field_name] = value
         else:
             tables[key] = value

@@ -10,7 +10,7 @@ from __future__ import annotations
 import enum
 import logging
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -168,3 +168,25 @@ class Smoother(Protocol):
     def __init__(self, settings, p0: np.ndarray): ...
 
     def update(self, z: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class SmootherSettings:
+    """The settings of a smoother in the filter slot: each smoother has its own subclass (`KalmanSettings`,
+    `OneEuroSettings`, a user's), registered with it under its ``kind`` (`vision.filters.register_smoother`).
+
+    A settings file's ``[smoother]`` table names its ``kind`` (default ``kalman``); its other keys are that
+    class's fields. ``dt_s`` is the nominal frame period every smoother is given (the twin's loop runs at about
+    5 Hz; the thesis gives no figure)."""
+
+    kind: ClassVar[str] = ""
+    #: kind -> settings class, filled by `vision.filters.register_smoother`; a settings file's [smoother] table
+    #: is read as the class its kind names (`vision.config`)
+    KINDS: ClassVar[dict[str, type]] = {}
+    DEFAULT_KIND: ClassVar[str] = "kalman"
+
+    dt_s: float = 0.2
+
+    def __post_init__(self):
+        if not self.dt_s > 0:
+            raise SettingsError(f"dt_s must be > 0, got {self.dt_s!r}")

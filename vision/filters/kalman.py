@@ -2,18 +2,38 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from typing import TYPE_CHECKING
+from vision.errors import SettingsError
+from vision.filters.base import SmootherSettings
 
-if TYPE_CHECKING:  # the settings module imports the registry, which imports this one
-    from vision.filters.smoothed import SmootherSettings
+
+@dataclass(frozen=True)
+class KalmanSettings(SmootherSettings):
+    """Constant-velocity Kalman filter per axis: white-acceleration process noise ``q_mm_s2`` [mm/s^2 spectral
+    density], measurement noise per axis ``r_mm`` (x, y, z in the left camera's frame: depth is the noisiest)."""
+
+    kind: ClassVar[str] = "kalman"
+    q_mm_s2: float = 2000.0
+    r_mm: tuple[float, float, float] = (3.0, 3.0, 40.0)
+
+    def __post_init__(self):
+        super().__post_init__()
+        r = tuple(float(v) for v in self.r_mm)
+        if len(r) != 3 or min(r) <= 0:
+            raise SettingsError(f"r_mm must be 3 positive numbers, got {self.r_mm!r}")
+        object.__setattr__(self, "r_mm", r)
+        if not self.q_mm_s2 > 0:
+            raise SettingsError(f"q_mm_s2 must be > 0, got {self.q_mm_s2!r}")
 
 
 class KalmanSmoother:
     """Constant-velocity Kalman filter, independent per axis (state: position, velocity)."""
 
-    def __init__(self, s: SmootherSettings, p0: np.ndarray):
+    def __init__(self, s: KalmanSettings, p0: np.ndarray):
         self.s = s
         self.x = np.zeros((3, 2))
         self.x[:, 0] = p0

@@ -11,44 +11,13 @@ from vision.filters.base import (
     FilterResult,
     FilterSettings,
     FilterState,
+    SmootherSettings,
     in_workspace,
     step_limit,
     thesis_front,
 )
+from vision.filters.kalman import KalmanSettings
 from vision.filters.registry import SMOOTHERS
-
-
-# ---------------------------------------------------------------------- beyond the thesis: the smoother slot
-@dataclass(frozen=True)
-class SmootherSettings:
-    """Alternatives to the moving-average band, in the same slot of the chain.
-
-    ``kind``: ``kalman`` (constant-velocity Kalman filter per axis: white-acceleration process noise
-    ``q_mm_s2`` [mm/s^2 spectral density], measurement noise per axis ``r_mm``), or ``one-euro`` (Casiez et al.
-    2012: cutoff ``min_cutoff_hz`` at rest, rising with speed by ``beta``, derivative cutoff
-    ``d_cutoff_hz``). ``dt_s`` is the nominal frame period (the twin's loop runs at about 5 Hz; the thesis gives no figure).
-    """
-
-    kind: str = "kalman"
-    q_mm_s2: float = 2000.0
-    r_mm: tuple[float, float, float] = (3.0, 3.0, 40.0)
-    min_cutoff_hz: float = 1.0
-    beta: float = 0.02
-    d_cutoff_hz: float = 1.0
-    dt_s: float = 0.2
-
-    def __post_init__(self):
-        if self.kind not in SMOOTHERS:
-            raise SettingsError(f"unknown smoother {self.kind!r}: valid are {', '.join(sorted(SMOOTHERS))}")
-        r = tuple(float(v) for v in self.r_mm)
-        if len(r) != 3 or min(r) <= 0:
-            raise SettingsError(f"r_mm must be 3 positive numbers, got {self.r_mm!r}")
-        object.__setattr__(self, "r_mm", r)
-        for name in ("q_mm_s2", "min_cutoff_hz", "d_cutoff_hz", "dt_s"):
-            if not getattr(self, name) > 0:
-                raise SettingsError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if self.beta < 0:
-            raise SettingsError(f"beta must be >= 0, got {self.beta!r}")
 
 
 @dataclass
@@ -63,9 +32,12 @@ class SmoothedFilter:
     """
 
     settings: FilterSettings = field(default_factory=FilterSettings)
-    smoother: SmootherSettings = field(default_factory=SmootherSettings)
+    smoother: SmootherSettings = field(default_factory=KalmanSettings)
 
     def __post_init__(self):
+        if self.smoother.kind not in SMOOTHERS:
+            raise SettingsError(f"no smoother is registered for {type(self.smoother).__name__} (kind "
+                                f"{self.smoother.kind!r}): vision.filters.register_smoother(name, cls, settings)")
         self.reset()
 
     def reset(self) -> None:
