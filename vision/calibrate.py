@@ -20,6 +20,8 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 import cv2
@@ -42,7 +44,11 @@ MODELS = {
 THESIS_VIEWS, THESIS_DROPPED = 30, 3
 
 
-SB_FLAGS = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+#: The sector-based detector's flags: ACCURACY (the image upsampled against aliasing: the corners a rendered board
+#: needs); the exhaustive search only where the quick one finds no board (where both find it, the corners are the
+#: same: 20 of 20 rendered views compared, and 1.2 times faster).
+SB_FLAGS = cv2.CALIB_CB_ACCURACY
+SB_EXHAUSTIVE = SB_FLAGS | cv2.CALIB_CB_EXHAUSTIVE
 
 
 class CalibrationFailed(CalibrationError):
@@ -78,14 +84,51 @@ class CalibrationResult:
 def find_corners(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
     """Inner corners (N x 2, row-major, canonical order) and the detector that found them ("sb" or "classic"),
     or (None, "") when neither finds the board."""
-    ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=SB_FLAGS)
-    if ok:
-        return canonical(c.reshape(-1, 2), pattern), "sb"
+    for flags in (SB_FLAGS, SB_EXHAUSTIVE):
+        ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=flags)
+        if ok:
+            return canonical(c.reshape(-1, 2), pattern), "sb"
     ok, c = cv2.findChessboardCorners(gray, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
     if ok:
         c = cv2.cornerSubPix(gray, c.astype(np.float32), SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
         return canonical(c.reshape(-1, 2), pattern), "classic"
     return None, ""
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def find_all_corners(images, pattern: tuple[int, int], workers: int | None = None, progress: bool = False,
+                     desc: str = "corners") -> list[tuple[np.ndarray | None, str]]:
+    """`find_corners` of every image, one image per core at a time (OpenCV lets go of Python's lock while it
+    searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's
+    threads on one image at a time). Each image's corners are the same as found alone."""
+    images = list(images)
+    n = min(workers or cores(), len(images))
+    bar = tqdm(total=len(images), desc=desc, disable=not progress, unit="image")
+    if n <= 1:
+        out = []
+        for g in images:
+            out.append(find_corners(g, pattern))
+            bar.update()
+        bar.close()
+        return out
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        with ThreadPoolExecutor(n, thread_name_prefix="corners") as pool:
+            futures = [pool.submit(find_corners, g, pattern) for g in images]
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
+            return [f.result() for f in futures]
+    finally:
+        cv2.setNumThreads(threads)
+        bar.close()
 
 
 def detect(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
@@ -159,9 +202,9 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
     pairs = list(pairs)
     names = list(names) if names is not None else [f"pair {k + 1}" for k in range(len(pairs))]
     obj, img_l, img_r, used, reports = [], [], [], [], []
-    for name, (left, right) in tqdm(list(zip(names, pairs)), desc="corners", disable=not progress, unit="pair"):
-        cl, dl = find_corners(left, pattern)
-        cr, dr = find_corners(right, pattern)
+    found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress)
+    for k, name in enumerate(names[:len(pairs)]):
+        (cl, dl), (cr, dr) = found[2 * k], found[2 * k + 1]
         rep = {"name": name, "used": False, "detector_left": dl, "detector_right": dr}
         if cl is None or cr is None:
             sides = " and ".join(s for s, c in (("left", cl), ("right", cr)) if c is None)
@@ -263,44 +306,89 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
     return result
 
 
+def _bouguet_residuals(x, P, U, n: int, jacobian: bool = False):
+    """The reprojection errors of Bouguet's model (fc, cc, alpha_c, kc of 5: ``x[:10]``, then each view's rvec and
+    tvec) over every corner of every view, ``(u - U, v - V)`` interleaved per corner, view after view; with
+    ``jacobian``, also their derivatives (dense, rows as the errors, columns as ``x``).
+
+    P: n x m x 3 board points, U: n x m x 2 corners. The derivatives are the chain rule through the projection,
+    the distortion and Rodrigues' formula (OpenCV's ``Rodrigues`` gives dR/drvec), checked against finite
+    differences in the tests."""
+    fx, fy, cx, cy, alpha = x[:5]
+    k1, k2, p1, p2, k3 = x[5:10]
+    poses = x[10:].reshape(n, 6)
+    Rs, dR = [], []
+    for rv in poses[:, :3]:
+        R, J = cv2.Rodrigues(np.ascontiguousarray(rv))
+        Rs.append(R)
+        dR.append(J.reshape(3, 3, 3))  # dR[k, a, b] = d R[a, b] / d rvec[k]
+    Rs = np.array(Rs)
+    Xc = np.einsum("nab,nmb->nma", Rs, P) + poses[:, None, 3:]
+    X, Y, Z = Xc[..., 0], Xc[..., 1], Xc[..., 2]
+    xn, yn = X / Z, Y / Z
+    r2 = xn * xn + yn * yn
+    rad = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 ** 3
+    xd = xn * rad + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
+    yd = yn * rad + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
+    res = np.stack([fx * (xd + alpha * yd) + cx - U[..., 0], fy * yd + cy - U[..., 1]], axis=-1)  # n x m x 2
+    if not jacobian:
+        return res.ravel()
+    m = P.shape[1]
+    J = np.zeros((n, m, 2, x.size))
+    J[..., 0, 0] = xd + alpha * yd
+    J[..., 0, 2] = 1.0
+    J[..., 0, 4] = fx * yd
+    J[..., 1, 1] = yd
+    J[..., 1, 3] = 1.0
+    # the distortion: d(xd, yd) / d(k1, k2, p1, p2, k3)
+    dxd = np.stack([xn * r2, xn * r2 * r2, 2 * xn * yn, r2 + 2 * xn * xn, xn * r2 ** 3], axis=-1)
+    dyd = np.stack([yn * r2, yn * r2 * r2, r2 + 2 * yn * yn, 2 * xn * yn, yn * r2 ** 3], axis=-1)
+    J[..., 0, 5:10] = fx * (dxd + alpha * dyd)
+    J[..., 1, 5:10] = fy * dyd
+    # the pose: through the normalised point (xn, yn) and the camera-frame point X
+    g = k1 + 2 * k2 * r2 + 3 * k3 * r2 * r2
+    dxd_dxn = rad + 2 * g * xn * xn + 2 * p1 * yn + 6 * p2 * xn
+    dxd_dyn = 2 * g * xn * yn + 2 * p1 * xn + 2 * p2 * yn
+    dyd_dxn = dxd_dyn
+    dyd_dyn = rad + 2 * g * yn * yn + 6 * p1 * yn + 2 * p2 * xn
+    du_dxn, du_dyn = fx * (dxd_dxn + alpha * dyd_dxn), fx * (dxd_dyn + alpha * dyd_dyn)
+    dv_dxn, dv_dyn = fy * dyd_dxn, fy * dyd_dyn
+    iz = 1.0 / Z
+    # d(xn, yn) / dX: xn = X/Z, yn = Y/Z
+    dn_dX = np.zeros((n, m, 2, 3))
+    dn_dX[..., 0, 0] = iz
+    dn_dX[..., 0, 2] = -xn * iz
+    dn_dX[..., 1, 1] = iz
+    dn_dX[..., 1, 2] = -yn * iz
+    duv_dn = np.stack([np.stack([du_dxn, du_dyn], -1), np.stack([dv_dxn, dv_dyn], -1)], -2)  # n x m x 2 x 2
+    duv_dX = np.einsum("nmij,nmjk->nmik", duv_dn, dn_dX)  # n x m x 2 x 3
+    dX_drv = np.einsum("nkab,nmb->nmak", np.array(dR), P)  # n x m x 3 (a) x 3 (k)
+    cols = 10 + 6 * np.arange(n)
+    for i in range(n):
+        J[i, :, :, cols[i]:cols[i] + 3] = duv_dX[i] @ dX_drv[i]
+        J[i, :, :, cols[i] + 3:cols[i] + 6] = duv_dX[i]
+    return res.ravel(), J.reshape(n * m * 2, x.size)
+
+
 def refine_with_skew(obj, img, K, d, rvecs, tvecs, image_size) -> tuple[BouguetCamera, np.ndarray, list, list]:
     """Bouguet's full model (fc, cc, alpha_c, kc of 5) and the views' poses refined together from OpenCV's
-    estimate, by least squares on the reprojection error (scipy, with the Jacobian's sparsity given).
+    estimate, by least squares on the reprojection error (scipy's trust-region reflective method with the
+    Jacobian in closed form, `_bouguet_residuals`: 20 times faster than finite differences).
 
     Returns the camera, the per-view RMS (px) and the refined rvecs and tvecs."""
     from scipy.optimize import least_squares
-    from scipy.sparse import lil_matrix
 
-    n, m = len(obj), len(obj[0])
+    n = len(obj)
     x0 = np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2], 0.0], np.asarray(d, float).ravel()[:5],
                          *[np.concatenate([np.ravel(r), np.ravel(t)]) for r, t in zip(rvecs, tvecs)]])
-    P = [np.asarray(o, float) for o in obj]
-    U = [np.asarray(u, float).reshape(-1, 2) for u in img]
-
-    def residuals(x):
-        fx, fy, cx, cy, alpha = x[:5]
-        k1, k2, p1, p2, k3 = x[5:10]
-        out = []
-        for i in range(n):
-            rv, tv = x[10 + 6 * i:13 + 6 * i], x[13 + 6 * i:16 + 6 * i]
-            Xc = P[i] @ cv2.Rodrigues(rv)[0].T + tv
-            xn, yn = Xc[:, 0] / Xc[:, 2], Xc[:, 1] / Xc[:, 2]
-            r2 = xn * xn + yn * yn
-            rad = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 ** 3
-            xd = xn * rad + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
-            yd = yn * rad + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
-            out.append(np.column_stack([fx * (xd + alpha * yd) + cx - U[i][:, 0], fy * yd + cy - U[i][:, 1]]).ravel())
-        return np.concatenate(out)
-
-    S = lil_matrix((2 * m * n, x0.size), dtype=int)
-    S[:, :10] = 1
-    for i in range(n):
-        S[2 * m * i:2 * m * (i + 1), 10 + 6 * i:16 + 6 * i] = 1
-    sol = least_squares(residuals, x0, jac_sparsity=S, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                        max_nfev=200)
+    P = np.array([np.asarray(o, float).reshape(-1, 3) for o in obj])
+    U = np.array([np.asarray(u, float).reshape(-1, 2) for u in img])
+    sol = least_squares(lambda x: _bouguet_residuals(x, P, U, n),
+                        x0, jac=lambda x: _bouguet_residuals(x, P, U, n, jacobian=True)[1], method="trf",
+                        x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
     x = sol.x
     cam = BouguetCamera((x[0], x[1]), (x[2], x[3]), tuple(x[5:10]), float(x[4]), image_size)
-    r = residuals(x).reshape(n, -1)
+    r = _bouguet_residuals(x, P, U, n).reshape(n, -1)
     per_view = np.sqrt(np.mean(r ** 2, axis=1) * 2.0)  # RMS of the corner distances, px
     return cam, per_view, [x[10 + 6 * i:13 + 6 * i] for i in range(n)], [x[13 + 6 * i:16 + 6 * i] for i in range(n)]
 

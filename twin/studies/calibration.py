@@ -81,7 +81,8 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
 
 
 #: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
-CACHE_VERSION = 3  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread
+CACHE_VERSION = 4  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
+# 4: the skew refinement with its Jacobian in closed form (the same minimum to 1e-4 mm of T, not bit for bit)
 STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
 
 

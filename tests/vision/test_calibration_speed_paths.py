@@ -1,0 +1,76 @@
+"""The calibration's fast paths against their oracles: the skew refinement's Jacobian in closed form against
+finite differences and its residuals against OpenCV's projection; corners found in parallel the same as one at a
+time."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.optimize._numdiff import approx_derivative
+
+from vision.calibrate import _bouguet_residuals, find_all_corners, find_corners, refine_with_skew
+
+
+def _views(rng, n=5, m=20):
+    P = np.concatenate([rng.uniform(-0.12, 0.12, (n, m, 2)), np.zeros((n, m, 1))], -1)
+    poses = [np.concatenate([rng.normal(0, 0.35, 3), [0.02, -0.01, 0.7 + 0.1 * i]]) for i in range(n)]
+    return P, poses
+
+
+def test_the_closed_form_jacobian_is_the_finite_differences_one():
+    rng = np.random.default_rng(3)
+    P, poses = _views(rng)
+    x = np.concatenate([[810.0, 805.0, 322.0, 241.0, 0.003, -0.25, 0.12, 0.001, -0.002, 0.02], *poses])
+    U = rng.uniform(0, 640, (len(poses), P.shape[1], 2))
+    _, J = _bouguet_residuals(x, P, U, len(poses), jacobian=True)
+    Jn = approx_derivative(lambda y: _bouguet_residuals(y, P, U, len(poses)), x, method="3-point")
+    assert np.abs(J - Jn).max() <= 1e-5 * np.abs(Jn).max()
+    assert np.allclose(J, Jn, rtol=1e-4, atol=1e-6 * np.abs(Jn).max())
+
+
+def test_the_residuals_are_opencvs_projection_without_skew_and_the_refinement_recovers_the_camera():
+    rng = np.random.default_rng(4)
+    P, poses = _views(rng, n=8, m=30)
+    K = np.array([[800.0, 0, 330.0], [0, 795.0, 236.0], [0, 0, 1]])
+    d = np.array([-0.22, 0.09, 0.0012, -0.0008, 0.0])
+    U = np.array([cv2.projectPoints(P[i], pose[:3], pose[3:], K, d)[0].reshape(-1, 2) for i, pose in enumerate(poses)])
+    x = np.concatenate([[800.0, 795.0, 330.0, 236.0, 0.0], d, *poses])
+    assert np.abs(_bouguet_residuals(x, P, U, len(poses))).max() < 1e-9  # the model is OpenCV's where alpha_c = 0
+    noisy = U + rng.normal(0, 0.05, U.shape)
+    K0 = K + np.array([[6.0, 0, -4.0], [0, -5.0, 3.0], [0, 0, 0]])
+    rv = [p[:3] + rng.normal(0, 0.01, 3) for p in poses]
+    tv = [p[3:] + rng.normal(0, 0.002, 3) for p in poses]
+    cam, per_view, rv1, tv1 = refine_with_skew(list(P), list(noisy), K0, np.zeros(5), rv, tv, (640, 480))
+    assert abs(cam.fc[0] - 800.0) < 3 and abs(cam.cc[0] - 330.0) < 3 and abs(cam.alpha_c) < 2e-3
+    assert 0.03 < per_view.mean() < 0.08  # the noise's RMS, px (k1 is weakly seen this near the centre)
+    # the minimum the finite differences reach from the same start (the refinement before its closed form)
+    x0 = np.concatenate([[K0[0, 0], K0[1, 1], K0[0, 2], K0[1, 2], 0.0], np.zeros(5),
+                         *[np.concatenate([a, b]) for a, b in zip(rv, tv)]])
+    ref = least_squares(lambda y: _bouguet_residuals(y, P, noisy, len(poses)), x0, method="trf", x_scale="jac",
+                        xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400).x
+    got = np.concatenate([cam.fc, cam.cc, [cam.alpha_c], cam.kc, *[np.concatenate([a, b]) for a, b in zip(rv1, tv1)]])
+    assert np.allclose(got[:4], ref[:4], atol=1e-3) and np.allclose(got[4:], ref[4:], atol=1e-5)
+
+
+def _board(rng, size=(480, 640), squares=8, px=40):
+    img = np.full(size, 230, np.uint8)
+    y0, x0 = rng.integers(20, size[0] - squares * px - 20), rng.integers(20, size[1] - squares * px - 20)
+    for r in range(squares):
+        for c in range(squares):
+            if (r + c) % 2 == 0:
+                img[y0 + r * px:y0 + (r + 1) * px, x0 + c * px:x0 + (c + 1) * px] = 25
+    H = np.eye(3) + np.array([[0.02, 0.05, 0], [-0.03, 0.01, 0], [1e-5, -2e-5, 0]]) * rng.normal(size=(3, 3))
+    return cv2.GaussianBlur(cv2.warpPerspective(img, H, size[::-1], borderValue=230), (3, 3), 0.8)
+
+
+def test_corners_found_in_parallel_are_the_ones_found_alone():
+    rng = np.random.default_rng(5)
+    images = [_board(rng) for _ in range(6)] + [np.full((480, 640), 128, np.uint8)]  # and one with no board
+    alone = [find_corners(g, (7, 7)) for g in images]
+    threads = cv2.getNumThreads()
+    together = find_all_corners(images, (7, 7), workers=2)
+    assert [d for _, d in together] == [d for _, d in alone] and alone[-1] == (None, "")
+    assert sum(c is not None for c, _ in alone) >= 5
+    assert all((a is None and b is None) or np.array_equal(a, b) for (a, _), (b, _) in zip(alone, together))
+    assert cv2.getNumThreads() == threads  # OpenCV's own threads are given back
