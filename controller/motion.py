@@ -194,6 +194,26 @@ class MotionPlanner:
             return self._rest_q.copy(), z, z.copy()
         return self._eval(seg, min(t, seg.t_end) if seg is not self.segments[-1] else t)
 
+    def position(self, t: float) -> np.ndarray:
+        """The joint position reference at time t: ``sample(t)[0]`` without the velocity and acceleration (the
+        servos' set-point at every physics step)."""
+        segs = self.segments
+        if not segs:
+            return self._rest_q.copy()
+        seg = segs[-1]
+        if t < seg.t0:
+            seg = self.segment_at(t)
+            if seg is None:
+                return self._rest_q.copy()
+            t = min(t, seg.t_end)
+        tau = min(max(t - seg.t0, 0.0), seg.duration)
+        if seg.traj is not None:
+            return np.array(seg.traj.at_time(tau)[0])
+        ts, qs = seg.path_t, seg.path_q
+        i = int(np.clip(np.searchsorted(ts, tau) - 1, 0, len(ts) - 2))
+        w = (tau - ts[i]) / (ts[i + 1] - ts[i])
+        return qs[i] + w * (qs[i + 1] - qs[i])
+
     def segment_at(self, t: float) -> Segment | None:
         for seg in reversed(self.segments):
             if t >= seg.t0:

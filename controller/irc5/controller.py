@@ -165,7 +165,7 @@ class IRC5:
         """The joint reference at time t: what the servos are told to follow (EGM's while it streams)."""
         if self.egm_reference is not None:
             return np.array(self.egm_reference(t))
-        return self.planner.sample(t)[0]
+        return self.planner.position(t)
 
     def measure(self) -> np.ndarray:
         """The measured joints now: the connected servo's, or the ideal servo's (the reference)."""

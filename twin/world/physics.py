@@ -45,11 +45,13 @@ class World:
     def advance_to(self, t: float) -> None:
         w0 = time.perf_counter()
         m, d = self.model, self.data
-        while d.time < t - 0.5 * self.dt:
-            d.ctrl[:] = self.reference(d.time)
-            mujoco.mj_step(m, d)
+        ctrl, warnings, reference, step = d.ctrl, d.warning.number, self.reference, mujoco.mj_step  # views, looked up once
+        end = t - 0.5 * self.dt
+        while d.time < end:
+            ctrl[:] = reference(d.time)
+            step(m, d)
             self.steps += 1
-            if d.warning.number.any():
+            if warnings.any():
                 raise PhysicsWarning(f"MuJoCo warning at t = {d.time:.4f} s (step {self.steps}): "
                                      f"{mujoco_warnings(d)}; the run is stopped there")
         self.wall_s += time.perf_counter() - w0
