@@ -92,3 +92,13 @@ def test_a_bad_tag_is_one_line(kw, says):
 def test_the_scene_refuses_an_occluder_without_a_tag():
     with pytest.raises(ConfigError, match="occluder covers part of a tag"):
         SceneConfig(occluder=True)
+
+
+def test_the_operators_orientation_names_are_the_orientations():
+    """A scenario is read without scipy: its orientation names are listed beside the rotations, and stay equal."""
+    from twin.station.operator import ORIENTATION_NAMES, OperatorSettings
+    from twin.station.orientation import ORIENTATIONS
+
+    assert tuple(ORIENTATIONS) == ORIENTATION_NAMES
+    with pytest.raises(ConfigError, match="did you mean 'wobble'"):
+        OperatorSettings("hold", orientation="wobbel")

@@ -147,6 +147,11 @@ REGISTRY: dict[str, Callable[..., Callable[[float], np.ndarray]]] = {
 }
 
 
+#: The pose target's orientations over time (`twin.station.orientation.ORIENTATIONS`, the same names: a test
+#: keeps them equal), named here so that reading a scenario does not import scipy.
+ORIENTATION_NAMES = ("tilted", "wobble", "rotate-axes", "face-on")
+
+
 @dataclass(frozen=True)
 class OperatorSettings:
     """Which motion, how fast, and the tremor. ``name`` is a registry name or a path to a CSV file."""
@@ -170,9 +175,8 @@ class OperatorSettings:
             raise ConfigError(f"tremor_hz must be (low, high) with 0 < low <= high <= 50, got {self.tremor_hz!r}")
         if self.name not in REGISTRY and not self.name.lower().endswith(".csv"):
             raise unknown_name("operator", self.name, list(REGISTRY) + ["<file>.csv"])
-        from twin.station.orientation import orientation
-
-        orientation(self.orientation)  # a one-line error for an unknown name
+        if self.orientation not in ORIENTATION_NAMES:  # (the rotations themselves need scipy: imported when used)
+            raise unknown_name("operator orientation", self.orientation, list(ORIENTATION_NAMES))
         occ = tuple(self.occlusion_s)
         if occ and not (len(occ) == 2 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in occ)
                         and 0.0 <= occ[0] < occ[1]):
