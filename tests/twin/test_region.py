@@ -62,9 +62,11 @@ def test_region_render_equals_the_full_render(rng, case):
                 assert (da.outcome, da.xL, da.xR, da.left_area, da.right_area) == \
                     (db.outcome, db.xL, db.xR, db.left_area, db.right_area), f"detection differs at target {p}"
         counts = region.render_counts()
+        left_out = sum(cam.region.left_out for cam in region.cameras.values())
     finally:
         full.close()
         region.close()
+    assert left_out > 0  # the windows' renders left out the moving geoms their boxes missed (the robot's links)
     assert counts["region"] >= 0.25 * 2 * n, counts  # windows did part of the work (jumps need full frames)
     assert counts["fallback"] == 2  # the first frame of each camera
 

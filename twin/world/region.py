@@ -168,6 +168,8 @@ class RegionCache:
         self._bg: tuple[np.ndarray, np.ndarray] | None = None  # the static scene's ideal gray and depth
         self._bg_key: bytes | None = None
         self._last_box: tuple[int, int, int, int] | None = None
+        self._geom_boxes = None  # (u0, u1, v0, v1, behind) of each moving geom at the last `_box_now`
+        self.left_out = 0  # moving geoms the windows' renders left out (their box missed the window), all told
         self.counts = {"region": 0, "full": 0, "fallback": 0}
         #: what the last `image` changed in the distorted image: (u0, v0, u1, v1), () for nothing, None for all
         self.changed: tuple[int, int, int, int] | tuple[()] | None = None
@@ -180,7 +182,9 @@ class RegionCache:
         """The ideal-image box (x0, y0, x1, y1) holding every moving geom's image, "none" when none is in
         front of the camera, or None when a geom crosses the camera's near or far plane."""
         m, d = self.scene.model, self.scene.data
-        if len(self.geoms) == 0:
+        ng = len(self.geoms)
+        self._geom_boxes = None  # each moving geom's box, for the window's render (`_hidden_for`)
+        if ng == 0:
             return "none"
         c = d.cam_xpos[self.cid]
         R = d.cam_xmat[self.cid].reshape(3, 3)
@@ -189,10 +193,15 @@ class RegionCache:
         depth = -p[:, 2]
         near = self.near_m
         if np.all(depth + r <= near):
+            self._geom_boxes = (np.full(ng, np.inf), np.full(ng, -np.inf), np.full(ng, np.inf), np.full(ng, -np.inf),
+                                np.zeros(ng, bool))  # all behind the camera: none draws a fragment
             return "none"
         if np.any((depth - r <= near) & (depth + r > near)) or np.any(depth + r >= self.far_m):
             return None  # a sphere across the near plane (no bounded image) or reaching the far one
         front = depth - r > near
+        # a geom with spheres on both sides of the near plane is always drawn (its hull may cross the plane)
+        behind = np.zeros(ng, bool)
+        behind[owner[~front]] = True
         p, r, depth, owner = p[front], r[front], depth[front], owner[front]
         # each sphere's bounding cube: its x and y extremes at the nearest and farthest depth (4 per axis)
         zs = np.stack([depth - r, depth + r], axis=1)  # (n, 2)
@@ -203,19 +212,33 @@ class RegionCache:
         v0 = -self.f * ys.max(axis=1) + self.sh / 2.0 - MARGIN_PX
         v1 = -self.f * ys.min(axis=1) + self.sh / 2.0 + MARGIN_PX
         # one box per geom (the hull of its spheres); a geom whose box is wholly outside adds nothing
-        n = int(owner.max()) + 1 if len(owner) else 0
-        g0, g1 = np.full(n, np.inf), np.full(n, -np.inf)
-        h0, h1 = np.full(n, np.inf), np.full(n, -np.inf)
+        g0, g1 = np.full(ng, np.inf), np.full(ng, -np.inf)
+        h0, h1 = np.full(ng, np.inf), np.full(ng, -np.inf)
         np.minimum.at(g0, owner, u0)
         np.maximum.at(g1, owner, u1)
         np.minimum.at(h0, owner, v0)
         np.maximum.at(h1, owner, v1)
+        self._geom_boxes = (g0, g1, h0, h1, behind)
         seen = (g1 > 0) & (g0 < self.sw) & (h1 > 0) & (h0 < self.sh)
         if not np.any(seen):
             return "none"
         x0, x1 = max(int(math.floor(g0[seen].min())), 0), min(int(math.ceil(g1[seen].max())), self.sw)
         y0, y1 = max(int(math.floor(h0[seen].min())), 0), min(int(math.ceil(h1[seen].max())), self.sh)
         return x0, y0, x1, y1
+
+    def _hidden_for(self, x0: int, y0: int, w: int, h: int) -> np.ndarray:
+        """The geoms the window's render leaves out: the static ones, and the moving ones whose box misses the
+        window (the image of a geom is inside its box, so it has no fragment there: the window's pixels are
+        the same, and the robot's links out of view are not drawn)."""
+        boxes = self._geom_boxes
+        if boxes is None:
+            return self.static
+        g0, g1, h0, h1, behind = boxes
+        hit = behind | ((g1 > x0) & (g0 < x0 + w) & (h1 > y0) & (h0 < y0 + h))
+        if hit.all():
+            return self.static
+        self.left_out += int(np.count_nonzero(~hit))
+        return np.concatenate([self.static, self.geoms[~hit]])
 
     def _window(self, box):
         """The box grown to a quantised size, kept inside the image."""
@@ -252,8 +275,8 @@ class RegionCache:
 
     def _render_window(self, x0: int, y0: int, w: int, h: int) -> bool:
         """Composite the moving geoms over the static scene in the window; False at a depth tie."""
-        rgb, depth = self.window.render(self.scene.data, self.cid, self.sw, self.sh, self.f, self.static,
-                                             x0, y0, w, h)
+        rgb, depth = self.window.render(self.scene.data, self.cid, self.sw, self.sh, self.f,
+                                        self._hidden_for(x0, y0, w, h), x0, y0, w, h)
         bg_gray, bg_depth = self._bg
         win = (slice(y0, y0 + h), slice(x0, x0 + w))
         static_depth = bg_depth[win]
