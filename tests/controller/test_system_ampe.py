@@ -25,6 +25,9 @@ from tests.controller.rws.serving import ROOT, start_rws_consumer
 
 ENV = "TWIN_AMPE_SYSTEM"
 AMPE = Path(os.environ.get(ENV, "")) if os.environ.get(ENV) else None
+# the modules in HOME/ beside config_params/ (the layout the thirdparty README gives), or beside it (the system
+# loader takes both)
+MODULES = None if AMPE is None else (AMPE / "HOME" if (AMPE / "HOME").is_dir() else AMPE)
 pytestmark = pytest.mark.skipif(AMPE is None or not (AMPE / "config_params" / "SYS.cfg").is_file(),
                                 reason=f"{ENV} does not name a system folder of abb_motion_program_exec's robot files "
                                        "(HOME/*.mod, HOME/motion_program_shared.sys, config_params/SYS.cfg and "
@@ -132,13 +135,13 @@ def test_every_thirdparty_module_checks_without_an_error():
     """``twin rapid check`` on the system (three tasks) and on the optional EGM module in T_ROB1."""
     import sys
 
-    for extra in ([], [str(AMPE / "motion_program_exec_egm.mod")]):
+    for extra in ([], [str(MODULES / "motion_program_exec_egm.mod")]):
         r = subprocess.run([sys.executable, "-m", "twin.cli", "rapid", "check", "--system", str(AMPE), *extra],
                            capture_output=True, text=True, cwd=ROOT, timeout=120)
         assert r.returncode == 0, r.stdout + r.stderr
         errors = [ln for ln in r.stdout.splitlines() if ln and not ln.startswith("ok:") and "warning:" not in ln]
         assert errors == [], errors
-    assert Path(AMPE / "motion_program_logger.mod").is_file()
+    assert Path(MODULES / "motion_program_logger.mod").is_file()
 
 
 def test_rws_serves_the_systems_tasks_and_signals_with_their_access(controller):
