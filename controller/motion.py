@@ -197,22 +197,10 @@ class MotionPlanner:
     def position(self, t: float) -> np.ndarray:
         """The joint position reference at time t: ``sample(t)[0]`` without the velocity and acceleration (the
         servos' set-point at every physics step)."""
-        segs = self.segments
-        if not segs:
+        seg = self.segment_at(t)
+        if seg is None:
             return self._rest_q.copy()
-        seg = segs[-1]
-        if t < seg.t0:
-            seg = self.segment_at(t)
-            if seg is None:
-                return self._rest_q.copy()
-            t = min(t, seg.t_end)
-        tau = min(max(t - seg.t0, 0.0), seg.duration)
-        if seg.traj is not None:
-            return np.array(seg.traj.at_time(tau)[0])
-        ts, qs = seg.path_t, seg.path_q
-        i = int(np.clip(np.searchsorted(ts, tau) - 1, 0, len(ts) - 2))
-        w = (tau - ts[i]) / (ts[i + 1] - ts[i])
-        return qs[i] + w * (qs[i + 1] - qs[i])
+        return self._eval(seg, min(t, seg.t_end) if seg is not self.segments[-1] else t, derivatives=False)
 
     def segment_at(self, t: float) -> Segment | None:
         for seg in reversed(self.segments):
@@ -220,16 +208,19 @@ class MotionPlanner:
                 return seg
         return None
 
-    def _eval(self, seg: Segment, t: float):
+    def _eval(self, seg: Segment, t: float, derivatives: bool = True):
+        """(q, qd, qdd) of ``seg`` at time t, or q alone without ``derivatives``."""
         tau = min(max(t - seg.t0, 0.0), seg.duration)
         if seg.traj is not None:
             p, v, a = seg.traj.at_time(tau)
-            return np.array(p), np.array(v), np.array(a)
+            return (np.array(p), np.array(v), np.array(a)) if derivatives else np.array(p)
         # linear: piecewise-linear joints between IK samples (velocity from the samples' slope)
         ts, qs = seg.path_t, seg.path_q
         i = int(np.clip(np.searchsorted(ts, tau) - 1, 0, len(ts) - 2))
         w = (tau - ts[i]) / (ts[i + 1] - ts[i])
         q = qs[i] + w * (qs[i + 1] - qs[i])
+        if not derivatives:
+            return q
         v = (qs[i + 1] - qs[i]) / (ts[i + 1] - ts[i]) if tau < seg.duration else np.zeros(6)
         return q, v, np.zeros(6)
 

@@ -107,9 +107,11 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
                      desc: str = "corners") -> list[tuple[np.ndarray | None, str]]:
     """`find_corners` of every image, one image per core at a time (OpenCV lets go of Python's lock while it
     searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's
-    threads on one image at a time). Each image's corners are the same as found alone."""
+    threads on one image at a time), or one at a time where OpenCV is held to one thread. Each image's corners are
+    the same as found alone."""
     images = list(images)
-    n = min(workers or cores(), len(images))
+    # a process held to one OpenCV thread (a worker of twin tune's pool, one per core) stays on one
+    n = min(workers or (cores() if cv2.getNumThreads() > 1 else 1), len(images))
     bar = tqdm(total=len(images), desc=desc, disable=not progress, unit="image")
     if n <= 1:
         out = []
@@ -309,11 +311,13 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
 def _bouguet_residuals(x, P, U, n: int, jacobian: bool = False):
     """The reprojection errors of Bouguet's model (fc, cc, alpha_c, kc of 5: ``x[:10]``, then each view's rvec and
     tvec) over every corner of every view, ``(u - U, v - V)`` interleaved per corner, view after view; with
-    ``jacobian``, also their derivatives (dense, rows as the errors, columns as ``x``).
+    ``jacobian``, also their derivatives (a sparse matrix, rows as the errors, columns as ``x``).
 
     P: n x m x 3 board points, U: n x m x 2 corners. The derivatives are the chain rule through the projection,
     the distortion and Rodrigues' formula (OpenCV's ``Rodrigues`` gives dR/drvec), checked against finite
     differences in the tests."""
+    from scipy.sparse import csr_matrix
+
     fx, fy, cx, cy, alpha = x[:5]
     k1, k2, p1, p2, k3 = x[5:10]
     poses = x[10:].reshape(n, 6)
@@ -334,17 +338,24 @@ def _bouguet_residuals(x, P, U, n: int, jacobian: bool = False):
     if not jacobian:
         return res.ravel()
     m = P.shape[1]
-    J = np.zeros((n, m, 2, x.size))
-    J[..., 0, 0] = xd + alpha * yd
-    J[..., 0, 2] = 1.0
-    J[..., 0, 4] = fx * yd
-    J[..., 1, 1] = yd
-    J[..., 1, 3] = 1.0
+    # each error depends on the 10 intrinsics and its own view's 6 pose terms: 16 columns a row (sparse: the
+    # dense matrix would grow with the square of the views a user's folder holds)
+    B = np.empty((n, m, 2, 16))
+    B[..., 0, 0] = xd + alpha * yd
+    B[..., 0, 1] = 0.0
+    B[..., 0, 2] = 1.0
+    B[..., 0, 3] = 0.0
+    B[..., 0, 4] = fx * yd
+    B[..., 1, 0] = 0.0
+    B[..., 1, 1] = yd
+    B[..., 1, 2] = 0.0
+    B[..., 1, 3] = 1.0
+    B[..., 1, 4] = 0.0
     # the distortion: d(xd, yd) / d(k1, k2, p1, p2, k3)
     dxd = np.stack([xn * r2, xn * r2 * r2, 2 * xn * yn, r2 + 2 * xn * xn, xn * r2 ** 3], axis=-1)
     dyd = np.stack([yn * r2, yn * r2 * r2, r2 + 2 * yn * yn, 2 * xn * yn, yn * r2 ** 3], axis=-1)
-    J[..., 0, 5:10] = fx * (dxd + alpha * dyd)
-    J[..., 1, 5:10] = fy * dyd
+    B[..., 0, 5:10] = fx * (dxd + alpha * dyd)
+    B[..., 1, 5:10] = fy * dyd
     # the pose: through the normalised point (xn, yn) and the camera-frame point X
     g = k1 + 2 * k2 * r2 + 3 * k3 * r2 * r2
     dxd_dxn = rad + 2 * g * xn * xn + 2 * p1 * yn + 6 * p2 * xn
@@ -363,17 +374,25 @@ def _bouguet_residuals(x, P, U, n: int, jacobian: bool = False):
     duv_dn = np.stack([np.stack([du_dxn, du_dyn], -1), np.stack([dv_dxn, dv_dyn], -1)], -2)  # n x m x 2 x 2
     duv_dX = np.einsum("nmij,nmjk->nmik", duv_dn, dn_dX)  # n x m x 2 x 3
     dX_drv = np.einsum("nkab,nmb->nmak", np.array(dR), P)  # n x m x 3 (a) x 3 (k)
-    cols = 10 + 6 * np.arange(n)
-    for i in range(n):
-        J[i, :, :, cols[i]:cols[i] + 3] = duv_dX[i] @ dX_drv[i]
-        J[i, :, :, cols[i] + 3:cols[i] + 6] = duv_dX[i]
-    return res.ravel(), J.reshape(n * m * 2, x.size)
+    B[..., 10:13] = np.einsum("nmia,nmak->nmik", duv_dX, dX_drv)
+    B[..., 13:16] = duv_dX
+    rows = n * m * 2
+    view_cols = 10 + 6 * np.repeat(np.arange(n), m * 2)[:, None] + np.arange(6)
+    indices = np.hstack([np.broadcast_to(np.arange(10), (rows, 10)), view_cols]).ravel()
+    return res.ravel(), csr_matrix((B.reshape(-1), indices, np.arange(0, 16 * rows + 1, 16)), shape=(rows, x.size))
 
 
-def refine_with_skew(obj, img, K, d, rvecs, tvecs, image_size) -> tuple[BouguetCamera, np.ndarray, list, list]:
+#: Up to this many entries (errors x parameters) the refinement's Jacobian is solved dense and exactly (a station's
+#: 27 views: 0.75 million, converged in 8 evaluations); beyond it, sparse by LSMR, whose memory grows with the views
+#: and not with their square (a user's folder of a few hundred photographs).
+DENSE_JACOBIAN_MAX = 4_000_000
+
+
+def refine_with_skew(obj, img, K, d, rvecs, tvecs, image_size,
+                     dense_max: int = DENSE_JACOBIAN_MAX) -> tuple[BouguetCamera, np.ndarray, list, list]:
     """Bouguet's full model (fc, cc, alpha_c, kc of 5) and the views' poses refined together from OpenCV's
     estimate, by least squares on the reprojection error (scipy's trust-region reflective method with the
-    Jacobian in closed form, `_bouguet_residuals`: 20 times faster than finite differences).
+    Jacobian in closed form, `_bouguet_residuals`; dense and exact up to ``dense_max`` entries, else sparse).
 
     Returns the camera, the per-view RMS (px) and the refined rvecs and tvecs."""
     from scipy.optimize import least_squares
@@ -383,8 +402,13 @@ def refine_with_skew(obj, img, K, d, rvecs, tvecs, image_size) -> tuple[BouguetC
                          *[np.concatenate([np.ravel(r), np.ravel(t)]) for r, t in zip(rvecs, tvecs)]])
     P = np.array([np.asarray(o, float).reshape(-1, 3) for o in obj])
     U = np.array([np.asarray(u, float).reshape(-1, 2) for u in img])
-    sol = least_squares(lambda x: _bouguet_residuals(x, P, U, n),
-                        x0, jac=lambda x: _bouguet_residuals(x, P, U, n, jacobian=True)[1], method="trf",
+    dense = U.size * x0.size <= dense_max
+    sol = least_squares(lambda x: _bouguet_residuals(x, P, U, n), x0,
+                        jac=lambda x: (lambda J: J.toarray() if dense else J)(_bouguet_residuals(x, P, U, n, True)[1]),
+                        method="trf", tr_solver="exact" if dense else "lsmr",
+                        # LSMR's own tolerances at scipy's defaults leave the steps inexact: 200 evaluations did
+                        # not reach the minimum that these reach in 25 (the exact solver's)
+                        tr_options={} if dense else {"atol": 1e-12, "btol": 1e-12},
                         x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
     x = sol.x
     cam = BouguetCamera((x[0], x[1]), (x[2], x[3]), tuple(x[5:10]), float(x[4]), image_size)

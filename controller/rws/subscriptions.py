@@ -69,6 +69,8 @@ def requested(body: bytes) -> list[str]:
     form = parse_qs(body.decode("latin-1"))
     resources = []
     for i in form.get("resources", []):
+        if len(resources) == MAX_RESOURCES:
+            raise RwsError(400, f"at most {MAX_RESOURCES} resources in one subscription")
         r = form.get(i, [None])[0]
         if r is None:
             raise RwsError(400, f"resource {i[:20]!r} is named in resources but not given")
@@ -79,8 +81,6 @@ def requested(body: bytes) -> list[str]:
         resources.append(r)
     if not resources:
         raise RwsError(400, "a subscription needs at least one resource")
-    if len(resources) > MAX_RESOURCES:
-        raise RwsError(400, f"at most {MAX_RESOURCES} resources in one subscription")
     return resources
 
 

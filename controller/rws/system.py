@@ -15,7 +15,7 @@ several tasks, configured signals with their access levels, the file devices ``$
 
 from __future__ import annotations
 
-from controller.rws.resources import RwsError, state
+from controller.rws.resources import RwsError, client_number, state
 
 DEVICE_VARS = ("$RAMDISK", "$TEMP", "$HOME")
 TASK_TYPE_RWS = {"NORMAL": "norm", "STATIC": "stat", "SEMISTATIC": "semi"}
@@ -87,15 +87,10 @@ class SystemResources:
                       "lvalue": f"{sig.value:g}", "lstate": "not simulated"})
 
     def set_signal(self, name: str, lvalue: str) -> None:
-        from controller.errors import RapidDataError
         from controller.irc5.controller import RapidError
-        from controller.rapid.literals import parse_num
 
         sig = self._signal(name)
-        try:
-            v = parse_num(lvalue)
-        except RapidDataError as exc:
-            raise RwsError(400, f"lvalue: {exc}") from None
+        v = client_number(lvalue, "lvalue")
         try:
             self.system.io.set(sig.name, v, by="client")
         except PermissionError as exc:

@@ -24,6 +24,7 @@ def test_the_closed_form_jacobian_is_the_finite_differences_one():
     x = np.concatenate([[810.0, 805.0, 322.0, 241.0, 0.003, -0.25, 0.12, 0.001, -0.002, 0.02], *poses])
     U = rng.uniform(0, 640, (len(poses), P.shape[1], 2))
     _, J = _bouguet_residuals(x, P, U, len(poses), jacobian=True)
+    J = J.toarray()
     Jn = approx_derivative(lambda y: _bouguet_residuals(y, P, U, len(poses)), x, method="3-point")
     assert np.abs(J - Jn).max() <= 1e-5 * np.abs(Jn).max()
     assert np.allclose(J, Jn, rtol=1e-4, atol=1e-6 * np.abs(Jn).max())
@@ -51,6 +52,19 @@ def test_the_residuals_are_opencvs_projection_without_skew_and_the_refinement_re
                         xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400).x
     got = np.concatenate([cam.fc, cam.cc, [cam.alpha_c], cam.kc, *[np.concatenate([a, b]) for a, b in zip(rv1, tv1)]])
     assert np.allclose(got[:4], ref[:4], atol=1e-3) and np.allclose(got[4:], ref[4:], atol=1e-5)
+    # the sparse path (a user's folder of hundreds of views): the same minimum, lower than the old refinement's
+    cost = lambda y: 0.5 * float(np.sum(_bouguet_residuals(y, P, noisy, len(poses)) ** 2))  # noqa: E731
+    sparsity = np.zeros((noisy.size, x0.size), int)
+    sparsity[:, :10] = 1
+    for i in range(len(poses)):
+        sparsity[2 * P.shape[1] * i:2 * P.shape[1] * (i + 1), 10 + 6 * i:16 + 6 * i] = 1
+    old = least_squares(lambda y: _bouguet_residuals(y, P, noisy, len(poses)), x0, jac_sparsity=sparsity, method="trf",
+                        x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
+    cam_s, _, rv_s, tv_s = refine_with_skew(list(P), list(noisy), K0, np.zeros(5), rv, tv, (640, 480), dense_max=0)
+    sparse = np.concatenate([cam_s.fc, cam_s.cc, [cam_s.alpha_c], cam_s.kc,
+                             *[np.concatenate([a, b]) for a, b in zip(rv_s, tv_s)]])
+    assert cost(sparse) <= old.cost  # the finite differences' sparse path ran out of evaluations above it
+    assert np.allclose(sparse[:4], got[:4], atol=1e-3) and np.allclose(sparse[4:], got[4:], atol=1e-5)
 
 
 def _board(rng, size=(480, 640), squares=8, px=40):

@@ -199,13 +199,19 @@ def cmd_run(args) -> int:
     return 0
 
 
-def coverage_line() -> str:
-    """The one line of coverage the README carries (checked by the tests)."""
+def _coverage() -> dict:
+    """The manual's table against the twin: `controller.rapid.lang.reference.coverage` of the built-ins and the
+    data types the twin models (not only holds as aggregates)."""
     from controller.rapid.lang.builtins import BUILTINS
-    from controller.rapid.lang.reference import coverage
+    from controller.rapid.lang.reference import coverage, reference
     from controller.rapid.lang.values import held_types
 
-    cov = coverage(BUILTINS, {t for t in _reference_types() if t not in held_types()})
+    return coverage(BUILTINS, {t for t in reference().types if t not in held_types()})
+
+
+def coverage_line() -> str:
+    """The one line of coverage the README carries (checked by the tests)."""
+    cov = _coverage()
     i, f, t = cov["instructions"], cov["functions"], cov["types"]
 
     def frac(d):
@@ -216,12 +222,6 @@ def coverage_line() -> str:
             f"{len(cov['reserved'])} reserved words")
 
 
-def _reference_types():
-    from controller.rapid.lang.reference import reference
-
-    return reference().types
-
-
 def cmd_list(args) -> int:
     from controller.programs import PROGRAMS
     from controller.programs.modules import MODULES
@@ -229,11 +229,7 @@ def cmd_list(args) -> int:
     if args.coverage:
         print(coverage_line())
         if args.names:
-            from controller.rapid.lang.builtins import BUILTINS
-            from controller.rapid.lang.reference import coverage
-            from controller.rapid.lang.values import held_types
-
-            cov = coverage(BUILTINS, {t for t in _reference_types() if t not in held_types()})
+            cov = _coverage()
             for kind in ("instructions", "functions", "types"):
                 for state in ("emulated", "recognised"):
                     print(f"{kind}, {state} ({len(cov[kind][state])}): {' '.join(cov[kind][state])}")

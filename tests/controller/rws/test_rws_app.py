@@ -94,6 +94,9 @@ def test_a_subscription_opens_polls_and_is_freed(program):
     assert r.websocket == sid  # the adapter serves the WebSocket on this connection
     status, p = call(app, "POST", "/subscription", "resources=1&1=/etc/passwd")
     assert status == 400 and "the twin subscribes to" in message(p)
+    many = "&".join(f"resources={k}&{k}=/rw/elog/0" for k in range(65))
+    status, p = call(app, "POST", "/subscription", many)
+    assert status == 400 and message(p) == "at most 64 resources in one subscription"
     assert call(app, "DELETE", f"/subscription/{sid}")[0] == 200
     assert call(app, "DELETE", f"/subscription/{sid}")[0] == 404
     assert call(app, "GET", f"/poll/{sid}")[0] == 404
