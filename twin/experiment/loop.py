@@ -253,11 +253,13 @@ class Bench:
     timing: ProducerTiming
     log: RunLog
     started: float  # perf_counter when the build began
+    owns_cams: bool = True  # False: the rig is a kept station's (`twin.world.kept`), not closed after the run
 
 
-def build(scenario: Scenario, run_dir: Path, transport=None) -> Bench:
+def build(scenario: Scenario, run_dir: Path, transport=None, kept=None) -> Bench:
     """Every part of a run of ``scenario`` in ``run_dir``, made and connected, in the order the run's random draws
-    expect (a bench built twice from one scenario runs the same run)."""
+    expect (a bench built twice from one scenario runs the same run). ``kept``: a `twin.world.kept.KeptStations`
+    whose scene and rig of this station the run takes, reset, instead of new ones (the same run, bit for bit)."""
     transport = transport or scenario_transport
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
@@ -267,7 +269,7 @@ def build(scenario: Scenario, run_dir: Path, transport=None) -> Bench:
         check_link(make_program, names, scenario.controller.feedback)  # name or the feedback's, before any work
     handshake = fresh_handshake(run_dir, names, (scenario.controller.feedback,) if scenario.controller.feedback else ())
     started = time.perf_counter()
-    scene = Scene.build(scenario.scene)
+    scene = Scene.build(scenario.scene) if kept is None else kept.scene(scenario.scene)
     kin = Kinematics(scene.robot)
     q_home = scene.q_home
     profile = MotionProfile(dt_lookahead_s=scenario.controller.dt_lookahead_s, override=scenario.controller.override)
@@ -283,8 +285,11 @@ def build(scenario: Scenario, run_dir: Path, transport=None) -> Bench:
     link.bootstrap()
     rng = np.random.default_rng(scenario.seed)
     lenses = {n: LensModel.webcam(n) if scenario.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
-    cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer, rng=rng,
-                   render=scenario.cameras.render)
+    if kept is None:
+        cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer,
+                       rng=rng, render=scenario.cameras.render)
+    else:
+        cams = kept.rig(scene, lenses, scenario.cameras.capture, scenario.cameras.renderer, rng, scenario.cameras.render)
     capture = RigCapture(cams, world)
     log_ = RunLog()
     with Stages(log_.wall).timed("calibration"):  # the station's calibration when it is not cached yet
@@ -294,7 +299,7 @@ def build(scenario: Scenario, run_dir: Path, transport=None) -> Bench:
     home_mm = np.array(irc5.wobj.from_base(kin.forward(q_home)).trans)
     timing = ProducerTiming(skew_s=scenario.cameras.capture.skew_s, processing_s=scenario.timing.processing_s)
     return Bench(scenario, name, make_program, scene, kin, irc5, sink, link, operator, world, cams, capture, vs, split,
-                 home_mm, irc5.wobj.T_base_obj, timing, log_, started)
+                 home_mm, irc5.wobj.T_base_obj, timing, log_, started, owns_cams=kept is None)
 
 
 class CycleLog:
@@ -399,7 +404,8 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
                 finally:
                     recorder.close()  # the columns kept during the run are sent here
         log_.capture = {"render": scenario.cameras.render, **b.cams.render_counts()}
-        b.cams.close()
+        if b.owns_cams:
+            b.cams.close()
     wall = log_.wall
     wall["total"] = time.perf_counter() - b.started
     wall["physics"] = b.world.wall_s
@@ -414,7 +420,7 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
 
 
 def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
-             transport=None) -> tuple[RunLog, IRC5, World]:
+             transport=None, kept=None) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``: `build`, then `run_bench`.
 
     ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
@@ -423,7 +429,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``, from
     `controller.transport.registry`).
     """
-    b = build(scenario, run_dir, transport)
+    b = build(scenario, run_dir, transport, kept)
     recorder = None
     if recorder_factory is not None:
         with Stages(b.log.wall).timed("recording"):  # its set-up (Rerun's import, the static entities)
@@ -432,10 +438,11 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
 
 
 def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False,
-        stream_to: str | None = None) -> dict:
+        stream_to: str | None = None, kept=None) -> dict:
     """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
     ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing").
-    ``stream_to``: a Rerun gRPC proxy (``rerun+http://HOST:PORT/proxy``) that receives the recording live too."""
+    ``stream_to``: a Rerun gRPC proxy (``rerun+http://HOST:PORT/proxy``) that receives the recording live too.
+    ``kept``: a `twin.world.kept.KeptStations` to take the station's scene and rig from (a sweep's runs)."""
     import json
 
     from tqdm import tqdm
@@ -465,7 +472,8 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
     factory = (lambda scene, wobj_T, cams, vision: Recorder(writer, scenario, scene, wobj_T, cams, vision)
                if record else None)
     try:
-        log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None)
+        log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None,
+                                     kept=kept)
     finally:
         bar.close()
         if writer is not None and not writer.closed:

@@ -24,7 +24,9 @@ import itertools
 import json
 import logging
 import tempfile
+import threading
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -207,8 +209,31 @@ def station_of(sc) -> str:
     return station_key(sc.scene, sc.cameras.lens, sc.cameras.capture)
 
 
+_LOCAL = threading.local()
+
+
+def kept_stations():
+    """This thread's kept stations (`twin.world.kept`): a pool's worker builds each station's scene and rig once
+    and runs every later evaluation of that station on them, reset (the same rows, bit for bit)."""
+    kept = getattr(_LOCAL, "kept", None)
+    if kept is None:
+        from twin.world.kept import KeptStations
+
+        kept = _LOCAL.kept = KeptStations()
+    return kept
+
+
+def release_stations() -> None:
+    """Close this thread's kept stations (their GL contexts and maps)."""
+    kept = getattr(_LOCAL, "kept", None)
+    if kept is not None:
+        kept.close()
+        _LOCAL.kept = None
+
+
 def evaluate(task: Task) -> dict:
-    """One closed-loop run of a configuration; returns the CSV row (configuration, scores)."""
+    """One closed-loop run of a configuration on this thread's kept station; returns the CSV row (configuration,
+    scores)."""
     import time
 
     from twin.experiment.loop import run
@@ -219,7 +244,7 @@ def evaluate(task: Task) -> dict:
     made = MADE[0]
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="twin-tune-") as d:
-        m = run(sc, Path(d) / "run", record=False, make_plots=False)
+        m = run(sc, Path(d) / "run", record=False, make_plots=False, kept=kept_stations())
     cached = MADE[0] == made  # this run read the station's calibration (or used none)
     tr = m.get("tracking_mm") or {}
     states = m["vision"]["states"]
@@ -367,23 +392,64 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
                     yield failed_row(task_of[fut.key], exc)
         return
     if workers <= 1:
-        for t in tasks:
-            try:
-                row = evaluate(t)
-            except Exception as exc:  # noqa: BLE001 - as above
-                row = failed_row(t, exc)
-            yield row
+        try:
+            for t in tasks:
+                try:
+                    row = evaluate(t)
+                except Exception as exc:  # noqa: BLE001 - as above
+                    row = failed_row(t, exc)
+                yield row
+        finally:
+            release_stations()  # the caller's own thread: its GL contexts go with the sweep
         return
-    import multiprocessing
-
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_one_thread_each) as pool:
-        futures = [pool.submit(evaluate, t) for t in tasks]
+    pool = _pool(workers)
+    futures = [pool.submit(evaluate, t) for t in tasks]
+    done = False
+    try:
         for t, fut in zip(tasks, futures):
             try:
                 yield fut.result()
+            except BrokenProcessPool as exc:  # a worker died (the others' rows say so too): a new pool next time
+                _drop_pool(workers)
+                yield failed_row(t, exc)
             except Exception as exc:  # noqa: BLE001 - as above
                 yield failed_row(t, exc)
+        done = True
+    finally:
+        if not done:  # the caller stopped early (or was interrupted): nothing more is started for it
+            for fut in futures:
+                fut.cancel()
+
+
+#: The process pools of this process by size, started by the first sweep and kept for the next ones (their
+#: workers keep their stations: `kept_stations`); shut down when the process exits.
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    pool = _POOLS.get(workers)
+    if pool is None:
+        import atexit
+        import multiprocessing
+
+        if not _POOLS:
+            atexit.register(shutdown_pools)
+        pool = _POOLS[workers] = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(
+            "spawn"), initializer=_one_thread_each)
+    return pool
+
+
+def _drop_pool(workers: int) -> None:
+    pool = _POOLS.pop(workers, None)
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def shutdown_pools() -> None:
+    """Stop the kept pools' workers (at exit, or to free their memory sooner)."""
+    while _POOLS:
+        _, pool = _POOLS.popitem()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _one_thread_each() -> None:

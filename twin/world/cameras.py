@@ -171,11 +171,20 @@ class C270Rig:
 
             self._window = WindowRenderer(scene.model, 160, 160)  # the window buffer, shared by both cameras
         self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, self._window) for n in CAMERA_NAMES}
-        self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._last_capture: float | None = None
         g, b = self.settings.gain, self.settings.beta
         self._lut = np.clip(np.rint(np.arange(256) * g + b), 0, 255).astype(np.uint8)
+        self.reset(rng)
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """A new rig's state on the same cameras: this noise generator, no capture yet, no frame kept (the next
+        images are first frames); the renderers, the distortion maps and their GL contexts stay
+        (`twin.world.kept`)."""
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self._last_capture: float | None = None
         self._formed: dict[str, np.ndarray] = {}  # per camera, the last formed image (region rendering)
+        for cam in self.cameras.values():
+            if cam.region is not None:
+                cam.region.reset()
 
     def render_counts(self) -> dict:
         """Frames rendered by region, as full frames (a window too large, a scene the region renderer refuses)

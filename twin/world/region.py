@@ -163,6 +163,14 @@ class RegionCache:
         self.near_m = float(m.vis.map.znear * m.stat.extent)
         self.far_m = float(m.vis.map.zfar * m.stat.extent)
         self.blockers = region_blockers(m)
+        self.reset()
+        self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
+        self._own_window = window is None
+        self.window = window if window is not None else WindowRenderer(m, 160, 160)
+
+    def reset(self) -> None:
+        """Forget the frames (the next image is a first frame, rendered whole) and the counts, as a new cache;
+        the renderer, the maps and the tiles' sources stay (`twin.world.kept`)."""
         self._ideal: np.ndarray | None = None
         self._out: np.ndarray | None = None
         self._bg: tuple[np.ndarray, np.ndarray] | None = None  # the static scene's ideal gray and depth
@@ -173,9 +181,6 @@ class RegionCache:
         self.counts = {"region": 0, "full": 0, "fallback": 0}
         #: what the last `image` changed in the distorted image: (u0, v0, u1, v1), () for nothing, None for all
         self.changed: tuple[int, int, int, int] | tuple[()] | None = None
-        self._tiles = None if maps is None else _tile_sources(mx, my, TILE_PX)
-        self._own_window = window is None
-        self.window = window if window is not None else WindowRenderer(m, 160, 160)
 
     # ------------------------------------------------------------------ geometry
     def _box_now(self) -> tuple[int, int, int, int] | None | str:

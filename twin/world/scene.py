@@ -348,16 +348,24 @@ class Scene:
             model = spec.compile()
         except ValueError as exc:
             raise ConfigError(f"the scene does not compile: {exc}") from exc
-        data = mujoco.MjData(model)
         robot = cfg.robot()
         try:
-            key = model.key(robot.home_keyframe).id
+            model.key(robot.home_keyframe)
         except KeyError:
             raise ConfigError(f"{robot.mjcf.name} has no keyframe {robot.home_keyframe!r} (robot.toml's home_keyframe)") from None
-        mujoco.mj_resetDataKeyframe(model, data, key)
-        data.mocap_pos[model.body(TARGET_BODY).mocapid[0]] = cfg.camL_to_world(np.array(cfg.target_start_mm) / 1000.0)
+        scene = cls(cfg, spec, model, mujoco.MjData(model), robot)
+        scene.reset()
+        return scene
+
+    def reset(self) -> None:
+        """The data as `build` leaves it: the robot's home keyframe, the target at its start, `mj_forward`
+        (MuJoCo's reset clears every part of the data, so a run on a reset scene is a run on a new one, bit for
+        bit: `twin.world.kept`)."""
+        model, data = self.model, self.data
+        mujoco.mj_resetDataKeyframe(model, data, model.key(self.robot.home_keyframe).id)
+        data.mocap_pos[model.body(TARGET_BODY).mocapid[0]] = self.cfg.camL_to_world(
+            np.array(self.cfg.target_start_mm) / 1000.0)
         mujoco.mj_forward(model, data)
-        return cls(cfg, spec, model, data, robot)
 
     @property
     def q_home(self) -> np.ndarray:
