@@ -8,7 +8,7 @@ camera, the static scene's image and depth (rendered once, without the moving ge
 lighting or a static geom changes), and per frame
 
 1. projects spheres that hold every geom that can move (a geom of a body with a joint, or a mocap body:
-   `_bounding_spheres`) into the ideal (pinhole) image — the corners of each sphere's camera-aligned bounding
+   `BoundingSpheres`) into the ideal (pinhole) image — the corners of each sphere's camera-aligned bounding
    cube, so the box contains the geom's whole image — and takes the union of these boxes now and at the last
    frame (what appears and what disappears), plus a margin;
 2. renders the moving geoms alone (`WindowRenderer`) with the full frame's viewport — the same vertex
@@ -159,6 +159,7 @@ class RegionCache:
         self.out_w, self.out_h = out_size or src_size
         self.cid = m.camera(camera).id
         self.geoms = moving_geoms(m)
+        self._spheres = BoundingSpheres(m, self.geoms)
         self.static = np.setdiff1d(np.arange(m.ngeom), self.geoms)
         self.near_m = float(m.vis.map.znear * m.stat.extent)
         self.far_m = float(m.vis.map.zfar * m.stat.extent)
@@ -193,7 +194,8 @@ class RegionCache:
             return "none"
         c = d.cam_xpos[self.cid]
         R = d.cam_xmat[self.cid].reshape(3, 3)
-        centres, r, owner = _bounding_spheres(m, d, self.geoms)
+        spheres = self._spheres
+        centres, r, owner = spheres.centres(d), spheres.radii, spheres.owner
         p = (centres - c) @ R  # camera frame: x right, y up, looking along -z
         depth = -p[:, 2]
         near = self.near_m
@@ -219,10 +221,13 @@ class RegionCache:
         # one box per geom (the hull of its spheres); a geom whose box is wholly outside adds nothing
         g0, g1 = np.full(ng, np.inf), np.full(ng, -np.inf)
         h0, h1 = np.full(ng, np.inf), np.full(ng, -np.inf)
-        np.minimum.at(g0, owner, u0)
-        np.maximum.at(g1, owner, u1)
-        np.minimum.at(h0, owner, v0)
-        np.maximum.at(h1, owner, v1)
+        if len(owner):  # the spheres are grouped by geom: each geom's extremes over its run of spheres
+            starts = _group_starts(owner)
+            seen_geoms = owner[starts]
+            g0[seen_geoms] = np.minimum.reduceat(u0, starts)
+            g1[seen_geoms] = np.maximum.reduceat(u1, starts)
+            h0[seen_geoms] = np.minimum.reduceat(v0, starts)
+            h1[seen_geoms] = np.maximum.reduceat(v1, starts)
         self._geom_boxes = (g0, g1, h0, h1, behind)
         seen = (g1 > 0) & (g0 < self.sw) & (h1 > 0) & (h0 < self.sh)
         if not np.any(seen):
@@ -349,39 +354,44 @@ class RegionCache:
             self.window.close()
 
 
-def _bounding_spheres(m: mujoco.MjModel, d: mujoco.MjData, geoms: np.ndarray):
+class BoundingSpheres:
     """Spheres whose convex hull holds each geom, and the index (into ``geoms``) of the geom each belongs to: a
     sphere itself; a capsule or a cylinder, the spheres of its radius at both ends of its axis; a box, its
     eight corners; anything else, its bounding sphere (``geom_rbound``). The image of a geom is then inside
-    the hull of its spheres' images (the projection of a convex hull is the hull of the projections)."""
-    G = mujoco.mjtGeom
-    idx = np.arange(len(geoms))
-    types = m.geom_type[geoms]
-    pos = d.geom_xpos[geoms]
-    size = m.geom_size[geoms]
-    centres, radii, owner = [], [], []
-    line = np.isin(types, (G.mjGEOM_CAPSULE, G.mjGEOM_CYLINDER))
-    box = types == G.mjGEOM_BOX
-    other = ~(line | box)
-    if np.any(other):
-        centres.append(pos[other])
-        radii.append(np.where(types[other] == G.mjGEOM_SPHERE, size[other, 0], m.geom_rbound[geoms[other]]))
-        owner.append(idx[other])
-    if np.any(line):
-        axis = d.geom_xmat[geoms[line]].reshape(-1, 3, 3)[:, :, 2] * size[line, 1:2]
-        for sign in (1.0, -1.0):
-            centres.append(pos[line] + sign * axis)
-            radii.append(size[line, 0])
-            owner.append(idx[line])
-    if np.any(box):
-        rot = d.geom_xmat[geoms[box]].reshape(-1, 3, 3)
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                for sz in (-1, 1):
-                    centres.append(pos[box] + np.einsum("nij,nj->ni", rot, size[box] * np.array([sx, sy, sz])))
-                    radii.append(np.zeros(int(box.sum())))
-                    owner.append(idx[box])
-    return np.concatenate(centres), np.concatenate(radii), np.concatenate(owner)
+    the hull of its spheres' images (the projection of a convex hull is the hull of the projections).
+
+    The spheres' offsets in their geom's frame and their radii depend on the model alone and are laid out once
+    (grouped by geom); a frame's centres are one product of the geoms' rotations with the offsets."""
+
+    def __init__(self, m: mujoco.MjModel, geoms: np.ndarray):
+        G = mujoco.mjtGeom
+        owner, offsets, radii = [], [], []
+        line, box, sphere = {int(G.mjGEOM_CAPSULE), int(G.mjGEOM_CYLINDER)}, int(G.mjGEOM_BOX), int(G.mjGEOM_SPHERE)
+        for i, g in enumerate(geoms):
+            t, size = int(m.geom_type[g]), m.geom_size[g]
+            if t in line:
+                pts, r = [(0.0, 0.0, size[1]), (0.0, 0.0, -size[1])], size[0]
+            elif t == box:
+                pts = [(sx * size[0], sy * size[1], sz * size[2]) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+                r = 0.0
+            else:
+                pts, r = [(0.0, 0.0, 0.0)], (size[0] if t == sphere else m.geom_rbound[g])
+            owner += [i] * len(pts)
+            offsets += pts
+            radii += [r] * len(pts)
+        self.owner = np.array(owner, dtype=np.int64)
+        self.geom = np.asarray(geoms, dtype=np.int64)[self.owner]
+        self.offsets = np.array(offsets, dtype=np.float64).reshape(-1, 3)
+        self.radii = np.array(radii, dtype=np.float64)
+
+    def centres(self, d: mujoco.MjData) -> np.ndarray:
+        g = self.geom
+        return d.geom_xpos[g] + np.einsum("nij,nj->ni", d.geom_xmat[g].reshape(-1, 3, 3), self.offsets)
+
+
+def _group_starts(owner: np.ndarray) -> np.ndarray:
+    """The first index of each run of equal values in ``owner`` (sorted)."""
+    return np.flatnonzero(np.concatenate(([True], owner[1:] != owner[:-1])))
 
 
 def _tile_sources(mx: np.ndarray, my: np.ndarray, tile: int):
