@@ -33,6 +33,8 @@ CONVERGED_STEP = 1e-12
 
 
 def _finite_vector(value, n: int, name: str) -> tuple[float, ...]:
+    if value.__class__ is tuple and len(value) == n and all(v.__class__ is float and math.isfinite(v) for v in value):
+        return value  # a camera's own values (its fields are tuples of floats): the check without numpy
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -235,6 +237,8 @@ def _oulu_few(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: fl
     None when a division by zero needs the array form's inf and nan."""
     cube = (lambda r2: float(np.power(np.array([r2]), 3)[0])) if k3 != 0.0 else (lambda r2: r2 * r2 * r2)  # noqa: E731
     pts = [(float(a), float(b)) for a, b in zip(xd[0], xd[1])]
+    if len(pts) == 1 and k3 == 0.0:  # one point (a centroid), no k3 (the thesis's model): the same loop, unrolled
+        return _oulu_one(pts[0][0], pts[0][1], k1, k2, p1, p2, k3, iterations, tol)
     cur = list(pts)
     step, n = math.inf, 0
     try:
@@ -258,6 +262,29 @@ def _oulu_few(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: fl
     except ZeroDivisionError:
         return None
     return np.array(cur, dtype=float).T.reshape(2, len(pts)), n, step if pts else 0.0
+
+
+def _oulu_one(xd0: float, xd1: float, k1: float, k2: float, p1: float, p2: float, k3: float, iterations: int,
+              tol: float):
+    """`_oulu_few` for one point and k3 = 0, operation for operation (its cube is ``r2 * r2 * r2`` there); a third of
+    its time."""
+    x0, x1 = xd0, xd1
+    step, n = math.inf, 0
+    try:
+        for n in range(1, iterations + 1):
+            r2 = x0 * x0 + x1 * x1
+            radial = 1.0 + k1 * r2 + k2 * (r2 * r2) + k3 * (r2 * r2 * r2)
+            dx = 2.0 * p1 * x0 * x1 + p2 * (r2 + 2.0 * (x0 * x0))
+            dy = p1 * (r2 + 2.0 * (x1 * x1)) + 2.0 * p2 * x0 * x1
+            q0, q1 = (xd0 - dx) / radial, (xd1 - dy) / radial
+            a, b = abs(q0 - x0), abs(q1 - x1)
+            step = math.nan if (a != a or b != b) else (b if b > a else a)  # np.max's, NaN first
+            x0, x1 = q0, q1
+            if tol > 0 and step < tol:
+                break
+    except ZeroDivisionError:
+        return None
+    return np.array([[x0], [x1]]), n, step
 
 
 def normalize_pixel(x_kk, fc, cc, kc=None, alpha_c: float = 0.0, iterations: int = THESIS_ITERATIONS):

@@ -144,13 +144,68 @@ def _label_type(mask: np.ndarray) -> int:
     return cv2.CV_16U if mask.size <= 2 * 65535 else cv2.CV_32S
 
 
-def _label(mask: np.ndarray, dx: int = 0, dy: int = 0):
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=_label_type(mask))
+def _pixels_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The box (x0, y0, x1, y1) of a binary mask's pixels, its corner moved to even coordinates; None when the
+    mask is empty. OpenCV labels 2 x 2 blocks (Spaghetti, BBDT): from an even corner, the box's labels, their order
+    and their stats are the whole mask's (checked on 8,000 random masks, one and two threads); its cost is per
+    pixel labelled (a 205 x 205 window's 140 us against 45 us for the target's own box)."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:
+        return None
+    return x - x % 2, y - y % 2, x + w, y + h
+
+
+def _cc_stats(sub: np.ndarray):
+    """``cv2.connectedComponentsWithStats`` (8-connected) of a 0/1 mask: the count, the labels, the stats (the
+    background's row left at zero) and each component's sums of columns and of rows (exact integers: a centroid
+    is its sum over its area). One component — the target, nearly always — from the labels alone, the pixels'
+    count, their box and their sums by column and by row (a fifth of the stats' cost: 25 against 75 us for the
+    target's 109 x 109 px); several through OpenCV's stats."""
+    ltype = _label_type(sub)
+    n, lab = cv2.connectedComponents(sub, None, 8, ltype)
+    if n == 2:
+        cols = cv2.reduce(sub, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+        rows = cv2.reduce(sub, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+        area = int(cols.sum())
+        stats = np.zeros((2, 5), np.int32)
+        stats[1] = (*cv2.boundingRect(sub), area)
+        return n, lab, stats, [0, int(cols @ np.arange(len(cols)))], [0, int(rows @ np.arange(len(rows)))]
+    n, lab, stats, cents = cv2.connectedComponentsWithStats(sub, connectivity=8, ltype=ltype)
+    areas = [int(a) for a in stats[:, cv2.CC_STAT_AREA]]
+    # OpenCV divides each integer sum by the area: the sum, exact, back from the centroid
+    return (n, lab, stats, [round(float(cents[i][0]) * areas[i]) for i in range(n)],
+            [round(float(cents[i][1]) * areas[i]) for i in range(n)])
+
+
+def _components(mask: np.ndarray):
+    """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 mask, labelled within `_pixels_box` only: the
+    count, the labels and the stats of the whole mask, the same (the background's stats left at zero)."""
+    box = _pixels_box(mask)
+    if box is None:
+        return 1, np.zeros(mask.shape, np.uint16), np.zeros((1, 5), np.int32)
+    x0, y0, x1, y1 = box
+    n, lab, stats, _, _ = _cc_stats(mask[y0:y1, x0:x1])
+    stats[1:, cv2.CC_STAT_LEFT] += x0
+    stats[1:, cv2.CC_STAT_TOP] += y0
+    labels = np.zeros(mask.shape, lab.dtype)
+    labels[y0:y1, x0:x1] = lab
+    return n, labels, stats
+
+
+def _label(mask: np.ndarray, dx: int = 0, dy: int = 0) -> list[Blob]:
+    """The blobs (8-connected) of a 0/1 mask, their centroids and boxes moved by (dx, dy); labelled within the box
+    of the mask's pixels (`_pixels_box`), each centroid the whole mask's as OpenCV gives it (its integer sum over
+    its area, divided as OpenCV divides: bit for bit)."""
+    box = _pixels_box(mask)
+    if box is None:
+        return []
+    x0, y0, x1, y1 = box
+    n, _, stats, sx, sy = _cc_stats(mask[y0:y1, x0:x1])
     blobs = []
     for i in range(1, n):
         x, y, w, h, a = (int(v) for v in stats[i])
-        blobs.append(Blob(a, (float(cents[i][0]) + dx, float(cents[i][1]) + dy), (x + dx, y + dy, w, h)))
-    return blobs, labels
+        blobs.append(Blob(a, ((sx[i] + a * x0) / a + dx, (sy[i] + a * y0) / a + dy), (x + x0 + dx, y + y0 + dy, w, h)))
+    return blobs
 
 
 def weighted_centroid(img: np.ndarray, blob: Blob, pad: int = 2) -> tuple[float, float]:
@@ -184,6 +239,7 @@ class Detector:
     def __init__(self, settings: DetectionSettings | None = None):
         self.settings = settings or DetectionSettings()
         self._roi: tuple[int, int, int, int] | None = None
+        self._mask: np.ndarray | None = None  # the left image's threshold, a buffer kept between pairs
         self.roi_hits = 0
         self.full_passes = 0
 
@@ -194,7 +250,9 @@ class Detector:
     def left_blobs(self, img: np.ndarray) -> tuple[list[Blob], bool]:
         """Blobs of at least ``min_blob_px`` in the left image, and whether the region of interest sufficed."""
         s = self.settings
-        _, mask = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY)
+        if self._mask is None or self._mask.shape != img.shape:
+            self._mask = np.empty_like(img)
+        _, mask = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY, dst=self._mask)  # into the kept buffer
         total = cv2.countNonZero(mask)
         _saturation_guard(total, img, "left")
         if self._roi is not None and s.roi_margin_px > 0:
@@ -202,12 +260,12 @@ class Detector:
             sub = mask[y0:y1, x0:x1]
             inside = cv2.countNonZero(sub)
             if total - inside < max(1, s.min_blob_px):
-                blobs, _ = _label(np.ascontiguousarray(sub), x0, y0)
+                blobs = _label(sub, x0, y0)
                 if not any(_touches_inner_border(b, self._roi, img.shape) for b in blobs):
                     self.roi_hits += 1
                     return [b for b in blobs if b.area >= s.min_blob_px], True
         self.full_passes += 1
-        blobs, _ = _label(mask)
+        blobs = _label(mask)
         return [b for b in blobs if b.area >= s.min_blob_px], False
 
     def _remember(self, blob: Blob | None, shape) -> None:
@@ -264,7 +322,7 @@ class Detector:
         while True:
             y0, y1, x0, x1 = max(0, r0 - margin), min(H, r1 + margin), max(0, c0 - margin), min(W, c1 + margin)
             _, mask = cv2.threshold(img[y0:y1, x0:x1], s.level, 1, cv2.THRESH_BINARY)
-            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=_label_type(mask))
+            n, labels, stats = _components(mask)
             in_band = np.unique(labels[r0 - y0:r1 - y0])
             in_band = in_band[in_band > 0]
             st = stats[in_band]
@@ -288,10 +346,10 @@ class Detector:
         H = img.shape[0]
         y0, y1 = max(0, y - 2 * s.band_rows - 1), min(H, y + h + 2 * s.band_rows + 1)
         _, mask = cv2.threshold(img[y0:y1], s.level, 1, cv2.THRESH_BINARY)
-        blobs, _ = _label(mask, 0, y0)
+        blobs = _label(mask, 0, y0)
         if any(_touches_inner_border(b, (0, y0, img.shape[1], y1), img.shape) for b in blobs):
             _, full = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY)
-            blobs, _ = _label(full)
+            blobs = _label(full)
         return [b for b in blobs if b.area >= s.min_blob_px]
 
     # ------------------------------------------------------------------ the pair

@@ -92,7 +92,7 @@ def test_convergence_report_and_iteration_count():
 
 
 def test_the_few_points_iteration_is_the_array_iteration_bit_for_bit(rng, monkeypatch):
-    """A pair's centroids are undistorted on Python floats (`_oulu_few`): the same operations in the same
+    """A pair's centroids are undistorted on Python floats (`_oulu_few`, `_oulu_one`): the same operations in the same
     order as the array form, so every bit, the iteration count and the last step are the array form's,
     with k3 (numpy's power) and without, with and without a tolerance, and through a division by zero."""
     import vision.camera as vc
