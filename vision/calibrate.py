@@ -44,11 +44,15 @@ MODELS = {
 THESIS_VIEWS, THESIS_DROPPED = 30, 3
 
 
-#: The sector-based detector's flags: ACCURACY (the image upsampled against aliasing: the corners a rendered board
-#: needs); the exhaustive search only where the quick one finds no board (where both find it, the corners are the
-#: same: 20 of 20 rendered views compared, and 1.2 times faster).
+#: The sector-based detector's flags: ACCURACY (the image upsampled against aliasing) for a user's photographs; the
+#: exhaustive search only where the quick one finds no board (where both find it, the corners are the same: 20 of
+#: 20 rendered views compared, and 1.2 times faster).
 SB_FLAGS = cv2.CALIB_CB_ACCURACY
-SB_EXHAUSTIVE = SB_FLAGS | cv2.CALIB_CB_EXHAUSTIVE
+#: The same without ACCURACY: the rendered station's views (`twin.studies.calibration`). Against the true corners of
+#: 16 rendered 1280 x 960 views, 0.178 px RMS against ACCURACY's 0.161, in a quarter of the time (95 against 370 ms
+#: an image on one thread); the station's calibration stays well inside the suite's tolerances (T 0.05 mm from the
+#: truth, the rotation 0.01 degree, the focal lengths 0.4 px, the principal points 0.5 px, the RMS 0.11 px).
+SB_QUICK_FLAGS = 0
 
 
 class CalibrationFailed(CalibrationError):
@@ -81,10 +85,12 @@ class CalibrationResult:
     warnings: list = field(default_factory=list)  # what the views cannot determine, and what to add
 
 
-def find_corners(gray: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
+def find_corners(gray: np.ndarray, pattern: tuple[int, int], accuracy: bool = True) -> tuple[np.ndarray | None, str]:
     """Inner corners (N x 2, row-major, canonical order) and the detector that found them ("sb" or "classic"),
-    or (None, "") when neither finds the board."""
-    for flags in (SB_FLAGS, SB_EXHAUSTIVE):
+    or (None, "") when neither finds the board. ``accuracy=False``: the sector-based detector without its
+    upsampling (`SB_QUICK_FLAGS`: rendered views)."""
+    sb = SB_FLAGS if accuracy else SB_QUICK_FLAGS
+    for flags in (sb, sb | cv2.CALIB_CB_EXHAUSTIVE):
         ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=flags)
         if ok:
             return canonical(c.reshape(-1, 2), pattern), "sb"
@@ -104,7 +110,7 @@ def cores() -> int:
 
 
 def find_all_corners(images, pattern: tuple[int, int], workers: int | None = None, progress: bool = False,
-                     desc: str = "corners") -> list[tuple[np.ndarray | None, str]]:
+                     desc: str = "corners", accuracy: bool = True) -> list[tuple[np.ndarray | None, str]]:
     """`find_corners` of every image, one image per core at a time (OpenCV lets go of Python's lock while it
     searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's
     threads on one image at a time), or one at a time where OpenCV is held to one thread. Each image's corners are
@@ -116,7 +122,7 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
     if n <= 1:
         out = []
         for g in images:
-            out.append(find_corners(g, pattern))
+            out.append(find_corners(g, pattern, accuracy))
             bar.update()
         bar.close()
         return out
@@ -124,7 +130,7 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
     cv2.setNumThreads(1)
     try:
         with ThreadPoolExecutor(n, thread_name_prefix="corners") as pool:
-            futures = [pool.submit(find_corners, g, pattern) for g in images]
+            futures = [pool.submit(find_corners, g, pattern, accuracy) for g in images]
             for f in futures:
                 f.add_done_callback(lambda _: bar.update())
             return [f.result() for f in futures]
@@ -182,8 +188,8 @@ def object_points(pattern: tuple[int, int], square_mm: float) -> np.ndarray:
 
 def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_size: tuple[int, int],
                     model: str = "k1k2p", progress: bool = False, names=None, min_pairs: int = 6,
-                    strict: bool = False) -> CalibrationResult:
-    """Calibrate each camera and the pair from grayscale image pairs of a chessboard.
+                    strict: bool = False, accuracy: bool = True) -> CalibrationResult:
+    """Calibrate each camera and the pair from grayscale image pairs of a chessboard (``accuracy``: `find_corners`'s).
 
     A pair where either board is not found is skipped (one log line naming it; ``strict`` refuses instead);
     fewer than ``min_pairs`` usable pairs is a `CalibrationFailed`.
@@ -195,16 +201,17 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        return _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict)
+        return _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict,
+                                accuracy)
 
 
-def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict):
+def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict, accuracy=True):
     if model not in MODELS:
         raise SettingsError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
     pairs = list(pairs)
     names = list(names) if names is not None else [f"pair {k + 1}" for k in range(len(pairs))]
     obj, img_l, img_r, used, reports = [], [], [], [], []
-    found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress)
+    found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress, accuracy=accuracy)
     for k, name in enumerate(names[:len(pairs)]):
         (cl, dl), (cr, dr) = found[2 * k], found[2 * k + 1]
         rep = {"name": name, "used": False, "detector_left": dl, "detector_right": dr}

@@ -88,3 +88,18 @@ def test_corners_found_in_parallel_are_the_ones_found_alone():
     assert sum(c is not None for c, _ in alone) >= 5
     assert all((a is None and b is None) or np.array_equal(a, b) for (a, _), (b, _) in zip(alone, together))
     assert cv2.getNumThreads() == threads  # OpenCV's own threads are given back
+
+
+def test_the_quick_detector_finds_the_corners_the_upsampling_one_finds():
+    """`find_corners(..., accuracy=False)` (the rendered station's: no upsampling) finds the boards ACCURACY finds,
+    within a fraction of a pixel of its corners, in parallel as alone."""
+    rng = np.random.default_rng(11)
+    images = [_board(rng) for _ in range(4)]
+    fine = [find_corners(g, (7, 7)) for g in images]
+    quick = find_all_corners(images, (7, 7), workers=2, accuracy=False)
+    alone = [find_corners(g, (7, 7), accuracy=False) for g in images]
+    assert all(np.array_equal(a, b) and da == db for (a, da), (b, db) in zip(quick, alone))
+    for (a, da), (b, db) in zip(fine, quick):
+        assert da == db == "sb"
+        assert np.max(np.linalg.norm(a - b, axis=1)) < 0.3  # the same corners, within a third of a pixel
+        assert not np.array_equal(a, b)  # and found otherwise (the upsampling moves them)

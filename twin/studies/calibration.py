@@ -76,13 +76,14 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
         pairs = render_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose"))
     size = (cfg.optics.width_px, cfg.optics.height_px)
     result = calibrate_pairs(pairs, (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model,
-                             progress)
+                             progress, accuracy=False)  # rendered views: the quick detector (`SB_QUICK_FLAGS`)
     return result, truth
 
 
 #: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
-CACHE_VERSION = 4  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
-# 4: the skew refinement with its Jacobian in closed form (the same minimum to 1e-4 mm of T, not bit for bit)
+CACHE_VERSION = 5  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
+# 4: the skew refinement with its Jacobian in closed form (the same minimum to 1e-4 mm of T, not bit for bit);
+# 5: the corners by the sector-based detector without its upsampling (vision.calibrate.SB_QUICK_FLAGS)
 STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
 
 
