@@ -132,3 +132,20 @@ def test_an_evaluation_that_raises_is_a_row_with_its_reason_and_the_sweep_goes_o
     assert good["fault"] == "" and float(good["handshake_hz"]) > 0
     ranked = rank(rows)
     assert ranked[-1]["config_id"] == bad and ranked[-1]["faults"] == 1
+
+
+def test_the_pool_is_kept_for_the_next_sweep_and_renewed_in_another_environment(tmp_path, monkeypatch):
+    from twin.studies import tune
+
+    kw = dict(seconds=2.0, width=320, workers=2)
+    a = sweep({"preset": ["thesis"]}, ["steps"], 1, tmp_path / "a", **kw)
+    first = list(tune._POOLS.values())
+    b = sweep({"preset": ["kalman"]}, ["steps"], 1, tmp_path / "b", **kw)
+    assert list(tune._POOLS.values()) == first and len(first) == 1  # the same workers (and their stations)
+    monkeypatch.setenv("TWIN_TEST_POOL", "another environment")  # a worker has its start's environment
+    c = sweep({"preset": ["thesis"]}, ["steps"], 1, tmp_path / "c", **kw)
+    assert len(tune._POOLS) == 1 and list(tune._POOLS.values()) != first
+    assert not a[0]["fault"] and not b[0]["fault"]
+    assert {k: v for k, v in c[0].items()} == {k: v for k, v in a[0].items()}  # a kept station runs as a new one
+    tune.shutdown_pools()
+    assert not tune._POOLS

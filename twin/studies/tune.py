@@ -421,26 +421,37 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
                 fut.cancel()
 
 
-#: The process pools of this process by size, started by the first sweep and kept for the next ones (their
-#: workers keep their stations: `kept_stations`); shut down when the process exits.
-_POOLS: dict[int, ProcessPoolExecutor] = {}
+#: The process pool of this process, started by the first sweep and kept for the next ones (its workers keep their
+#: stations: `kept_stations`), with what it was started in: its size, the environment and the working folder (a
+#: worker has the ones of its start; a sweep in others starts a new pool); shut down when the process exits.
+_POOLS: dict[tuple, ProcessPoolExecutor] = {}
+_ATEXIT: list[bool] = []
+
+
+def _pool_key(workers: int) -> tuple:
+    import os
+
+    return workers, tuple(sorted(os.environ.items())), os.getcwd()
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
-    pool = _POOLS.get(workers)
+    key = _pool_key(workers)
+    pool = _POOLS.get(key)
     if pool is None:
         import atexit
         import multiprocessing
 
-        if not _POOLS:
+        shutdown_pools()  # one pool at a time: another size or environment replaces it
+        if not _ATEXIT:
             atexit.register(shutdown_pools)
-        pool = _POOLS[workers] = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(
-            "spawn"), initializer=_one_thread_each)
+            _ATEXIT.append(True)
+        pool = _POOLS[key] = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                                 initializer=_one_thread_each)
     return pool
 
 
 def _drop_pool(workers: int) -> None:
-    pool = _POOLS.pop(workers, None)
+    pool = _POOLS.pop(_pool_key(workers), None)
     if pool is not None:
         pool.shutdown(wait=False, cancel_futures=True)
 
