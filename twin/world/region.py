@@ -187,7 +187,7 @@ class RegionCache:
     def _box_now(self) -> tuple[int, int, int, int] | None | str:
         """The ideal-image box (x0, y0, x1, y1) holding every moving geom's image, "none" when none is in
         front of the camera, or None when a geom crosses the camera's near or far plane."""
-        m, d = self.scene.model, self.scene.data
+        d = self.scene.data
         ng = len(self.geoms)
         self._geom_boxes = None  # each moving geom's box, for the window's render (`_hidden_for`)
         if ng == 0:
