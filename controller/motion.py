@@ -197,6 +197,11 @@ class MotionPlanner:
     def position(self, t: float) -> np.ndarray:
         """The joint position reference at time t: ``sample(t)[0]`` without the velocity and acceleration (the
         servos' set-point at every physics step)."""
+        segs = self.segments
+        if segs and t >= segs[-1].t0 and segs[-1].traj is not None:  # the newest segment, planned (the servos'
+            seg = segs[-1]  # time is the newest): `_eval` inline, the same operations
+            d = t - seg.t0
+            return np.array(seg.traj.at_time(d if d <= seg.duration else seg.duration)[0])
         seg = self.segment_at(t)
         if seg is None:
             return self._rest_q.copy()

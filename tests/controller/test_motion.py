@@ -131,3 +131,23 @@ def test_stop_is_smooth(kin):
     S = sample_planner(pl, 0.25, t_rest + 0.05, 0.0005)
     assert np.max(np.abs(np.diff(S.q, axis=0))) < 0.01, "no jump"
     assert np.allclose(S.qd[-1], 0.0, atol=1e-9)
+
+
+def test_the_servos_set_point_is_the_sampled_position_bit_for_bit(kin):
+    """`MotionPlanner.position` (the set-point of every physics step, with its shortcut for the newest segment) is
+    ``sample(t)[0]`` exactly: before the first move, along z5 corners (the blended segments), on a MoveL, and after
+    the last, including the segments' own start and end instants."""
+    T0, targets = _corners(kin, 0.03)
+    pl = MotionPlanner(kin, Q_HOME, 0.2)
+    ts = list(np.arange(0.0, 0.2, 0.0137))
+    t = 0.2
+    for k, T in enumerate(targets):
+        kind = "linear" if k == 1 else "joint"
+        t = pl.submit(kind, T, kin.solve(T, pl.sample(t)[0]).q, speed("v100"), zone("fine" if k <= 1 else "z5"), t)
+        ts += list(np.arange(0.2, t, 0.0031)) + [seg.t0 for seg in pl.segments] + [seg.t_end for seg in pl.segments]
+        for u in ts:  # while the plan grows: the newest segment changes
+            assert np.array_equal(pl.position(u), pl.sample(u)[0]), u
+    end = pl.standstill_time()
+    for u in list(np.arange(t, end + 0.5, 0.0029)) + [end]:
+        assert np.array_equal(pl.position(u), pl.sample(u)[0]), u
+    assert pl.corner_paths >= 1 and any(seg.traj is None for seg in pl.segments)  # a corner and a line were there
