@@ -114,12 +114,11 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
     """`find_corners` of every image, one image per core at a time (OpenCV lets go of Python's lock while it
     searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's
     threads on one image at a time), or one at a time where OpenCV is held to one thread. Each image's corners are
-    the same as found alone. ``images`` may be a generator: its images are searched as it gives them."""
-    total = len(images) if hasattr(images, "__len__") else None
+    the same as found alone."""
+    images = list(images)
     # a process held to one OpenCV thread (a worker of twin tune's pool, one per core) stays on one
-    n = workers or (cores() if cv2.getNumThreads() > 1 else 1)
-    n = min(n, total) if total is not None else n
-    bar = tqdm(total=total, desc=desc, disable=not progress, unit="image")
+    n = min(workers or (cores() if cv2.getNumThreads() > 1 else 1), len(images))
+    bar = tqdm(total=len(images), desc=desc, disable=not progress, unit="image")
     if n <= 1:
         out = []
         for g in images:
@@ -131,10 +130,9 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
     cv2.setNumThreads(1)
     try:
         with ThreadPoolExecutor(n, thread_name_prefix="corners") as pool:
-            futures = []
-            for g in images:  # each image's search starts as it comes (a generator may render the next meanwhile)
-                futures.append(pool.submit(find_corners, g, pattern, accuracy))
-                futures[-1].add_done_callback(lambda _: bar.update())
+            futures = [pool.submit(find_corners, g, pattern, accuracy) for g in images]
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
             return [f.result() for f in futures]
     finally:
         cv2.setNumThreads(threads)
@@ -191,8 +189,7 @@ def object_points(pattern: tuple[int, int], square_mm: float) -> np.ndarray:
 def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_size: tuple[int, int],
                     model: str = "k1k2p", progress: bool = False, names=None, min_pairs: int = 6,
                     strict: bool = False, accuracy: bool = True) -> CalibrationResult:
-    """Calibrate each camera and the pair from grayscale image pairs of a chessboard (``accuracy``: `find_corners`'s;
-    ``pairs`` may be a generator: each pair's corners are searched while it makes the next).
+    """Calibrate each camera and the pair from grayscale image pairs of a chessboard (``accuracy``: `find_corners`'s).
 
     A pair where either board is not found is skipped (one log line naming it; ``strict`` refuses instead);
     fewer than ``min_pairs`` usable pairs is a `CalibrationFailed`.
@@ -211,12 +208,11 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
 def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict, accuracy=True):
     if model not in MODELS:
         raise SettingsError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
-    images = [g for pair in pairs for g in pair] if hasattr(pairs, "__len__") else (g for pair in pairs for g in pair)
-    found = find_all_corners(images, pattern, progress=progress, accuracy=accuracy)
-    count = len(found) // 2
-    names = list(names) if names is not None else [f"pair {k + 1}" for k in range(count)]
+    pairs = list(pairs)
+    names = list(names) if names is not None else [f"pair {k + 1}" for k in range(len(pairs))]
     obj, img_l, img_r, used, reports = [], [], [], [], []
-    for k, name in enumerate(names[:count]):
+    found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress, accuracy=accuracy)
+    for k, name in enumerate(names[:len(pairs)]):
         (cl, dl), (cr, dr) = found[2 * k], found[2 * k + 1]
         rep = {"name": name, "used": False, "detector_left": dl, "detector_right": dr}
         if cl is None or cr is None:

@@ -50,14 +50,11 @@ def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: Stere
 
 
 def render_pairs(scene: Scene, rig: C270Rig, poses) -> list[tuple[np.ndarray, np.ndarray]]:
-    return list(iter_pairs(scene, rig, poses))
-
-
-def iter_pairs(scene: Scene, rig: C270Rig, poses):
-    """The board's image pairs at ``poses``, each rendered when asked for."""
+    out = []
     for T in poses:
         scene.set_board(T)
-        yield rig.image(CAMERA_NAMES[0], 0.0), rig.image(CAMERA_NAMES[1], 0.0)
+        out.append((rig.image(CAMERA_NAMES[0], 0.0), rig.image(CAMERA_NAMES[1], 0.0)))
+    return out
 
 
 def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: int = 0, model: str = "k1k2p",
@@ -76,11 +73,10 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
         truth = rig.true_rig("mm")
         truth_m = rig.true_rig("m")
         poses = board_poses(views, rng, cfg, truth_m)
-        size = (cfg.optics.width_px, cfg.optics.height_px)
-        # each pair's corners are searched while the next renders; rendered views: the quick detector (SB_QUICK_FLAGS)
-        result = calibrate_pairs(iter_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose")),
-                                 (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model, progress,
-                                 accuracy=False)
+        pairs = render_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose"))
+    size = (cfg.optics.width_px, cfg.optics.height_px)
+    result = calibrate_pairs(pairs, (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model,
+                             progress, accuracy=False)  # rendered views: the quick detector (`SB_QUICK_FLAGS`)
     return result, truth
 
 
