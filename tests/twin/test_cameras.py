@@ -166,3 +166,26 @@ def test_motion_blur_spreads_the_target():
         b = sharp.image("cam_left", 0.0)
     width = lambda img: np.ptp(np.nonzero(img > 100)[1])  # noqa: E731
     assert width(a) > width(b) + 10, "a 2 m/s target smears over 60 mm in 30 ms"
+
+
+@pytest.mark.parametrize("render", ["region", "full"])
+def test_mujoco_imported_before_twin_without_a_gl_platform_is_one_line(render):
+    """A program that imports mujoco before twin, with MUJOCO_GL unset and no display, has MuJoCo's GLFW: the rig's
+    first image is a `RenderError` naming the cause and the remedy (GLFW would abort the process in native code)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import mujoco\nimport twin\nfrom twin.world.scene import Scene\nfrom twin.world.cameras import C270Rig\n"
+            "from twin.station.config import SceneConfig\nfrom twin.station.optics import C270Optics\n"
+            "scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))\n"
+            "try:\n"
+            f"    with C270Rig(scene, render={render!r}) as rig:\n"
+            "        rig.image('cam_left', 0.0)\n"
+            "except twin.RenderError as e:\n"
+            "    print('ERROR', e)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    line = [x for x in r.stdout.splitlines() if x.startswith("ERROR")]
+    assert len(line) == 1 and "MuJoCo chose GLFW" in line[0] and "import twin before mujoco" in line[0], r.stdout

@@ -73,11 +73,20 @@ class WindowRenderer:
         m = model
         keep = (m.vis.global_.offwidth, m.vis.global_.offheight)
         m.vis.global_.offwidth, m.vis.global_.offheight = bw, bh  # the buffer's size is read at context creation
+        from twin.world.render import check_gl_platform, gl_failure
+
+        check_gl_platform(bw, bh)
+        self._gl = None
         try:
             self._gl = gl_context.GLContext(bw, bh)
             self._gl.make_current()
             self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150.value)
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
+        except Exception as exc:  # no EGL library, no device...
+            if self._gl is not None:
+                self._gl.free()
+                self._gl = None
+            raise gl_failure(bw, bh, exc) from exc
         finally:
             m.vis.global_.offwidth, m.vis.global_.offheight = keep
         self.model, self.bw, self.bh = m, bw, bh

@@ -22,6 +22,30 @@ log = logging.getLogger(__name__)
 RENDERERS = ("mujoco", "pyrender")
 
 
+def _platform() -> str:
+    """The GL platform MuJoCo chose when it was first imported (egl, osmesa, glfw...)."""
+    return getattr(getattr(mujoco, "GLContext", None), "__module__", "").rsplit(".", 1)[-1]
+
+
+def check_gl_platform(width: int, height: int) -> None:
+    """Refuse, in one line, a GL platform that cannot work here before MuJoCo tries it (GLFW without a display
+    aborts the process in MuJoCo's native code): a program that imported mujoco before twin, with MUJOCO_GL unset,
+    has GLFW (`twin` sets EGL before importing MuJoCo)."""
+    if _platform() == "glfw" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RenderError(f"cannot create an offscreen {width}x{height} MuJoCo renderer: MuJoCo chose GLFW when it was "
+                          "first imported (MUJOCO_GL was not set then) and there is no display; import twin before "
+                          "mujoco, or set MUJOCO_GL=egl before either")
+
+
+def gl_failure(width: int, height: int, exc: Exception) -> RenderError:
+    """The one-line error of an offscreen GL context MuJoCo could not make: the platform it chose, and what to
+    install."""
+    first = " ".join(str(exc).split())[:160]
+    return RenderError(f"cannot create an offscreen {width}x{height} MuJoCo renderer on {_platform() or 'no platform'} "
+                       f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {first}; for EGL install libegl1, libegl-mesa0 "
+                       "and libgl1-mesa-dri")
+
+
 def _srgb_to_linear_lut() -> np.ndarray:
     c = np.arange(256) / 255.0
     lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)  # the sRGB transfer function
@@ -46,13 +70,11 @@ class MujocoBackend:
             m = self.scene.model
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+            check_gl_platform(width, height)
             try:
                 self._renderers[key] = mujoco.Renderer(m, height=height, width=width)
             except Exception as exc:
-                raise RenderError(
-                    f"cannot create an offscreen {width}x{height} MuJoCo renderer with MUJOCO_GL="
-                    f"{os.environ.get('MUJOCO_GL')}: {exc}. Install libegl1, libegl-mesa0 and libgl1-mesa-dri."
-                ) from exc
+                raise gl_failure(width, height, exc) from exc
         return self._renderers[key]
 
     def _set_intrinsics(self, camera: str, width: int, height: int, f_px: float) -> int:
