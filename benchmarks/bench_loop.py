@@ -41,7 +41,7 @@ def main(argv=None) -> int:
                           "setup+other": 1.0 - sum(v for k, v in t["wall_s"].items() if k != "total") / t["wall_s"]["total"]},
                 "cycles": m["vision"]["cycles"]}
     print(f"closed loop {args.scenario} at 1280x960, machine: {platform.node()} ({os.cpu_count()} cpus, Mesa EGL)")
-    stages = ["render", "vision", "protocol", "motion", "physics", "recording", "setup+other"]
+    stages = ["render", "vision", "protocol", "motion", "physics", "measurement", "recording", "setup+other"]
     print(f"{'run':>22}  {'RTF':>5}  {'cycles':>6}  " + "  ".join(f"{s:>11}" for s in stages))
     for name, r in rows.items():
         print(f"{name:>22}  {r['real_time_factor']:5.2f}  {r['cycles']:6d}  "

@@ -25,7 +25,7 @@ import twin  # noqa: F401  (offscreen GL before MuJoCo loads)
 from twin.experiment.loop import run
 from twin.experiment.scenario import scenario
 
-STAGES = ("render", "vision", "protocol", "physics", "motion", "recording")
+STAGES = ("render", "vision", "protocol", "physics", "measurement", "motion", "recording")
 
 
 def profile(name: str, seconds: float, mode: str) -> dict:
@@ -38,7 +38,7 @@ def profile(name: str, seconds: float, mode: str) -> dict:
     wall = timing["wall_s"]
     pairs = m["vision"]["cycles"]  # one stereo pair captured and processed a cycle
     calls = {"render": 2 * pairs, "vision": pairs, "protocol": frames.get("sent", 0),
-             "physics": timing.get("physics_steps", 0), "motion": 0, "recording": 0}
+             "physics": timing.get("physics_steps", 0), "measurement": pairs, "motion": 0, "recording": 0}
     rows = {}
     for s in STAGES:
         w = float(wall.get(s, 0.0))

@@ -72,8 +72,10 @@ class RunLog:
     # (w, x, y, z) in Wobj_camera / the left-camera frame (empty for the ball)
     tcp_q: list = field(default_factory=list)
     target_q: list = field(default_factory=list)
+    # the stages' wall seconds: "measurement" is the truth beside the run (the error split, the samples), "motion"
+    # the rest of the loop (the controller, the planner, SimPy)
     wall: dict = field(default_factory=lambda: {"render": 0.0, "vision": 0.0, "protocol": 0.0, "motion": 0.0,
-                                               "physics": 0.0, "recording": 0.0, "total": 0.0})
+                                               "physics": 0.0, "measurement": 0.0, "recording": 0.0, "total": 0.0})
 
 
 def _rig_for_vision(scenario: Scenario, cams: C270Rig):
@@ -311,6 +313,13 @@ class CycleLog:
         self.current: dict | None = None
 
     def decision(self, c: Cycle) -> None:
+        with self.stages.timed("measurement"):  # the truth beside the decision: the error split, the pose's
+            self._measure(c)
+        if self.recorder is not None:
+            with self.stages.timed("recording"):
+                self.recorder.frame(c.t_left, c.left, c.right, c.decision, self.current)
+
+    def _measure(self, c: Cycle) -> None:
         b, d = self.b, c.decision
         self.current = cycle = {
             "k": c.k, "t_left": c.t_left, "t_right": c.t_right, "t_decided": self.env.now, "state": d.state.value,
@@ -324,9 +333,6 @@ class CycleLog:
             cycle["t_pose"] = c.t_right + b.timing.skew_s + min(b.scenario.timing.pose_s, b.timing.processing_s)
         if d.raw_mm is not None and d.pixels is not None and np.all(np.isfinite(d.raw_mm)):
             cycle.update(b.split.terms(d.raw_mm, d.pixels, b.operator.p_m(c.t_left), b.operator.p_m(c.t_right)))
-        if self.recorder is not None:
-            with self.stages.timed("recording"):
-                self.recorder.frame(c.t_left, c.left, c.right, d, cycle)
 
     def cycle(self, c: Cycle) -> None:
         cycle, self.current = self.current, None
@@ -346,26 +352,33 @@ class Sampler:
 
     def process(self, env):
         b, log_ = self.b, self.b.log
-        world, wobj, operator = b.world, b.wobj, b.operator
+        world = b.world
         period = 1.0 / b.scenario.timing.metrics_hz
         while True:
             world.advance_to(env.now)
-            tcp = world.tcp_base()
-            log_.t.append(env.now)
-            log_.tcp_wobj_mm.append((np.asarray(wobj.actInv(tcp)) * 1000.0).tolist())
-            log_.target_mm.append(operator.p_mm(env.now).tolist())
-            if self.pose_target:
-                R_wobj_tcp = np.array(wobj.rotation).T @ world.tcp_rotation_base()
-                log_.tcp_q.append(Rotation.from_matrix(R_wobj_tcp).as_quat(scalar_first=True).tolist())
-                log_.target_q.append(operator.R(env.now).as_quat(scalar_first=True).tolist())
-            log_.q.append(world.joints().tolist())
-            log_.qd.append(world.joint_speeds().tolist())
+            with self.stages.timed("measurement"):
+                self._sample(env.now)
             if self.recorder is not None:
                 with self.stages.timed("recording"):
                     self.recorder.sample(env.now, world, log_)
             if self.progress is not None:
                 self.progress(env.now)
             yield env.timeout(period)
+
+    def _sample(self, now: float) -> None:
+        """One sample of the truth and the robot at ``now`` into the run's log (the stage "measurement")."""
+        b, log_ = self.b, self.b.log
+        world, wobj, operator = b.world, b.wobj, b.operator
+        tcp = world.tcp_base()
+        log_.t.append(now)
+        log_.tcp_wobj_mm.append((np.asarray(wobj.actInv(tcp)) * 1000.0).tolist())
+        log_.target_mm.append(operator.p_mm(now).tolist())
+        if self.pose_target:
+            R_wobj_tcp = np.array(wobj.rotation).T @ world.tcp_rotation_base()
+            log_.tcp_q.append(Rotation.from_matrix(R_wobj_tcp).as_quat(scalar_first=True).tolist())
+            log_.target_q.append(operator.R(now).as_quat(scalar_first=True).tolist())
+        log_.q.append(world.joints().tolist())
+        log_.qd.append(world.joint_speeds().tolist())
 
 
 def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, World]:
@@ -413,7 +426,7 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
     wall["vision"] = actor.wall["vision"]
     wall["protocol"] = actor.wall["protocol"]
     accounted = sum(v for k, v in wall.items() if k not in ("total", "motion", "calibration"))  # before the loop
-    wall["motion"] = max(0.0, (time.perf_counter() - w_motion0) - accounted)  # controller + SimPy + sampling
+    wall["motion"] = max(0.0, (time.perf_counter() - w_motion0) - accounted)  # the controller, the planner, SimPy
     log_.received_texts = list(b.link.received)
     log_.pending = b.sink.in_flight()
     return log_, b.irc5, b.world
