@@ -237,8 +237,8 @@ def _oulu_few(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: fl
     None when a division by zero needs the array form's inf and nan."""
     cube = (lambda r2: float(np.power(np.array([r2]), 3)[0])) if k3 != 0.0 else (lambda r2: r2 * r2 * r2)  # noqa: E731
     pts = [(float(a), float(b)) for a, b in zip(xd[0], xd[1])]
-    if len(pts) == 1 and k3 == 0.0:  # one point (a centroid), no k3 (the thesis's model): the same loop, unrolled
-        return _oulu_one(pts[0][0], pts[0][1], k1, k2, p1, p2, k3, iterations, tol)
+    if len(pts) == 1:  # one point (a centroid): the same loop, unrolled
+        return _oulu_one(pts[0][0], pts[0][1], k1, k2, p1, p2, k3, iterations, tol, numpy_cube=k3 != 0.0)
     cur = list(pts)
     step, n = math.inf, 0
     try:
@@ -265,15 +265,21 @@ def _oulu_few(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: fl
 
 
 def _oulu_one(xd0: float, xd1: float, k1: float, k2: float, p1: float, p2: float, k3: float, iterations: int,
-              tol: float):
-    """`_oulu_few` for one point and k3 = 0, operation for operation (its cube is ``r2 * r2 * r2`` there); a third of
-    its time."""
+              tol: float, numpy_cube: bool = False):
+    """`_oulu_few` for one point, operation for operation (``numpy_cube``: the cube by numpy's power on an array, as
+    there where k3 is not 0; else ``r2 * r2 * r2``); a third to two thirds of its time."""
     x0, x1 = xd0, xd1
     step, n = math.inf, 0
+    r2a, c3a = np.empty(1), np.empty(1)  # for numpy's power on an array (its vectorised pow, not libm's)
     try:
         for n in range(1, iterations + 1):
             r2 = x0 * x0 + x1 * x1
-            radial = 1.0 + k1 * r2 + k2 * (r2 * r2) + k3 * (r2 * r2 * r2)
+            if not numpy_cube:
+                c3 = r2 * r2 * r2
+            else:
+                r2a[0] = r2
+                c3 = float(np.power(r2a, 3, out=c3a)[0])
+            radial = 1.0 + k1 * r2 + k2 * (r2 * r2) + k3 * c3
             dx = 2.0 * p1 * x0 * x1 + p2 * (r2 + 2.0 * (x0 * x0))
             dy = p1 * (r2 + 2.0 * (x1 * x1)) + 2.0 * p2 * x0 * x1
             q0, q1 = (xd0 - dx) / radial, (xd1 - dy) / radial
