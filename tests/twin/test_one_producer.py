@@ -315,6 +315,33 @@ def _tcp(out: str) -> np.ndarray:
     return np.array([float(v) for v in line.split()[3].split(":")])
 
 
+def _wait_until_there_or_still(rws_url: str, goal_mm: np.ndarray) -> None:
+    """Until the consumer's robot, read through its RWS (the real client) in Wobj_camera, is within 0.1 mm of
+    ``goal_mm`` or stands still (three reads 0.2 s apart within 10 µm): the events the simulated run's settling
+    time stands for, however loaded the machine (the bound only catches a hang)."""
+    import time
+
+    from abb_robot_client.rws import RWS
+
+    from tests.controller.waiting import wait_for
+
+    client = RWS(rws_url)
+    reads = []
+
+    def done():
+        p = np.array(client.get_robtarget(wobj="Wobj_camera").trans)
+        reads.append(p)
+        if np.linalg.norm(p - goal_mm) < 0.1:
+            return True
+        time.sleep(0.2)
+        return len(reads) >= 3 and max(np.linalg.norm(reads[-1] - q) for q in reads[-3:-1]) < 0.01
+
+    try:
+        wait_for(done, 120.0, "the consumer's robot to reach its last target", poll_s=0.0)
+    finally:
+        client.close()  # logged out and its connection closed: the consumer stops without waiting for it
+
+
 def test_egm_sends_the_same_frames_on_both_clocks(recording, tmp_path):
     """`twin producer --transport egm` (the sensor, on abb-robot-client's EGM class) against `twin consumer --program
     egm-pose`, two processes on the loopback: the same frames as the same actor streaming to the same module in
@@ -342,11 +369,15 @@ def test_egm_sends_the_same_frames_on_both_clocks(recording, tmp_path):
     consumer = None
     try:
         assert "waiting for its first EgmRobot" in producer.stdout.readline()  # bound: the robot may send
-        consumer = _consumer_egm(tmp_path / "wall", port, "--seconds", "120")
+        consumer = _consumer_egm(tmp_path / "wall", port, "--seconds", "120", "--rws", "127.0.0.1:0")
+        head = [consumer.stdout.readline(), consumer.stdout.readline()]
+        rws_url = re.search(r"RWS on (http://127\.0\.0\.1:\d+)/", "".join(head)).group(1)
         out_p, err_p = producer.communicate(timeout=180)
         assert producer.returncode == 0, err_p
+        _wait_until_there_or_still(rws_url, sim_tcp)  # the simulated run's after_s, as an event
         consumer.send_signal(signal.SIGINT)
         out_c, err_c = consumer.communicate(timeout=60)
+        out_c = "".join(head) + out_c
     finally:
         for proc in (producer, consumer):
             if proc is not None and proc.poll() is None:
