@@ -270,7 +270,8 @@ def _oulu_one(xd0: float, xd1: float, k1: float, k2: float, p1: float, p2: float
     there where k3 is not 0; else ``r2 * r2 * r2``); a third to two thirds of its time."""
     x0, x1 = xd0, xd1
     step, n = math.inf, 0
-    r2a, c3a = np.empty(1), np.empty(1)  # for numpy's power on an array (its vectorised pow, not libm's)
+    r2a, c3a = (np.empty(1), np.empty(1)) if numpy_cube else (None, None)  # numpy's power on an array (its
+    # vectorised pow, not libm's), as `_oulu_few`'s cube
     try:
         for n in range(1, iterations + 1):
             r2 = x0 * x0 + x1 * x1

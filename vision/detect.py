@@ -144,23 +144,21 @@ def _label_type(mask: np.ndarray) -> int:
     return cv2.CV_16U if mask.size <= 2 * 65535 else cv2.CV_32S
 
 
-def _pixels_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
-    """The box (x0, y0, x1, y1) of a binary mask's pixels, its corner moved to even coordinates; None when the
-    mask is empty. OpenCV labels 2 x 2 blocks (Spaghetti, BBDT): from an even corner, the box's labels, their order
-    and their stats are the whole mask's (checked on 8,000 random masks, one and two threads); its cost is per
-    pixel labelled (a 205 x 205 window's 140 us against 45 us for the target's own box)."""
+def _cc_stats(mask: np.ndarray):
+    """``cv2.connectedComponentsWithStats`` (8-connected) of a 0/1 mask, labelled within the box of its pixels only:
+    ``(x0, y0, n, labels, stats, column sums, row sums)`` of that box, whose corner (x0, y0) is moved to even
+    coordinates — OpenCV labels 2 x 2 blocks (Spaghetti, BBDT), so from an even corner the box's labels, their order
+    and their stats are the whole mask's (`tests/vision/test_labels.py`), at a cost per pixel labelled (a 205 x 205
+    window's 140 us against 45 us for the target's own box) —; None for an empty mask. The stats' background row
+    is left at zero; each component's sums are exact integers (its centroid is a sum over its area). One
+    component — the target, nearly always — comes from the labels alone, the pixels' count and their sums by column
+    and by row (a fifth of the stats' cost: 25 against 75 us for the target's 109 x 109 px); several through
+    OpenCV's stats."""
     x, y, w, h = cv2.boundingRect(mask)
     if w == 0:
         return None
-    return x - x % 2, y - y % 2, x + w, y + h
-
-
-def _cc_stats(sub: np.ndarray):
-    """``cv2.connectedComponentsWithStats`` (8-connected) of a 0/1 mask: the count, the labels, the stats (the
-    background's row left at zero) and each component's sums of columns and of rows (exact integers: a centroid
-    is its sum over its area). One component — the target, nearly always — from the labels alone, the pixels'
-    count, their box and their sums by column and by row (a fifth of the stats' cost: 25 against 75 us for the
-    target's 109 x 109 px); several through OpenCV's stats."""
+    x0, y0 = x - x % 2, y - y % 2
+    sub = mask[y0:y + h, x0:x + w]
     ltype = _label_type(sub)
     n, lab = cv2.connectedComponents(sub, None, 8, ltype)
     if n == 2:
@@ -168,39 +166,38 @@ def _cc_stats(sub: np.ndarray):
         rows = cv2.reduce(sub, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
         area = int(cols.sum())
         stats = np.zeros((2, 5), np.int32)
-        stats[1] = (*cv2.boundingRect(sub), area)
-        return n, lab, stats, [0, int(cols @ np.arange(len(cols)))], [0, int(rows @ np.arange(len(rows)))]
+        stats[1] = (x - x0, y - y0, w, h, area)  # the one component's box is the pixels' box
+        return x0, y0, n, lab, stats, [0, int(cols @ np.arange(len(cols)))], [0, int(rows @ np.arange(len(rows)))]
     n, lab, stats, cents = cv2.connectedComponentsWithStats(sub, connectivity=8, ltype=ltype)
     areas = [int(a) for a in stats[:, cv2.CC_STAT_AREA]]
     # OpenCV divides each integer sum by the area: the sum, exact, back from the centroid
-    return (n, lab, stats, [round(float(cents[i][0]) * areas[i]) for i in range(n)],
+    return (x0, y0, n, lab, stats, [round(float(cents[i][0]) * areas[i]) for i in range(n)],
             [round(float(cents[i][1]) * areas[i]) for i in range(n)])
 
 
 def _components(mask: np.ndarray):
-    """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 mask, labelled within `_pixels_box` only: the
-    count, the labels and the stats of the whole mask, the same (the background's stats left at zero)."""
-    box = _pixels_box(mask)
-    if box is None:
+    """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 mask, labelled within the box of its pixels
+    (`_cc_stats`): the count, the labels and the stats of the whole mask, the same (the background's stats left at
+    zero)."""
+    got = _cc_stats(mask)
+    if got is None:
         return 1, np.zeros(mask.shape, np.uint16), np.zeros((1, 5), np.int32)
-    x0, y0, x1, y1 = box
-    n, lab, stats, _, _ = _cc_stats(mask[y0:y1, x0:x1])
+    x0, y0, n, lab, stats, _, _ = got
     stats[1:, cv2.CC_STAT_LEFT] += x0
     stats[1:, cv2.CC_STAT_TOP] += y0
     labels = np.zeros(mask.shape, lab.dtype)
-    labels[y0:y1, x0:x1] = lab
+    labels[y0:y0 + lab.shape[0], x0:x0 + lab.shape[1]] = lab
     return n, labels, stats
 
 
 def _label(mask: np.ndarray, dx: int = 0, dy: int = 0) -> list[Blob]:
     """The blobs (8-connected) of a 0/1 mask, their centroids and boxes moved by (dx, dy); labelled within the box
-    of the mask's pixels (`_pixels_box`), each centroid the whole mask's as OpenCV gives it (its integer sum over
-    its area, divided as OpenCV divides: bit for bit)."""
-    box = _pixels_box(mask)
-    if box is None:
+    of the mask's pixels (`_cc_stats`), each centroid the whole mask's as OpenCV gives it (its integer sum over its
+    area, divided as OpenCV divides: bit for bit)."""
+    got = _cc_stats(mask)
+    if got is None:
         return []
-    x0, y0, x1, y1 = box
-    n, _, stats, sx, sy = _cc_stats(mask[y0:y1, x0:x1])
+    x0, y0, n, _, stats, sx, sy = got
     blobs = []
     for i in range(1, n):
         x, y, w, h, a = (int(v) for v in stats[i])

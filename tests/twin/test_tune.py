@@ -139,13 +139,13 @@ def test_the_pool_is_kept_for_the_next_sweep_and_renewed_in_another_environment(
 
     kw = dict(seconds=2.0, width=320, workers=2)
     a = sweep({"preset": ["thesis"]}, ["steps"], 1, tmp_path / "a", **kw)
-    first = list(tune._POOLS.values())
+    first = tune._POOL["pool"]
     b = sweep({"preset": ["kalman"]}, ["steps"], 1, tmp_path / "b", **kw)
-    assert list(tune._POOLS.values()) == first and len(first) == 1  # the same workers (and their stations)
+    assert tune._POOL["pool"] is first  # the same workers (and their stations)
     monkeypatch.setenv("TWIN_TEST_POOL", "another environment")  # a worker has its start's environment
     c = sweep({"preset": ["thesis"]}, ["steps"], 1, tmp_path / "c", **kw)
-    assert len(tune._POOLS) == 1 and list(tune._POOLS.values()) != first
+    assert tune._POOL["pool"] is not first
     assert not a[0]["fault"] and not b[0]["fault"]
-    assert {k: v for k, v in c[0].items()} == {k: v for k, v in a[0].items()}  # a kept station runs as a new one
+    assert c[0] == a[0]  # a kept station runs as a new one
     tune.shutdown_pools()
-    assert not tune._POOLS
+    assert "pool" not in tune._POOL

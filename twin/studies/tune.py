@@ -410,7 +410,7 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
             try:
                 yield fut.result()
             except BrokenProcessPool as exc:  # a worker died (the others' rows say so too): a new pool next time
-                _drop_pool(workers)
+                shutdown_pools(wait=False)
                 yield failed_row(t, exc)
             except Exception as exc:  # noqa: BLE001 - as above
                 yield failed_row(t, exc)
@@ -423,9 +423,8 @@ def _run_tasks(tasks: list[Task], scheduler: str | None, workers: int):
 
 #: The process pool of this process, started by the first sweep and kept for the next ones (its workers keep their
 #: stations: `kept_stations`), with what it was started in: its size, the environment and the working folder (a
-#: worker has the ones of its start; a sweep in others starts a new pool); shut down when the process exits.
-_POOLS: dict[tuple, ProcessPoolExecutor] = {}
-_ATEXIT: list[bool] = []
+#: worker has the ones of its start; a sweep in others replaces it); shut down when the process exits.
+_POOL: dict = {}  # "key" and "pool" while there is one
 
 
 def _pool_key(workers: int) -> tuple:
@@ -436,31 +435,25 @@ def _pool_key(workers: int) -> tuple:
 
 def _pool(workers: int) -> ProcessPoolExecutor:
     key = _pool_key(workers)
-    pool = _POOLS.get(key)
-    if pool is None:
+    if _POOL.get("key") != key:
         import atexit
         import multiprocessing
 
-        shutdown_pools()  # one pool at a time: another size or environment replaces it
-        if not _ATEXIT:
+        if not _POOL:
             atexit.register(shutdown_pools)
-            _ATEXIT.append(True)
-        pool = _POOLS[key] = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_one_thread_each)
-    return pool
+        shutdown_pools()
+        _POOL["pool"] = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                            initializer=_one_thread_each)
+        _POOL["key"] = key
+    return _POOL["pool"]
 
 
-def _drop_pool(workers: int) -> None:
-    pool = _POOLS.pop(_pool_key(workers), None)
+def shutdown_pools(wait: bool = True) -> None:
+    """Stop the kept pool's workers (at exit, or to free their memory sooner; without waiting where one died)."""
+    pool = _POOL.pop("pool", None)
+    _POOL["key"] = None
     if pool is not None:
-        pool.shutdown(wait=False, cancel_futures=True)
-
-
-def shutdown_pools() -> None:
-    """Stop the kept pools' workers (at exit, or to free their memory sooner)."""
-    while _POOLS:
-        _, pool = _POOLS.popitem()
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.shutdown(wait=wait, cancel_futures=True)
 
 
 def _one_thread_each() -> None:

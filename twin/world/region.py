@@ -39,6 +39,8 @@ import cv2
 import mujoco
 import numpy as np
 
+from twin.world.render import check_gl_platform, gl_failure
+
 #: Pixels added around the projected box (rasterisation covers a pixel whose centre is inside a triangle).
 MARGIN_PX = 3
 #: Window sizes are rounded up to a multiple of this.
@@ -73,8 +75,6 @@ class WindowRenderer:
         m = model
         keep = (m.vis.global_.offwidth, m.vis.global_.offheight)
         m.vis.global_.offwidth, m.vis.global_.offheight = bw, bh  # the buffer's size is read at context creation
-        from twin.world.render import check_gl_platform, gl_failure
-
         check_gl_platform(bw, bh)
         self._gl = None
         try:
