@@ -1,9 +1,11 @@
-"""The world's guards (issue 11): MuJoCo warnings stop a run at their step; the robot comes from one description."""
+"""The world's guards (issue 11): MuJoCo warnings stop a run at their step; the robot comes from one description;
+the steps of an advance, taken in one rollout, are one `mj_step` after another."""
 
 from __future__ import annotations
 
 import shutil
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -78,3 +80,34 @@ def test_a_corrupt_robot_description_is_named(tmp_path):
     (tmp_path / "robot.toml").write_text('name = "x"\nmjcf = "nothere.xml"\njoint_names = ["a"]\nlink_names = ["b"]\n')
     with pytest.raises(ModelError, match="nothere.xml not found"):
         RobotDescription.load(tmp_path / "robot.toml")
+
+
+def _stepped_alone(scene: Scene, reference, ends) -> list[np.ndarray]:
+    """The world as one mj_step after another (the loop the rollout replaced), its state at each end."""
+    m, d = scene.model, scene.data
+    out = []
+    for t in ends:
+        while d.time < t - 0.5 * m.opt.timestep:
+            d.ctrl[:] = reference(d.time)
+            mujoco.mj_step(m, d)
+        out.append(np.concatenate([[d.time], d.qpos, d.qvel, d.qacc_warmstart, d.act, d.xpos.ravel()]))
+    return out
+
+
+def test_the_batched_advance_is_one_mj_step_after_another():
+    cfg = SceneConfig()
+    q0 = Scene.build(cfg).q_home
+
+    def reference(t):  # a moving set-point (the servos lag it: the dynamics matter)
+        return q0 + np.array([0.4, -0.3, 0.2, 0.5, -0.4, 0.6]) * np.sin(3.0 * t)
+
+    ends = [0.0005, 0.013, 0.0131, 0.2, 0.2004, 0.37, 0.9]  # inside a step, one step, many steps
+    want = _stepped_alone(Scene.build(cfg), reference, ends)
+    scene = Scene.build(cfg)
+    world = World(scene, Operator(OperatorSettings(), 0), reference)
+    d = scene.data
+    for t, w in zip(ends, want):
+        world.advance_to(t)
+        got = np.concatenate([[d.time], d.qpos, d.qvel, d.qacc_warmstart, d.act, d.xpos.ravel()])
+        assert np.array_equal(got, w), f"the world at {t} s differs from one mj_step after another"
+    assert world.steps == round(0.9 / scene.model.opt.timestep)

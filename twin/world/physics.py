@@ -5,6 +5,13 @@ time, with a per-step guard on MuJoCo's warnings.
 sampler) first advances it to t, with the servo set-point taken from the reference at every physics step,
 so the result does not depend on who looks when. A MuJoCo warning stops the run at the step it occurs
 (`PhysicsWarning` names the simulated time and the warning), not at the end of the run.
+
+The steps up to t are taken in one call of MuJoCo's rollout (`mujoco.rollout.Rollout`), with the set-points of
+every step computed first: the reference is a function of time that nothing changes while the world advances,
+so the set-points, and the steps, are those of one `mj_step` after another (the same state bit for bit,
+``tests/twin/test_physics.py``), and the interpreter's lock is released once per advance instead of once per
+step (a rig rendering on its own thread, `twin.world.worker`, runs meanwhile). Where a warning appears, the
+advance is taken again step by step from its start to name the step.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from typing import Callable
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from twin.errors import TwinError
 from twin.station.operator import Operator
@@ -41,20 +49,57 @@ class World:
         self.reference = reference
         self.steps = 0
         self.wall_s = 0.0
+        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+        self._ctrl_spec = mujoco.mjtState.mjSTATE_CTRL.value
+        self._state0 = np.empty((1, mujoco.mj_stateSize(self.model, self._spec)))
+        self._warm0 = np.empty((1, self.model.nv))
+        self._warnings = self.data.warning.number  # a view of MuJoCo's counters
+        self._rollout = rollout.Rollout(nthread=0)
 
     def advance_to(self, t: float) -> None:
         w0 = time.perf_counter()
-        m, d = self.model, self.data
-        ctrl, warnings, reference, step = d.ctrl, d.warning.number, self.reference, mujoco.mj_step  # views, looked up once
+        d = self.data
         end = t - 0.5 * self.dt
-        while d.time < end:
-            ctrl[:] = reference(d.time)
-            step(m, d)
+        if d.time < end:
+            self._advance(end)
+        self.wall_s += time.perf_counter() - w0
+
+    def _advance(self, end: float) -> None:
+        m, d, dt, reference = self.model, self.data, self.dt, self.reference
+        times = []
+        tk = d.time
+        while tk < end:  # the times the steps start at: MuJoCo adds the time step to the time at each step
+            times.append(tk)
+            tk += dt
+        n = len(times)
+        ctrl = np.empty((1, n, m.nu))
+        for k, tk in enumerate(times):
+            ctrl[0, k] = reference(tk)
+        state0, warm0 = self._state0, self._warm0
+        mujoco.mj_getState(m, d, state0[0], self._spec)
+        warm0[0] = d.qacc_warmstart
+        self._rollout.rollout([m], [d], state0, ctrl, control_spec=self._ctrl_spec, skip_checks=True, nstep=n,
+                              initial_warmstart=warm0)
+        self.steps += n
+        if np.count_nonzero(self._warnings):  # (a third of ndarray.any's cost on MuJoCo's 8 counters)
+            self._replay(state0, warm0, ctrl, n)
+
+    def _replay(self, state0, warm0, ctrl, n) -> None:
+        """The advance that raised a warning, again one step at a time from its start: the step it appeared at."""
+        m, d = self.model, self.data
+        self.steps -= n
+        mujoco.mj_setState(m, d, state0[0], self._spec)
+        d.qacc_warmstart[:] = warm0[0]
+        self._warnings[:] = 0  # (they were 0 before this advance: the last one would have raised)
+        for k in range(n):
+            d.ctrl[:] = ctrl[0, k]
+            mujoco.mj_step(m, d)
             self.steps += 1
-            if np.count_nonzero(warnings):  # (a third of ndarray.any's cost on MuJoCo's 8 counters)
+            if np.count_nonzero(self._warnings):
                 raise PhysicsWarning(f"MuJoCo warning at t = {d.time:.4f} s (step {self.steps}): "
                                      f"{mujoco_warnings(d)}; the run is stopped there")
-        self.wall_s += time.perf_counter() - w0
+        raise PhysicsWarning(f"MuJoCo warning at t = {d.time:.4f} s (step {self.steps}): {mujoco_warnings(d)}; "
+                             "the run is stopped there")
 
     def measure(self, t: float) -> np.ndarray:
         """The measured joints at time t (what the controller's servo I/O reads)."""
