@@ -16,6 +16,12 @@ cycle:
 On the wall clock each pause is shortened by the time the work before it took, so a cycle keeps the same
 timing on both clocks (in simulated time the work takes no time and the pauses are exact). The actor stops
 when the capture has no more images.
+
+Overlapped (``overlap=True``, in simulated time, with a capture that has a ``worker``: a rig rendering on its own
+thread, `twin.world.worker`): each image is asked for at its instant and rendered on the worker, and the
+decision is computed there too, after both images; the actor takes it when ``processing_s`` has passed, so the
+simulation steps on while the images are rendered. The inputs are taken at the same simulated instants (the
+world's copy at each image's, the sink's feedback at the decision's), so the cycles are the same.
 """
 
 from __future__ import annotations
@@ -74,8 +80,9 @@ class ProducerActor:
 
     def __init__(self, capture: StereoCapture, pipeline: VisualServoing, sink, timing: ProducerTiming | None = None,
                  home_mm=None, on_decision: Callable[[Cycle], None] | None = None,
-                 on_cycle: Callable[[Cycle], None] | None = None):
+                 on_cycle: Callable[[Cycle], None] | None = None, overlap: bool = False):
         self.capture, self.pipeline, self.sink = capture, pipeline, sink
+        self.worker = getattr(capture, "worker", None) if overlap else None
         self.timing = timing or ProducerTiming()
         self.home_mm = None if home_mm is None else np.asarray(home_mm, dtype=float).reshape(3)
         if pipeline.settings.absolute and self.home_mm is None:
@@ -99,9 +106,20 @@ class ProducerActor:
 
     def _capture(self, side: str, t: float):
         w = time.perf_counter()
-        img = getattr(self.capture, side)(t)
+        if self.worker is not None:
+            img = getattr(self.capture, side)(t, later=True)  # a future of the worker
+        else:
+            img = getattr(self.capture, side)(t)
         self.wall["capture"] += time.perf_counter() - w
         return img
+
+    def _decide(self, left, right, expected, t0: float):
+        """The worker's decision on the pair's images (futures the worker made before this call: done)."""
+        left, right = self.worker.take(left), self.worker.take(right)
+        w = time.perf_counter()
+        decision = self.pipeline.step(left, right, expected, t0)
+        self.wall["vision"] += time.perf_counter() - w
+        return left, right, decision
 
     def steps(self, now: Callable[[], float]) -> Iterator[float]:
         """The actor as a generator of pauses (s) on the clock ``now``."""
@@ -119,10 +137,15 @@ class ProducerActor:
                 return
             yield max(0.0, timing.skew_s - (now() - t1))
             t2 = now()
-            w = time.perf_counter()
-            decision = self.pipeline.step(left, right, self.robot_expected(), t0)
-            self.wall["vision"] += time.perf_counter() - w
-            yield max(0.0, timing.processing_s - (now() - t2))
+            if self.worker is not None:
+                job = self.worker.submit(self._decide, left, right, self.robot_expected(), t0)
+                yield max(0.0, timing.processing_s - (now() - t2))
+                left, right, decision = self.worker.take(job)
+            else:
+                w = time.perf_counter()
+                decision = self.pipeline.step(left, right, self.robot_expected(), t0)
+                self.wall["vision"] += time.perf_counter() - w
+                yield max(0.0, timing.processing_s - (now() - t2))
             cycle = Cycle(k, t0, t1, left, right, decision)
             if self.on_decision is not None:
                 self.on_decision(cycle)

@@ -258,10 +258,12 @@ class Bench:
     owns_cams: bool = True  # False: the rig is a kept station's (`twin.world.kept`), not closed after the run
 
 
-def build(scenario: Scenario, run_dir: Path, transport=None, kept=None) -> Bench:
+def build(scenario: Scenario, run_dir: Path, transport=None, kept=None, background: bool = False) -> Bench:
     """Every part of a run of ``scenario`` in ``run_dir``, made and connected, in the order the run's random draws
     expect (a bench built twice from one scenario runs the same run). ``kept``: a `twin.world.kept.KeptStations`
-    whose scene and rig of this station the run takes, reset, instead of new ones (the same run, bit for bit)."""
+    whose scene and rig of this station the run takes, reset, instead of new ones (the same run, bit for bit).
+    ``background``: the rig renders, and the vision decides, on a thread of the rig's own while the simulation
+    steps on (`twin.world.worker`; the same run, bit for bit)."""
     transport = transport or scenario_transport
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
@@ -289,9 +291,10 @@ def build(scenario: Scenario, run_dir: Path, transport=None, kept=None) -> Bench
     lenses = {n: LensModel.webcam(n) if scenario.cameras.lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
     if kept is None:
         cams = C270Rig(scene, lenses=lenses, settings=scenario.cameras.capture, renderer=scenario.cameras.renderer,
-                       rng=rng, render=scenario.cameras.render)
+                       rng=rng, render=scenario.cameras.render, background=background)
     else:
-        cams = kept.rig(scene, lenses, scenario.cameras.capture, scenario.cameras.renderer, rng, scenario.cameras.render)
+        cams = kept.rig(scene, lenses, scenario.cameras.capture, scenario.cameras.renderer, rng, scenario.cameras.render,
+                        background)
     capture = RigCapture(cams, world)
     log_ = RunLog()
     with Stages(log_.wall).timed("calibration"):  # the station's calibration when it is not cached yet
@@ -390,7 +393,7 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
     env = simpy.Environment()
     cycles = CycleLog(b, env, recorder, stages)
     actor = ProducerActor(b.capture, b.vision, b.sink, b.timing, home_mm=b.home_mm, on_decision=cycles.decision,
-                          on_cycle=cycles.cycle)
+                          on_cycle=cycles.cycle, overlap=True)
 
     def producer_process(env):
         for pause in actor.steps(lambda: env.now):
@@ -402,9 +405,13 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
     env.process(producer_process(env))
     env.process(Sampler(b, recorder, stages, progress).process(env))
     w_motion0 = time.perf_counter()
+    worker = b.capture.worker
+    busy0, waited0 = (worker.busy_s, worker.waited_s) if worker is not None else (0.0, 0.0)
     try:
         env.run(until=scenario.duration_s)
         b.world.advance_to(scenario.duration_s)
+        if worker is not None:
+            worker.drain()  # an image asked for before the end fails the run as it would have at its instant
     finally:
         from twin.experiment.metrics import latency_rows
 
@@ -425,7 +432,13 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
     wall["render"] = b.capture.render_s
     wall["vision"] = actor.wall["vision"]
     wall["protocol"] = actor.wall["protocol"]
-    accounted = sum(v for k, v in wall.items() if k not in ("total", "motion", "calibration"))  # before the loop
+    # the simulation's thread: every stage but what the rig's worker did beside it (its render and the vision),
+    # and the time it waited for the worker ("waiting"); the stages then add up to more than the loop's wall time
+    on_worker = 0.0
+    if worker is not None:
+        wall["waiting"] = worker.waited_s - waited0
+        on_worker = worker.busy_s - busy0
+    accounted = sum(v for k, v in wall.items() if k not in ("total", "motion", "calibration")) - on_worker
     wall["motion"] = max(0.0, (time.perf_counter() - w_motion0) - accounted)  # the controller, the planner, SimPy
     log_.received_texts = list(b.link.received)
     log_.pending = b.sink.in_flight()
@@ -433,7 +446,7 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
 
 
 def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
-             transport=None, kept=None) -> tuple[RunLog, IRC5, World]:
+             transport=None, kept=None, background: bool = False) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``: `build`, then `run_bench`.
 
     ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
@@ -442,7 +455,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
     `FrameSource` (`controller.transport.base`); the default is the scenario's (``[controller] transport``, from
     `controller.transport.registry`).
     """
-    b = build(scenario, run_dir, transport, kept)
+    b = build(scenario, run_dir, transport, kept, background)
     recorder = None
     if recorder_factory is not None:
         with Stages(b.log.wall).timed("recording"):  # its set-up (Rerun's import, the static entities)
@@ -451,7 +464,7 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
 
 
 def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False,
-        stream_to: str | None = None, kept=None) -> dict:
+        stream_to: str | None = None, kept=None, background: bool = True) -> dict:
     """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
     ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing").
     ``stream_to``: a Rerun gRPC proxy (``rerun+http://HOST:PORT/proxy``) that receives the recording live too.
@@ -486,7 +499,7 @@ def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = T
                if record else None)
     try:
         log_, irc5, world = simulate(scenario, out, recorder_factory=factory, progress=tick if progress else None,
-                                     kept=kept)
+                                     kept=kept, background=background)
     finally:
         bar.close()
         if writer is not None and not writer.closed:

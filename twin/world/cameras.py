@@ -155,30 +155,51 @@ class C270Rig:
 
     def __init__(self, scene: Scene, lenses: dict[str, LensModel] | None = None,
                  settings: CaptureSettings | None = None, renderer: str = "mujoco",
-                 rng: np.random.Generator | None = None, render: str = "full"):
+                 rng: np.random.Generator | None = None, render: str = "full", background: bool = False):
+        """``background``: render on a thread of the rig's own (`twin.world.worker`), from a copy of the data
+        taken at each image's instant: `image_later` returns at once, `image` waits; the images are the same."""
         self.scene = scene
         self.settings = settings or CaptureSettings()
-        self.backend = make_backend(renderer, scene)
         lenses = lenses if lenses is not None else {n: LensModel.webcam(n) for n in CAMERA_NAMES}
         missing = set(CAMERA_NAMES) - set(lenses)
         if missing:
             raise ConfigError(f"lenses must be given for {', '.join(CAMERA_NAMES)}; missing {', '.join(sorted(missing))}")
         if render not in RENDER_MODES:
             raise ConfigError(f"unknown render mode {render!r}: valid are {', '.join(RENDER_MODES)}")
-        self._window = None
-        if render == "region" and getattr(self.backend, "name", "") == "mujoco":  # MuJoCo only; else whole frames
-            from twin.world.region import WindowRenderer
+        self.worker = self._snapshots = None
+        self.worker_render_s = 0.0  # wall seconds the worker spent on images (`image_later`), all runs told
+        view = scene
+        if background:
+            from twin.world.worker import RenderWorker, Snapshots
 
-            self._window = WindowRenderer(scene.model, 160, 160)  # the window buffer, shared by both cameras
-        self.cameras = {n: C270Camera(scene, n, lenses[n], self.backend, self._window) for n in CAMERA_NAMES}
+            self.worker, self._snapshots = RenderWorker(), Snapshots(scene.model)
+            view = _SceneView(scene)
+        self._view = view  # what the renderers read: the scene, or the worker's view of the capture's data
+        self.backend = make_backend(renderer, view) if self.worker is None else self.worker.call(make_backend, renderer, view)
+        self._window = None
+        try:
+            if render == "region" and getattr(self.backend, "name", "") == "mujoco":  # MuJoCo only; else whole frames
+                from twin.world.region import WindowRenderer
+
+                # the window buffer, shared by both cameras (its GL context made where it is used)
+                self._window = self._on_worker(WindowRenderer, view.model, 160, 160)
+            self.cameras = {n: C270Camera(view, n, lenses[n], self.backend, self._window) for n in CAMERA_NAMES}
+        except BaseException:
+            self.close()
+            raise
         g, b = self.settings.gain, self.settings.beta
         self._lut = np.clip(np.rint(np.arange(256) * g + b), 0, 255).astype(np.uint8)
         self.reset(rng)
+
+    def _on_worker(self, fn, *args):
+        return fn(*args) if self.worker is None else self.worker.call(fn, *args)
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """A new rig's state on the same cameras: this noise generator, no capture yet, no frame kept (the next
         images are first frames); the renderers, the distortion maps and their GL contexts stay
         (`twin.world.kept`)."""
+        if self.worker is not None:
+            self.worker.drain(raise_first=False)  # nothing of the last run still rendering (its run raised its failure)
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._last_capture: float | None = None
         self._formed: dict[str, np.ndarray] = {}  # per camera, the last formed image (region rendering)
@@ -232,18 +253,76 @@ class C270Rig:
 
     def image(self, camera: str, t: float, state_at: Callable[[float], None] | None = None) -> np.ndarray:
         """One camera's 8-bit image at time t (``state_at(t)`` poses the world, when given)."""
-        cam = self.cameras[camera]
-        s = self.settings
-        if s.exposure_s > 0 and state_at is not None:
-            acc = np.zeros((cam.height, cam.width), np.float32)
-            for k in range(s.blur_samples):
-                state_at(t + (k + 0.5) / s.blur_samples * s.exposure_s - s.exposure_s / 2.0)
-                acc += cam._gray(np.float32)
-            return self._form(acc / s.blur_samples)
+        if self.worker is not None:
+            return self.worker.take(self.image_later(camera, t, state_at))
+        return self._image(camera, t, state_at)
+
+    def image_later(self, camera: str, t: float, state_at: Callable[[float], None] | None = None):
+        """`image` rendered on the rig's worker (``background=True``): the world is posed and copied now, and a
+        `concurrent.futures.Future` of the image returned at once (take it with ``rig.worker.take``)."""
+        if self.worker is None:
+            raise RenderError("image_later needs a rig made with background=True (a render thread of its own)")
+        data = self.scene.data
+        if self._blurred(state_at):
+            snaps = []
+            for tk in self._exposure_times(t):
+                state_at(tk)
+                snaps.append(self._snapshots.take(data))
+            return self.worker.submit(self._image_of, camera, snaps, True)
         if state_at is not None:
             state_at(t)
+        return self.worker.submit(self._image_of, camera, [self._snapshots.take(data)], False)
+
+    def _image_of(self, camera: str, snaps: list, blurred: bool) -> np.ndarray:
+        """The worker's image of copies of the data (one, or one per blur sample), each given back."""
+        view = self._view
+        w = time.perf_counter()
+
+        def pose_each():
+            for d in snaps:
+                view.data = d
+                yield
+
+        try:
+            if blurred:
+                return self._mean_image(camera, pose_each())
+            view.data = snaps[0]
+            return self._formed_image(camera)
+        finally:
+            view.data = self.scene.data
+            for d in snaps:
+                self._snapshots.give(d)
+            self.worker_render_s += time.perf_counter() - w
+
+    def _blurred(self, state_at) -> bool:
+        return self.settings.exposure_s > 0 and state_at is not None
+
+    def _exposure_times(self, t: float) -> list[float]:
+        s = self.settings
+        return [t + (k + 0.5) / s.blur_samples * s.exposure_s - s.exposure_s / 2.0 for k in range(s.blur_samples)]
+
+    def _image(self, camera: str, t: float, state_at: Callable[[float], None] | None = None) -> np.ndarray:
+        if self._blurred(state_at):
+            return self._mean_image(camera, (state_at(tk) for tk in self._exposure_times(t)))
+        if state_at is not None:
+            state_at(t)
+        return self._formed_image(camera)
+
+    def _mean_image(self, camera: str, pose_each) -> np.ndarray:
+        """The mean of renders over the exposure (motion blur), formed: one render each time ``pose_each`` has
+        posed the world."""
+        cam = self.cameras[camera]
+        acc = np.zeros((cam.height, cam.width), np.float32)
+        n = 0
+        for _ in pose_each:
+            acc += cam._gray(np.float32)
+            n += 1
+        return self._form(acc / n)
+
+    def _formed_image(self, camera: str) -> np.ndarray:
+        cam = self.cameras[camera]
         gray = cam._gray()
-        if cam.region is not None and s.noise_sigma == 0:
+        if cam.region is not None and self.settings.noise_sigma == 0:
             return self._form_changed(camera, gray, cam.region.changed)
         return self._form(gray)
 
@@ -276,12 +355,25 @@ class C270Rig:
         self._last_capture = t
 
     def close(self) -> None:
-        for cam in self.cameras.values():
+        """Free the renderers (on the worker, where their contexts are current) and stop the worker."""
+        if self.worker is not None and self.worker.closed:
+            return
+        if self.worker is not None:
+            self.worker.drain(raise_first=False)
+        try:
+            self._on_worker(self._free)
+        finally:
+            if self.worker is not None:
+                self.worker.close()
+
+    def _free(self) -> None:
+        for cam in getattr(self, "cameras", {}).values():
             if cam.region is not None:
                 cam.region.close()
         if self._window is not None:
             self._window.close()
-        self.backend.close()
+        if getattr(self, "backend", None) is not None:
+            self.backend.close()
 
     def __enter__(self):
         return self
@@ -290,28 +382,54 @@ class C270Rig:
         self.close()
 
 
+class _SceneView:
+    """The scene as a rig's worker sees it: the same model and configuration, and the data of the capture being
+    rendered (a copy, `twin.world.worker.Snapshots`) in place of the simulation's."""
+
+    def __init__(self, scene: Scene):
+        self._scene = scene
+        self.model, self.cfg, self.data = scene.model, scene.cfg, scene.data
+
+    def __getattr__(self, name):
+        return getattr(self._scene, name)
+
+
 class RigCapture:
     """The rig as the producer actor's `vision.sources.StereoCapture`: each image at its own time, with the
     world advanced to it and the target posed there (and over the exposure, when motion blur is on); at most
-    ``max_fps`` left images per second, as the C270 gives."""
+    ``max_fps`` left images per second, as the C270 gives.
+
+    With a rig that renders on its own thread (``C270Rig(background=True)``), ``later`` gives the image as a
+    future of ``worker`` (`vision.producer.ProducerActor` takes it when the vision needs it)."""
 
     def __init__(self, rig: C270Rig, world):
         self.rig, self.world = rig, world
-        self.render_s = 0.0  # wall-clock seconds spent rendering (the world's stepping is the world's)
+        self.main_s = 0.0  # wall-clock seconds of the capture on the simulation's thread (the world's stepping apart)
+        self._worker_s0 = rig.worker_render_s  # a kept rig's images of earlier runs
 
-    def _image(self, camera: str, t: float) -> np.ndarray:
+    @property
+    def worker(self):
+        return self.rig.worker
+
+    @property
+    def render_s(self) -> float:
+        """Wall-clock seconds spent rendering: on the simulation's thread, and on the rig's worker."""
+        return self.main_s + (self.rig.worker_render_s - self._worker_s0)
+
+    def _image(self, camera: str, t: float, later: bool = False):
         self.world.advance_to(t)
-        w = time.perf_counter()
-        img = self.rig.image(camera, t, self.world.pose_target)
-        self.render_s += time.perf_counter() - w
+        rig, worker = self.rig, self.rig.worker
+        w, waited = time.perf_counter(), worker.waited_s if worker is not None else 0.0
+        img = (rig.image_later if later else rig.image)(camera, t, self.world.pose_target)
+        self.main_s += time.perf_counter() - w - ((worker.waited_s - waited) if worker is not None else 0.0)
         return img
 
-    def left(self, t: float) -> np.ndarray:
+    def left(self, t: float, later: bool = False):
         self.rig.check_rate(t)
-        return self._image(CAMERA_NAMES[0], t)
+        return self._image(CAMERA_NAMES[0], t, later)
 
-    def right(self, t: float) -> np.ndarray:
-        return self._image(CAMERA_NAMES[1], t)
+    def right(self, t: float, later: bool = False):
+        return self._image(CAMERA_NAMES[1], t, later)
 
 
 class MujocoCameras:

@@ -52,18 +52,20 @@ class KeptStations:
                 rig.close()
         return scene
 
-    def rig(self, scene: Scene, lenses: dict, settings, renderer: str, rng: np.random.Generator, render: str) -> C270Rig:
+    def rig(self, scene: Scene, lenses: dict, settings, renderer: str, rng: np.random.Generator, render: str,
+            background: bool = False) -> C270Rig:
         """The scene's rig with these lenses, capture settings, renderer and render mode, reset with ``rng``
         (made the first time). ``scene`` must come from `scene`."""
         rigs = next((r for _, s, r in self._kept if s is scene), None)
         if rigs is None:
             raise ValueError("KeptStations.rig: the scene is not one this store keeps")
-        key = (tuple(sorted(lenses.items())), settings, renderer, render)
+        key = (tuple(sorted(lenses.items())), settings, renderer, render, background)
         for k, rig in rigs:
             if k == key:
                 rig.reset(rng)
                 return rig
-        rig = C270Rig(scene, lenses=lenses, settings=settings, renderer=renderer, rng=rng, render=render)
+        rig = C270Rig(scene, lenses=lenses, settings=settings, renderer=renderer, rng=rng, render=render,
+                      background=background)
         rigs.append((key, rig))
         return rig
 
