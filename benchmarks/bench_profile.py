@@ -5,8 +5,8 @@ The stages are the loop's own clocks (`twin.experiment.loop.Stages`): render (bo
 preset's pipeline), protocol (the handshake's files or sockets), physics (MuJoCo at 1 kHz with the servo
 set-point at every step), measurement (the truth beside the run), motion (everything else: the RAPID program,
 the planner, SimPy) and recording. A call is a rendered image, a stereo pair's vision, a sent frame, a physics
-step. By default the rig renders, and the vision decides, on a thread of the rig's own beside the simulation
-(`twin.world.worker`): render and vision are that thread's, "waiting" is the simulation's thread waiting for it,
+step. By region (as `twin run` does), the rig renders, and the vision decides, on a thread of the rig's own
+beside the simulation (`twin.world.worker`): render and vision are that thread's, "waiting" is the simulation's thread waiting for it,
 and the shares add up to more than 100 %; ``--one-thread`` runs everything on one thread (the same run).
 
 Prints a table and writes JSON (default benchmarks/results/profile.json).
@@ -32,7 +32,7 @@ from twin.experiment.scenario import scenario
 STAGES = ("render", "vision", "protocol", "physics", "measurement", "motion", "waiting", "recording")
 
 
-def profile(name: str, seconds: float, mode: str, background: bool = True) -> dict:
+def profile(name: str, seconds: float, mode: str, background: bool | None = None) -> dict:
     sc = scenario(name)
     sc = sc.with_(duration_s=seconds, cameras=replace(sc.cameras, render=mode))
     with tempfile.TemporaryDirectory() as d:
@@ -50,7 +50,7 @@ def profile(name: str, seconds: float, mode: str, background: bool = True) -> di
         rows[s] = {"wall_s": w, "share": w / wall["total"] if wall["total"] else 0.0,
                    "ms_per_pair": 1e3 * w / pairs if pairs else None, "calls": calls[s],
                    "us_per_call": 1e6 * w / calls[s] if calls[s] else None}
-    return {"mode": mode, "background": background, "total_s": wall["total"], "real_time_factor": timing["real_time_factor"], "pairs": pairs,
+    return {"mode": mode, "wall": wall, "total_s": wall["total"], "real_time_factor": timing["real_time_factor"], "pairs": pairs,
             "stages": rows}
 
 
@@ -66,8 +66,8 @@ def main(argv=None) -> int:
     out = {"machine": f"{platform.node() or 'vm'} ({platform.machine()}, {os.cpu_count()} cpus)",
            "scenario": args.scenario, "seconds": args.seconds, "runs": []}
     for mode in args.modes:
-        r = profile(args.scenario, args.seconds, mode, background=not args.one_thread)
-        threads = "one thread" if args.one_thread else "render and vision on the rig's thread"
+        r = profile(args.scenario, args.seconds, mode, background=False if args.one_thread else None)
+        threads = "render and vision on the rig's thread" if "waiting" in r["wall"] else "one thread"
         out["runs"].append(r)
         print(f"{args.scenario}, {args.seconds:g} s simulated, render {mode}: {r['total_s']:.2f} s wall, real-time "
               f"factor {r['real_time_factor']:.2f}, {r['pairs']} stereo pairs, "

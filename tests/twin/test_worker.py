@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -129,3 +131,15 @@ def test_a_worker_refuses_to_be_used_in_a_forked_child():
     p.join(60)
     w.close()
     assert "does not survive a fork" in got
+
+
+def test_twin_run_on_one_thread_writes_the_same_run(tmp_path):
+    outs = {}
+    for flag in ((), ("--one-thread",)):
+        out = tmp_path / ("one" if flag else "two")
+        r = subprocess.run([sys.executable, "-m", "twin.cli", "run", "--seconds", "2", "--width", "160", "--calibration",
+                            "truth", "--no-record", "--out", str(out), *flag], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert ("waiting" in json.loads((out / "timing.json").read_text())["wall_s"]) == (not flag)
+        outs[bool(flag)] = [(out / f).read_text() for f in ("metrics.json", "samples.csv", "latency.csv")]
+    assert outs[True] == outs[False]

@@ -34,6 +34,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="out/run", help="output folder (default out/run)")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer on run.rrd where one can run")
     p.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    p.add_argument("--one-thread", action="store_true", help="render and run the vision on the simulation's thread "
+                   "(default with --render region: on a thread of the rig's own, beside it; the same run, bit for bit)")
     p.add_argument("--serve", action="store_true", help="stream the run live to Rerun's web viewer on 127.0.0.1 (the "
                    "link is printed at the start; after the run it serves on until Ctrl-C)")
     p.add_argument("--port", type=num(1, 65534, int), default=9090,
@@ -119,7 +121,8 @@ def run(args) -> int:
                 print("calibrating this station first (rendered board, the thesis's model; once per station, cached "
                       f"in {cache_dir()})", flush=True)
             station_calibration(sc.scene, sc.cameras.lens, sc.cameras.capture, progress=True)
-        m = run_loop(sc, out, record=not args.no_record, progress=True, stream_to=server.grpc_url if server else None)
+        m = run_loop(sc, out, record=not args.no_record, progress=True, stream_to=server.grpc_url if server else None,
+                     background=False if args.one_thread else None)
         print_summary(m)
         print(f"written to {out}/: metrics.json, timing.json, events.log, samples.csv, latency.csv, plots/*.png"
               + ("" if args.no_record else ", run.rrd"))

@@ -258,12 +258,16 @@ class Bench:
     owns_cams: bool = True  # False: the rig is a kept station's (`twin.world.kept`), not closed after the run
 
 
-def build(scenario: Scenario, run_dir: Path, transport=None, kept=None, background: bool = False) -> Bench:
+def build(scenario: Scenario, run_dir: Path, transport=None, kept=None, background: bool | None = False) -> Bench:
     """Every part of a run of ``scenario`` in ``run_dir``, made and connected, in the order the run's random draws
     expect (a bench built twice from one scenario runs the same run). ``kept``: a `twin.world.kept.KeptStations`
     whose scene and rig of this station the run takes, reset, instead of new ones (the same run, bit for bit).
     ``background``: the rig renders, and the vision decides, on a thread of the rig's own while the simulation
-    steps on (`twin.world.worker`; the same run, bit for bit)."""
+    steps on (`twin.world.worker`; the same run, bit for bit); None: where the frames are rendered by region
+    (a full frame's render is the rasteriser's work on both cores, which the simulation's thread would slow: on
+    2 cores the full mode ran no faster with the thread, the region mode 1.1-1.2x faster)."""
+    if background is None:
+        background = scenario.cameras.render == "region"
     transport = transport or scenario_transport
     run_dir = Path(run_dir)
     names = LinkNames(buffer=scenario.controller.buffer)
@@ -446,7 +450,7 @@ def run_bench(b: Bench, recorder=None, progress=None) -> tuple[RunLog, IRC5, Wor
 
 
 def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=None,
-             transport=None, kept=None, background: bool = False) -> tuple[RunLog, IRC5, World]:
+             transport=None, kept=None, background: bool | None = False) -> tuple[RunLog, IRC5, World]:
     """Run a scenario in simulated time with its files in ``run_dir``: `build`, then `run_bench`.
 
     ``recorder_factory(scene, T_base_wobj, cameras, vision)`` makes a recorder (`twin.experiment.record.Recorder`)
@@ -464,11 +468,12 @@ def simulate(scenario: Scenario, run_dir: Path, recorder_factory=None, progress=
 
 
 def run(scenario: Scenario, out: Path, record: bool = True, make_plots: bool = True, progress: bool = False,
-        stream_to: str | None = None, kept=None, background: bool = True) -> dict:
+        stream_to: str | None = None, kept=None, background: bool | None = None) -> dict:
     """Simulate a scenario and write ``metrics.json``, ``timing.json``, ``events.log``, ``samples.csv``,
     ``latency.csv`` (each frame's stages), ``run.rrd`` and ``plots/*.png`` into ``out``; returns the metrics (with the timing under "timing").
     ``stream_to``: a Rerun gRPC proxy (``rerun+http://HOST:PORT/proxy``) that receives the recording live too.
-    ``kept``: a `twin.world.kept.KeptStations` to take the station's scene and rig from (a sweep's runs)."""
+    ``kept``: a `twin.world.kept.KeptStations` to take the station's scene and rig from (a sweep's runs).
+    ``background``: render and decide on the rig's own thread (`build`; None: in the region mode)."""
     import json
 
     from tqdm import tqdm
