@@ -207,6 +207,23 @@ class MotionPlanner:
             return self._rest_q.copy()
         return self._eval(seg, min(t, seg.t_end) if seg is not self.segments[-1] else t, derivatives=False)
 
+    def positions(self, times, out: np.ndarray) -> None:
+        """``out[k] = position(times[k])`` for each time (the servos' set-points of one advance of the world):
+        the newest planned segment's in one loop, the same operations; any other time through `position`."""
+        segs = self.segments
+        seg = segs[-1] if segs else None
+        if seg is None or seg.traj is None:
+            for k, t in enumerate(times):
+                out[k] = self.position(t)
+            return
+        t0, duration, at_time = seg.t0, seg.duration, seg.traj.at_time
+        for k, t in enumerate(times):
+            if t >= t0:
+                d = t - t0
+                out[k] = at_time(d if d <= duration else duration)[0]
+            else:
+                out[k] = self.position(t)
+
     def segment_at(self, t: float) -> Segment | None:
         for seg in reversed(self.segments):
             if t >= seg.t0:

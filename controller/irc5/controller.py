@@ -167,6 +167,14 @@ class IRC5:
             return np.array(self.egm_reference(t))
         return self.planner.position(t)
 
+    def q_refs(self, times, out: np.ndarray) -> None:
+        """``out[k] = q_ref(times[k])`` for each time, in one call (a world's advance: `twin.world.physics`)."""
+        if self.egm_reference is not None:
+            for k, t in enumerate(times):
+                out[k] = self.egm_reference(t)
+            return
+        self.planner.positions(times, out)
+
     def measure(self) -> np.ndarray:
         """The measured joints now: the connected servo's, or the ideal servo's (the reference)."""
         if self._measure is not None:

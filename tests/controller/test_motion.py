@@ -134,8 +134,8 @@ def test_stop_is_smooth(kin):
 
 
 def test_the_servos_set_point_is_the_sampled_position_bit_for_bit(kin):
-    """`MotionPlanner.position` (the set-point of every physics step, with its shortcut for the newest segment) is
-    ``sample(t)[0]`` exactly: before the first move, along z5 corners (the blended segments), on a MoveL, and after
+    """`MotionPlanner.position` (the set-point of every physics step, with its shortcut for the newest segment) and
+    `positions` (those of one advance) are ``sample(t)[0]`` exactly: before the first move, along z5 corners (the blended segments), on a MoveL, and after
     the last, including the segments' own start and end instants."""
     T0, targets = _corners(kin, 0.03)
     pl = MotionPlanner(kin, Q_HOME, 0.2)
@@ -147,7 +147,14 @@ def test_the_servos_set_point_is_the_sampled_position_bit_for_bit(kin):
         ts += list(np.arange(0.2, t, 0.0031)) + [seg.t0 for seg in pl.segments] + [seg.t_end for seg in pl.segments]
         for u in ts:  # while the plan grows: the newest segment changes
             assert np.array_equal(pl.position(u), pl.sample(u)[0]), u
+        many = np.empty((len(ts), 6))
+        pl.positions(ts, many)  # a world's advance: every step's set-point in one call
+        assert np.array_equal(many, np.array([pl.sample(u)[0] for u in ts]))
     end = pl.standstill_time()
-    for u in list(np.arange(t, end + 0.5, 0.0029)) + [end]:
+    tail = list(np.arange(t, end + 0.5, 0.0029)) + [end]
+    for u in tail:
         assert np.array_equal(pl.position(u), pl.sample(u)[0]), u
+    many = np.empty((len(tail), 6))
+    pl.positions(tail, many)
+    assert np.array_equal(many, np.array([pl.sample(u)[0] for u in tail]))
     assert pl.corner_paths >= 1 and any(seg.traj is None for seg in pl.segments)  # a corner and a line were there

@@ -288,7 +288,7 @@ def build(scenario: Scenario, run_dir: Path, transport=None, kept=None, backgrou
     irc5 = IRC5(kin=kin, q0=q_home, profile=profile, event_file=run_dir / "events.log")
     sink, link = transport(handshake, names, feedback, scenario)
     operator = Operator(scenario.operator, scenario.seed)
-    world = World(scene, operator, reference=irc5.q_ref)
+    world = World(scene, operator, reference=irc5.q_ref, references=irc5.q_refs)
     irc5.connect_servo(world.measure)
     link.bootstrap()
     rng = np.random.default_rng(scenario.seed)

@@ -35,10 +35,13 @@ class PhysicsWarning(TwinError):
 class World:
     """The MuJoCo side: the robot under its servos, the target, stepped up to a requested time.
 
-    ``reference(t)`` is the joint set-point at time t (the controller's `q_ref`).
+    ``reference(t)`` is the joint set-point at time t (the controller's `q_ref`); ``references(times, out)``, when
+    given, writes ``reference(times[k])`` into ``out[k]`` for a whole advance in one call (the controller's
+    `q_refs`).
     """
 
-    def __init__(self, scene: Scene, operator: Operator, reference: Callable[[float], np.ndarray] | None = None):
+    def __init__(self, scene: Scene, operator: Operator, reference: Callable[[float], np.ndarray] | None = None,
+                 references: Callable | None = None):
         self.scene, self.operator = scene, operator
         self.model, self.data = scene.model, scene.data
         self.robot = scene.robot
@@ -46,7 +49,7 @@ class World:
         self.tool0 = self.model.site(self.robot.tool_site).id
         self.qpos_adr = np.array([self.model.joint(n).qposadr[0] for n in self.robot.joint_names])
         self.qvel_adr = np.array([self.model.joint(n).dofadr[0] for n in self.robot.joint_names])
-        self.reference = reference
+        self.reference, self.references = reference, references
         self.steps = 0
         self.wall_s = 0.0
         self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
@@ -73,8 +76,11 @@ class World:
             tk += dt
         n = len(times)
         ctrl = np.empty((1, n, m.nu))
-        for k, tk in enumerate(times):
-            ctrl[0, k] = reference(tk)
+        if self.references is not None:
+            self.references(times, ctrl[0])
+        else:
+            for k, tk in enumerate(times):
+                ctrl[0, k] = reference(tk)
         state0, warm0 = self._state0, self._warm0
         mujoco.mj_getState(m, d, state0[0], self._spec)
         warm0[0] = d.qacc_warmstart

@@ -12,6 +12,7 @@ Instructions that wait (moves, WaitTime) are generators, as the drivers expect (
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from controller.irc5.controller import RapidError
 
@@ -46,11 +47,12 @@ class Sig:
     #: ERR_NOT_EMULATED when it runs
     recognised_only: bool = False
 
-    @property
+    # (computed once: a signature's parameters are not changed once it is made; every call matches against them)
+    @cached_property
     def required(self) -> list:
         return [p for p in self.params if not p.optional]
 
-    @property
+    @cached_property
     def optional(self) -> dict:
         return {p.name.lower(): p for p in self.params if p.optional}
 
