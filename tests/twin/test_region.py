@@ -15,7 +15,7 @@ from tests.conftest import scaled
 from twin.station.config import Distractor, SceneConfig
 from twin.station.optics import C270Optics
 from twin.world.cameras import C270Rig
-from twin.world.scene import Scene
+from twin.world.scene import TARGET_GEOM, Scene
 from vision.detect import DetectionSettings, Detector
 
 THRESHOLD = 0.6 * 255
@@ -151,3 +151,30 @@ def test_a_transparent_geom_renders_every_frame_whole():
             scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + step)
             rig.left.render_gray()
         assert rig.left.region.counts == {"region": 0, "full": 2, "fallback": 0}
+
+
+def test_a_frame_where_nothing_moved_is_the_last_one_and_any_change_of_a_moving_geom_is_rendered():
+    """A frame whose moving geoms stand where they stood, looking as they looked, is the last frame, unrendered;
+    a moving geom that changes its colour, its size or its pose is rendered again: every frame is the full
+    render's."""
+    scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
+    m = scene.model
+    ball = m.geom(TARGET_GEOM).id
+    start = np.array(SceneConfig().target_start_mm) / 1000.0
+
+    def colour():
+        m.geom_rgba[ball, :3] = 0.8
+
+    def size():
+        m.geom_size[ball, 0] *= 1.2
+
+    changes = [None, None, colour, None, size, lambda: scene.set_target(start + 0.004)]
+    with C270Rig(scene, render="full") as full, C270Rig(scene, render="region") as region:
+        scene.set_target(start)
+        rendered = []
+        for k, change in enumerate(changes):
+            if change is not None:
+                change()
+            assert np.array_equal(full.left.render_gray(), region.left.render_gray()), k
+            rendered.append(region.left.region.changed != ())  # () : nothing in the image was rendered again
+        assert rendered == [True, False, True, False, True, True]

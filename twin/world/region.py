@@ -22,6 +22,9 @@ lighting or a static geom changes), and per frame
    window (each 16 x 16 tile's source box is precomputed), reading the full cached ideal image, so every
    remapped pixel is the one the full frame would give.
 
+A frame whose moving geoms have the last frame's poses and looks (and the lights theirs) is the last frame: it is
+not rendered (in the thesis-demo, 19 images of 313: the target and the robot at rest between moves).
+
 The software rasteriser clears and shades every pixel of its buffer, and the viewport must be the full
 frame's, so the buffer spans from the frame's bottom-left corner to the window: a window near the top right
 costs more than one near the bottom left (measured on this 2-core machine, 1280 x 960: 1-3 ms a window, 9 ms
@@ -186,6 +189,7 @@ class RegionCache:
         self._bg: tuple[np.ndarray, np.ndarray] | None = None  # the static scene's ideal gray and depth
         self._bg_key: bytes | None = None
         self._last_box: tuple[int, int, int, int] | None = None
+        self._last_moving: bytes | None = None  # the moving geoms' poses and looks at the last frame (`_moving_key`)
         self._geom_boxes = None  # (u0, u1, v0, v1, behind) of each moving geom at the last `_box_now`
         self.left_out = 0  # moving geoms the windows' renders left out (their box missed the window), all told
         self.counts = {"region": 0, "full": 0, "fallback": 0}
@@ -280,6 +284,14 @@ class RegionCache:
                  np.array([m.vis.headlight.active])]
         return b"".join(np.ascontiguousarray(a).tobytes() for a in parts)
 
+    def _moving_key(self) -> bytes:
+        """What the moving geoms' image depends on: their poses and looks, and the lights' poses (a frame whose key,
+        and `_scene_key`, equal the last frame's is the last frame)."""
+        m, d, g = self.scene.model, self.scene.data, self.geoms
+        parts = [d.geom_xpos[g], d.geom_xmat[g], m.geom_rgba[g], m.geom_size[g], m.geom_matid[g], m.geom_group[g],
+                 m.geom_type[g], m.geom_dataid[g], d.light_xpos, d.light_xdir]
+        return b"".join(np.ascontiguousarray(a).tobytes() for a in parts)
+
     # ------------------------------------------------------------------ rendering
     def _render_full(self) -> None:
         rgb = self.backend.rgb(self.camera, self.sw, self.sh, self.f)
@@ -331,6 +343,12 @@ class RegionCache:
             return self._out
         box = self._box_now()
         key = self._scene_key()
+        moving = self._moving_key()
+        still, self._last_moving = moving == self._last_moving, moving
+        if still and self._ideal is not None and box is not None and key == self._bg_key:
+            self.counts["region"] += 1  # nothing moved since the last frame and nothing else changed: its frame
+            self.changed = ()
+            return self._out
         if self._ideal is None or box is None or key != self._bg_key:
             self.counts["fallback"] += 1
             self._render_full()
