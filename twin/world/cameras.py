@@ -187,6 +187,8 @@ class C270Rig:
         except BaseException:
             self.close()
             raise
+        if self.worker is not None:
+            view.data = None  # between the worker's images the view shows no data (a stray read fails, not races)
         g, b = self.settings.gain, self.settings.beta
         self._lut = np.clip(np.rint(np.arange(256) * g + b), 0, 255).astype(np.uint8)
         self.reset(rng)
@@ -289,7 +291,7 @@ class C270Rig:
             view.data = snaps[0]
             return self._formed_image(camera)
         finally:
-            view.data = self.scene.data
+            view.data = None
             for d in snaps:
                 self._snapshots.give(d)
             self.worker_render_s += time.perf_counter() - w
@@ -384,7 +386,8 @@ class C270Rig:
 
 class _SceneView:
     """The scene as a rig's worker sees it: the same model and configuration, and the data of the capture being
-    rendered (a copy, `twin.world.worker.Snapshots`) in place of the simulation's."""
+    rendered (a copy, `twin.world.worker.Snapshots`) in place of the simulation's (the simulation's while the rig
+    is made, the simulation waiting; none between images)."""
 
     def __init__(self, scene: Scene):
         self._scene = scene
