@@ -196,20 +196,16 @@ class MotionPlanner:
 
     def position(self, t: float) -> np.ndarray:
         """The joint position reference at time t: ``sample(t)[0]`` without the velocity and acceleration (the
-        servos' set-point at every physics step)."""
-        segs = self.segments
-        if segs and t >= segs[-1].t0 and segs[-1].traj is not None:  # the newest segment, planned (the servos'
-            seg = segs[-1]  # time is the newest): `_eval` inline, the same operations
-            d = t - seg.t0
-            return np.array(seg.traj.at_time(d if d <= seg.duration else seg.duration)[0])
+        servos' set-point; a world's advance takes its steps' from `positions`)."""
         seg = self.segment_at(t)
         if seg is None:
             return self._rest_q.copy()
         return self._eval(seg, min(t, seg.t_end) if seg is not self.segments[-1] else t, derivatives=False)
 
     def positions(self, times, out: np.ndarray) -> None:
-        """``out[k] = position(times[k])`` for each time (the servos' set-points of one advance of the world):
-        the newest planned segment's in one loop, the same operations; any other time through `position`."""
+        """``out[k] = position(times[k])`` for each time (the servos' set-points of one advance of the world): the
+        newest planned segment's in one loop, `_eval`'s operations inline (``tau = min(t - t0, duration)``: the
+        servos' time is at or after its start); any other time through `position`."""
         segs = self.segments
         seg = segs[-1] if segs else None
         if seg is None or seg.traj is None:

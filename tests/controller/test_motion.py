@@ -134,9 +134,9 @@ def test_stop_is_smooth(kin):
 
 
 def test_the_servos_set_point_is_the_sampled_position_bit_for_bit(kin):
-    """`MotionPlanner.position` (the set-point of every physics step, with its shortcut for the newest segment) and
-    `positions` (those of one advance) are ``sample(t)[0]`` exactly: before the first move, along z5 corners (the blended segments), on a MoveL, and after
-    the last, including the segments' own start and end instants."""
+    """`MotionPlanner.position` (the servos' set-point) and `positions` (those of one advance of the world, with
+    their shortcut for the newest segment) are ``sample(t)[0]`` exactly: before the first move, along z5 corners
+    (the blended segments), on a MoveL, and after the last, including the segments' own start and end instants."""
     T0, targets = _corners(kin, 0.03)
     pl = MotionPlanner(kin, Q_HOME, 0.2)
     ts = list(np.arange(0.0, 0.2, 0.0137))

@@ -175,7 +175,7 @@ class C270Rig:
             self.worker, self._snapshots = RenderWorker(), Snapshots(scene.model)
             view = _SceneView(scene)
         self._view = view  # what the renderers read: the scene, or the worker's view of the capture's data
-        self.backend = make_backend(renderer, view) if self.worker is None else self.worker.call(make_backend, renderer, view)
+        self.backend = self._on_worker(make_backend, renderer, view)
         self._window = None
         try:
             if render == "region" and getattr(self.backend, "name", "") == "mujoco":  # MuJoCo only; else whole frames

@@ -9,7 +9,7 @@ so the result does not depend on who looks when. A MuJoCo warning stops the run 
 The steps up to t are taken in one call of MuJoCo's rollout (`mujoco.rollout.Rollout`), with the set-points of
 every step computed first: the reference is a function of time that nothing changes while the world advances,
 so the set-points, and the steps, are those of one `mj_step` after another (the same state bit for bit,
-``tests/twin/test_physics.py``), and the interpreter's lock is released once per advance instead of once per
+``tests/twin/test_world.py``), and the interpreter's lock is released once per advance instead of once per
 step (a rig rendering on its own thread, `twin.world.worker`, runs meanwhile). Where a warning appears, the
 advance is taken again step by step from its start to name the step.
 """

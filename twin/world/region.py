@@ -341,14 +341,14 @@ class RegionCache:
             self.counts["full"] += 1
             self._render_full()
             return self._out
-        box = self._box_now()
         key = self._scene_key()
         moving = self._moving_key()
         still, self._last_moving = moving == self._last_moving, moving
-        if still and self._ideal is not None and box is not None and key == self._bg_key:
+        if still and self._ideal is not None and key == self._bg_key:
             self.counts["region"] += 1  # nothing moved since the last frame and nothing else changed: its frame
-            self.changed = ()
+            self.changed = ()  # (the last frame's geom boxes and box still hold)
             return self._out
+        box = self._box_now()
         if self._ideal is None or box is None or key != self._bg_key:
             self.counts["fallback"] += 1
             self._render_full()
