@@ -16,7 +16,8 @@ Right-image matching modes:
   pixels of it (done by the pipeline, which holds the rig; see `epipolar_distance`).
 
 Speed: `Detector` keeps a region of interest around the last detection. The result is the same as a
-full-image pass by construction: the full image is thresholded and counted (cheap), the labelling runs on
+full-image pass by construction: the image outside the region is read for its brightest pixel (when none is
+white, only the region is thresholded; else the full image is thresholded and counted), the labelling runs on
 the region only, and the detector falls back to the full image whenever another blob could exist outside
 the region (at least ``min_blob_px`` white pixels outside it) or a component touches the region's inner
 border.
@@ -175,11 +176,11 @@ def _cc_stats(mask: np.ndarray):
             [round(float(cents[i][1]) * areas[i]) for i in range(n)])
 
 
-def _components(mask: np.ndarray):
+def _components(mask: np.ndarray, got=None):
     """`cv2.connectedComponentsWithStats` (8-connected) of a 0/1 mask, labelled within the box of its pixels
-    (`_cc_stats`): the count, the labels and the stats of the whole mask, the same (the background's stats left at
-    zero)."""
-    got = _cc_stats(mask)
+    (`_cc_stats`, or ``got``, its result for this mask): the count, the labels and the stats of the whole mask, the
+    same (the background's stats left at zero)."""
+    got = _cc_stats(mask) if got is None else got
     if got is None:
         return 1, np.zeros(mask.shape, np.uint16), np.zeros((1, 5), np.int32)
     x0, y0, n, lab, stats, _, _ = got
@@ -188,6 +189,16 @@ def _components(mask: np.ndarray):
     labels = np.zeros(mask.shape, lab.dtype)
     labels[y0:y0 + lab.shape[0], x0:x0 + lab.shape[1]] = lab
     return n, labels, stats
+
+
+def _white_sums(mask: np.ndarray) -> tuple[int, int, int]:
+    """The count of a 0/1 (or boolean) mask's set pixels and the sums of their column and of their row indices,
+    exact integers (a centroid ``(sum_x / n, sum_y / n)`` is then numpy's mean of ``np.nonzero``'s indices bit for
+    bit: the mean of integers is their exact sum, divided once)."""
+    m = mask.view(np.uint8) if mask.dtype == bool else mask
+    cols = cv2.reduce(m, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+    rows = cv2.reduce(m, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+    return int(cols.sum()), int(cols @ np.arange(len(cols))), int(rows @ np.arange(len(rows)))
 
 
 def _label(mask: np.ndarray, dx: int = 0, dy: int = 0) -> list[Blob]:
@@ -223,6 +234,15 @@ def weighted_centroid(img: np.ndarray, blob: Blob, pad: int = 2) -> tuple[float,
     return (x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"])
 
 
+def _max_outside(img: np.ndarray, roi: tuple[int, int, int, int]) -> int:
+    """The brightest pixel of the image outside the box ``roi`` (x0, y0, x1, y1), 0 when the box is the image: one
+    read of the image (``cv2.minMaxLoc`` of the rows above and below and of the columns beside), against the
+    threshold's read and write and the count's read of the whole image."""
+    x0, y0, x1, y1 = roi
+    parts = (img[:y0], img[y1:], img[y0:y1, :x0], img[y0:y1, x1:])
+    return int(max((cv2.minMaxLoc(p)[1] for p in parts if p.size), default=0))
+
+
 def _touches_inner_border(blob: Blob, roi: tuple[int, int, int, int], shape) -> bool:
     x0, y0, x1, y1 = roi
     bx, by, bw, bh = blob.bbox
@@ -247,6 +267,14 @@ class Detector:
     def left_blobs(self, img: np.ndarray) -> tuple[list[Blob], bool]:
         """Blobs of at least ``min_blob_px`` in the left image, and whether the region of interest sufficed."""
         s = self.settings
+        if self._roi is not None and s.roi_margin_px > 0 and _max_outside(img, self._roi) <= s.level:
+            x0, y0, x1, y1 = self._roi  # no white pixel outside the region: its threshold is the whole image's
+            _, sub = cv2.threshold(img[y0:y1, x0:x1], s.level, 1, cv2.THRESH_BINARY)
+            _saturation_guard(cv2.countNonZero(sub), img, "left")
+            blobs = _label(sub, x0, y0)
+            if not any(_touches_inner_border(b, self._roi, img.shape) for b in blobs):
+                self.roi_hits += 1
+                return [b for b in blobs if b.area >= s.min_blob_px], True
         if self._mask is None or self._mask.shape != img.shape:
             self._mask = np.empty_like(img)
         _, mask = cv2.threshold(img, s.level, 1, cv2.THRESH_BINARY, dst=self._mask)  # into the kept buffer
@@ -298,17 +326,18 @@ class Detector:
             log.warning("the right band rows %d..%d (1-based) leave the %d-row image: MATLAB's CofG stops here with an "
                         "index error; the twin clips the band", lo + 1, hi, img.shape[0])
         strip = self._opened_band(img, r0, r1, margin) if s.open_right else img[r0:r1] > s.level
-        n = int(np.count_nonzero(strip))
+        n, sum_x, sum_y = _white_sums(strip)
         if n == 0:
             return None, 0, clipped
-        rows, cols = np.nonzero(strip)
-        return (float(cols.mean()), float(rows.mean() + r0)), n, clipped
+        return (sum_x / n, sum_y / n + r0), n, clipped
 
     def _opened_band(self, img: np.ndarray, r0: int, r1: int, margin: int = 64) -> np.ndarray:
         """Rows r0..r1 of the opened right image, labelling only a window around the band's white pixels: the
         band's rows and its white columns, grown by ``margin``. A component that meets the band and reaches the
         window's edge (inside the image) may be larger than the window shows, so the margin is doubled until
-        none does (at worst the whole image): the areas, and so the opening, are the whole image's."""
+        none does (at worst the whole image): the areas, and so the opening, are the whole image's. When the window
+        holds one component (the target, nearly always), the band's white pixels are all its own: the band is kept
+        whole or cleared by that component's area, with no labels laid out."""
         s = self.settings
         band = img[r0:r1] > s.level
         if not band.any() or s.min_blob_px <= 1:
@@ -319,7 +348,17 @@ class Detector:
         while True:
             y0, y1, x0, x1 = max(0, r0 - margin), min(H, r1 + margin), max(0, c0 - margin), min(W, c1 + margin)
             _, mask = cv2.threshold(img[y0:y1, x0:x1], s.level, 1, cv2.THRESH_BINARY)
-            n, labels, stats = _components(mask)
+            got = _cc_stats(mask)  # never None: the band's white pixels are in the window
+            if got[2] == 2:  # one component: every white pixel of the band is its
+                bx, by, _, _, st1, _, _ = got
+                left, top, w, h, area = (int(v) for v in st1[1])
+                left, top = left + bx, top + by
+                if not ((top == 0 and y0 > 0) or (top + h >= y1 - y0 and y1 < H)
+                        or (left == 0 and x0 > 0) or (left + w >= x1 - x0 and x1 < W)):
+                    return band if area >= s.min_blob_px else np.zeros_like(band)
+                margin *= 2
+                continue
+            n, labels, stats = _components(mask, got)
             in_band = np.unique(labels[r0 - y0:r1 - y0])
             in_band = in_band[in_band > 0]
             st = stats[in_band]

@@ -107,8 +107,11 @@ def test_region_of_interest_gives_the_full_image_result(rng):
         if k == 9:
             discs.append((200 + 10 * k + 2 * r + 20, 200 + 3 * k, r))  # one just beside the target
         img = disc_image(SHAPE, discs, rng)
+        if k == 3:
+            img[400:420, 500:520] = 250  # a speck (400 px, under bwareaopen's 2000) outside the region
         a, b = fast.detect(img, img), full.detect(img, img)
         assert a.outcome == b.outcome and a.xL == b.xL and a.left_area == b.left_area, k
+        assert a.used_roi == (k not in (0, 5, 6, 7, 9, 10)), k  # the region holds where no other blob can be
     assert fast.roi_hits >= 6 and full.roi_hits == 0
 
 
@@ -153,3 +156,33 @@ def test_the_banded_opening_equals_the_whole_image_opening(rng):
         r0, r1 = max(0, row - 4), min(480, row + 5)
         fast = d._opened_band(img, r0, r1, margin=int(rng.integers(1, 80)))
         assert np.array_equal(fast, d.opened(img)[r0:r1].astype(bool)), trial
+
+
+def test_the_right_strip_is_the_mean_of_the_opened_bands_white_pixels(rng):
+    """The thesis's right centroid (strip mode): numpy's mean of the indices of the white pixels of the opened
+    image's band, bit for bit, and their count. Mostly one blob in the band's window (the fast path: no labels laid
+    out) — discs big and small (under bwareaopen's 2000 px, cleared), across the window's and the image's edges —,
+    and sometimes several or a bar that leaves the window (the general path)."""
+    import cv2
+
+    d = Detector(DetectionSettings())
+    seen = {"one": 0, "empty": 0}
+    for trial in range(scaled(300)):
+        img = rng.normal(40, 6, (480, 640)).clip(0, 255).astype(np.uint8)
+        for _ in range(1 if trial % 3 else int(rng.integers(2, 5))):
+            cv2.circle(img, (int(rng.integers(-30, 670)), int(rng.integers(-30, 510))), int(rng.integers(5, 110)), 240,
+                       -1, cv2.LINE_AA)
+        if trial % 7 == 0:
+            cv2.line(img, (int(rng.integers(0, 640)), 0), (int(rng.integers(0, 640)), 479), 250, 9)
+        row = int(rng.integers(4, 476))
+        c, n, clipped = d.right_strip(img, row, margin=int(rng.integers(8, 80)))
+        strip = d.opened(img)[row - 4:row + 5].astype(bool)
+        assert n == int(np.count_nonzero(strip)) and not clipped, trial
+        if n == 0:
+            seen["empty"] += 1
+            assert c is None
+            continue
+        rows, cols = np.nonzero(strip)
+        assert c == (float(cols.mean()), float(rows.mean() + (row - 4))), trial
+        seen["one"] += 1
+    assert seen["one"] > 20 and seen["empty"] > 20, seen

@@ -67,3 +67,35 @@ def test_bad_method_and_shapes_are_named(distorted_rig):
         triangulate(distorted_rig, np.zeros((2, 1)), np.zeros((2, 1)), "sgbm")
     with pytest.raises(VisionError, match="2xN"):
         triangulate(distorted_rig, np.zeros((3, 1)), np.zeros((2, 1)))
+
+
+def test_one_pairs_midpoint_is_the_array_forms_bit_for_bit(distorted_rig, rng):
+    """The pipeline's one pair a frame takes a scalar path (`_midpoint_one`); it gives `stereo_triangulation`'s
+    left point bit for bit: random rigs (k3 zero and not, skew, rotated, any baseline), pixels over and beyond the
+    image, 1-based and 0-based, a NaN (the thesis's empty right band), with 20 iterations and with others."""
+    from vision.triangulate import _midpoint_one
+
+    rigs = [distorted_rig]
+    for _ in range(scaled(12)):
+        cams = [BouguetCamera(tuple(rng.uniform(600, 1800, 2)), tuple(rng.uniform(300, 700, 2)),
+                              (rng.normal(0, 0.2), rng.normal(0, 0.05), rng.normal(0, 2e-3), rng.normal(0, 2e-3),
+                               rng.choice([0.0, rng.normal(0, 0.02)])), rng.choice([0.0, rng.normal(0, 1e-3)]))
+                for _ in range(2)]
+        rigs.append(StereoRig(*cams, tuple(rng.normal(0, 0.05, 3)), tuple(rng.normal(0, 30, 3) + (-70, 0, 0))))
+    checked = 0
+    for rig in rigs:
+        L, R = rig.left, rig.right
+        for k in range(scaled(60)):
+            xl = rng.uniform(-200, 1500, (2, 1)).round(k % 3)
+            xr = xl + rng.normal((-40, 0), (30, 3)).reshape(2, 1)
+            if k == 7:
+                xr[:] = np.nan
+            its = (20, 1, 50)[k % 3]
+            ours = _midpoint_one(rig, xl, xr, its)
+            ref = stereo_triangulation(xl, xr, rig.om, rig.T, L.fc, L.cc, L.kc, L.alpha_c, R.fc, R.cc, R.kc,
+                                       R.alpha_c, iterations=its)[0]
+            assert ours is not None and ours.shape == (3, 1)
+            assert np.array_equal(ours, ref, equal_nan=True), (rig, xl, xr, its, ours - ref)
+            assert np.array_equal(triangulate(rig, xl, xr, iterations=its), ref, equal_nan=True)
+            checked += 1
+    assert checked == len(rigs) * scaled(60)
