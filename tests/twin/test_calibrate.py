@@ -116,3 +116,26 @@ def test_the_thesis_calibration_model_estimates_skew_and_k3_and_drops_three_view
     write_outputs(tmp_path, result, truth)
     a, b = load_stereo(tmp_path / "Calib_stereo_Results.mat"), load_stereo(tmp_path / "Calib_Results_stereo.mat")
     assert a.left.alpha_c == b.left.alpha_c == result.rig.left.alpha_c
+
+
+def test_the_board_poses_lie_inside_both_views():
+    """Every corner of every seeded board pose projects inside both cameras' images with the margin, the right one
+    through the rig's motion in metres (once its baseline was divided by 1000 twice: a board could leave the right
+    view, and 4 of the station's 30 views were lost there)."""
+    from twin.station.config import SceneConfig, board_corners_board_frame
+    from twin.station.optics import C270Optics
+    from twin.studies.calibration import board_poses
+    from twin.world.cameras import C270Rig
+    from twin.world.scene import Scene
+
+    cfg = SceneConfig(optics=C270Optics().at_width(640), calibration_board=True)
+    with C270Rig(Scene.build(cfg)) as rig:
+        truth = rig.true_rig("m")
+    W, H, margin = cfg.optics.width_px, cfg.optics.height_px, 10.0
+    P = board_corners_board_frame()
+    for seed in range(3):
+        for T in board_poses(30, np.random.default_rng(seed), cfg, truth, margin_px=margin):
+            X = P @ T.rotation.T + T.translation
+            for cam, Xc in ((truth.left, X), (truth.right, X @ truth.R.T + np.array(truth.T))):
+                uv = cam.project(Xc.T)
+                assert uv.min() >= margin and uv[0].max() <= W - 1 - margin and uv[1].max() <= H - 1 - margin

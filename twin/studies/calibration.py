@@ -24,7 +24,8 @@ log = logging.getLogger(__name__)
 
 
 def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: StereoRig, margin_px: float = 25.0):
-    """Seeded board poses (SE3, board in the left-camera frame) whose 81 corners lie inside both images."""
+    """Seeded board poses (SE3, board in the left-camera frame, m) whose 81 corners lie inside both images; ``truth``
+    in metres (`C270Rig.true_rig` ``("m")``)."""
     P = board_corners_board_frame()
     W, H = cfg.optics.width_px, cfg.optics.height_px
     poses, tries = [], 0
@@ -40,7 +41,7 @@ def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: Stere
         if np.any(X[:, 2] < 0.5):
             continue
         ok = True
-        for cam, Xc in ((truth.left, X), (truth.right, X @ truth.R.T + np.array(truth.T) / 1000.0)):
+        for cam, Xc in ((truth.left, X), (truth.right, X @ truth.R.T + np.array(truth.T))):
             uv = cam.project(Xc.T)
             if np.any(uv < margin_px) or np.any(uv[0] > W - 1 - margin_px) or np.any(uv[1] > H - 1 - margin_px):
                 ok = False
@@ -81,9 +82,10 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
 
 
 #: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
-CACHE_VERSION = 5  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
+CACHE_VERSION = 6  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
 # 4: the skew refinement with its Jacobian in closed form (the same minimum to 1e-4 mm of T, not bit for bit);
-# 5: the corners by the sector-based detector without its upsampling (vision.calibrate.SB_QUICK_FLAGS)
+# 5: the corners by the sector-based detector without its upsampling (vision.calibrate.SB_QUICK_FLAGS); 6: the
+# boards placed inside the right view too (its baseline had been divided by 1000 twice: 4 of 30 views fell off it)
 STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
 
 
