@@ -15,6 +15,7 @@ import io
 import json
 import logging
 import os
+import threading
 import zipfile
 from pathlib import Path
 
@@ -68,7 +69,7 @@ def save_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
     path = Path(path)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")  # a writer's own, thread too
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "xb") as fh:

@@ -21,7 +21,7 @@ import json
 import logging
 import math
 import os
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 import cv2
@@ -53,6 +53,16 @@ SB_FLAGS = cv2.CALIB_CB_ACCURACY
 #: an image on one thread); the station's calibration stays well inside the suite's tolerances (T 0.05 mm from the
 #: truth, the rotation 0.01 degree, the focal lengths 0.4 px, the principal points 0.5 px, the RMS 0.11 px).
 SB_QUICK_FLAGS = 0
+#: Rendered views at least this wide are searched at half size first (``accuracy=False``): the sector-based detector's
+#: time goes with the pixels, so a quarter of them is about 8 times faster (55 against 150 ms a 1280 x 960 station
+#: view on one thread); the corners are scaled back (a half-size pixel's centre x is full-size ``2 x + 0.5``). Against
+#: the true corners of 56 rendered station views, 0.217 px RMS against the full-size search's 0.172; the station's
+#: calibration stays inside the suite's tolerances (`docs/how-to/calibrate.md` has the figures). Where the half-size
+#: search finds no board, or its squares are under `HALF_SIZE_MIN_SQUARE_PX` there (a board that small loses its
+#: corners' accuracy: 0.24 px RMS at 20 px squares against 0.07-0.09 at 25-45 px, synthetic boards), the full-size
+#: search runs.
+HALF_SIZE_FROM_PX = 1280
+HALF_SIZE_MIN_SQUARE_PX = 24.0
 
 
 class CalibrationFailed(CalibrationError):
@@ -90,6 +100,12 @@ def find_corners(gray: np.ndarray, pattern: tuple[int, int], accuracy: bool = Tr
     or (None, "") when neither finds the board. ``accuracy=False``: the sector-based detector without its
     upsampling (`SB_QUICK_FLAGS`: rendered views)."""
     sb = SB_FLAGS if accuracy else SB_QUICK_FLAGS
+    if not accuracy and gray.shape[1] >= HALF_SIZE_FROM_PX:
+        (H, W), (h, w) = gray.shape, (gray.shape[0] // 2, gray.shape[1] // 2)
+        ok, c = cv2.findChessboardCornersSB(cv2.resize(gray, (w, h), interpolation=cv2.INTER_AREA), pattern, flags=sb)
+        if ok and _square_px(c.reshape(-1, 2), pattern) >= HALF_SIZE_MIN_SQUARE_PX:
+            full = (c.reshape(-1, 2).astype(np.float64) + 0.5) * (W / w, H / h) - 0.5  # pixel centres, full size
+            return canonical(full.astype(np.float32), pattern), "sb"
     for flags in (sb, sb | cv2.CALIB_CB_EXHAUSTIVE):
         ok, c = cv2.findChessboardCornersSB(gray, pattern, flags=flags)
         if ok:
@@ -101,6 +117,14 @@ def find_corners(gray: np.ndarray, pattern: tuple[int, int], accuracy: bool = Tr
     return None, ""
 
 
+def _square_px(c: np.ndarray, pattern: tuple[int, int]) -> float:
+    """The median side of a found grid's squares, px (neighbours along its rows and its columns)."""
+    g = c.reshape(pattern[1], pattern[0], 2)
+    sides = np.concatenate([np.linalg.norm(np.diff(g, axis=1), axis=2).ravel(),
+                            np.linalg.norm(np.diff(g, axis=0), axis=2).ravel()])
+    return float(np.median(sides))
+
+
 def cores() -> int:
     """The cores this process may run on."""
     try:
@@ -109,33 +133,58 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+class CornerSearch:
+    """`find_corners` of images as they come, one image per core at a time (OpenCV lets go of Python's lock while it
+    searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's threads on
+    one image at a time), or each at once where OpenCV is held to one thread (a worker of twin tune's pool, one per
+    core, stays on one). A context: `submit` gives a future of the image's ``(corners, detector)``, the same as
+    found alone; OpenCV's thread count is given back at the end. The caller may go on meanwhile (the rendered
+    station renders its next view while the last ones are searched)."""
+
+    def __init__(self, pattern: tuple[int, int], accuracy: bool = True, workers: int | None = None):
+        self.pattern, self.accuracy = pattern, accuracy
+        self.workers = workers or (cores() if cv2.getNumThreads() > 1 else 1)
+        self._pool = None
+        self._threads = None
+
+    def __enter__(self) -> "CornerSearch":
+        if self.workers > 1:
+            self._threads = cv2.getNumThreads()
+            cv2.setNumThreads(1)
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="corners")
+        return self
+
+    def submit(self, gray: np.ndarray) -> Future:
+        if self._pool is not None:
+            return self._pool.submit(find_corners, gray, self.pattern, self.accuracy)
+        done: Future = Future()
+        try:
+            done.set_result(find_corners(gray, self.pattern, self.accuracy))
+        except Exception as exc:  # raised where its result is taken, as the pool's
+            done.set_exception(exc)
+        return done
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+            self._pool = None
+            cv2.setNumThreads(self._threads)
+
+
 def find_all_corners(images, pattern: tuple[int, int], workers: int | None = None, progress: bool = False,
                      desc: str = "corners", accuracy: bool = True) -> list[tuple[np.ndarray | None, str]]:
-    """`find_corners` of every image, one image per core at a time (OpenCV lets go of Python's lock while it
-    searches; its own threads are off meanwhile: on 2 cores, 0.25 s an image against 0.44 s with OpenCV's
-    threads on one image at a time), or one at a time where OpenCV is held to one thread. Each image's corners are
-    the same as found alone."""
+    """`find_corners` of every image (`CornerSearch`: one image per core at a time). Each image's corners are the
+    same as found alone."""
     images = list(images)
-    # a process held to one OpenCV thread (a worker of twin tune's pool, one per core) stays on one
-    n = min(workers or (cores() if cv2.getNumThreads() > 1 else 1), len(images))
     bar = tqdm(total=len(images), desc=desc, disable=not progress, unit="image")
-    if n <= 1:
-        out = []
-        for g in images:
-            out.append(find_corners(g, pattern, accuracy))
-            bar.update()
-        bar.close()
-        return out
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
     try:
-        with ThreadPoolExecutor(n, thread_name_prefix="corners") as pool:
-            futures = [pool.submit(find_corners, g, pattern, accuracy) for g in images]
+        n = min(workers or (cores() if cv2.getNumThreads() > 1 else 1), len(images))
+        with CornerSearch(pattern, accuracy, max(n, 1)) as search:
+            futures = [search.submit(g) for g in images]
             for f in futures:
                 f.add_done_callback(lambda _: bar.update())
             return [f.result() for f in futures]
     finally:
-        cv2.setNumThreads(threads)
         bar.close()
 
 
@@ -188,8 +237,9 @@ def object_points(pattern: tuple[int, int], square_mm: float) -> np.ndarray:
 
 def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_size: tuple[int, int],
                     model: str = "k1k2p", progress: bool = False, names=None, min_pairs: int = 6,
-                    strict: bool = False, accuracy: bool = True) -> CalibrationResult:
-    """Calibrate each camera and the pair from grayscale image pairs of a chessboard (``accuracy``: `find_corners`'s).
+                    strict: bool = False, accuracy: bool = True, found=None) -> CalibrationResult:
+    """Calibrate each camera and the pair from grayscale image pairs of a chessboard (``accuracy``: `find_corners`'s;
+    ``found``: each image's `find_corners`, left then right of each pair, when they were searched already).
 
     A pair where either board is not found is skipped (one log line naming it; ``strict`` refuses instead);
     fewer than ``min_pairs`` usable pairs is a `CalibrationFailed`.
@@ -202,16 +252,20 @@ def calibrate_pairs(pairs, pattern: tuple[int, int], square_mm: float, image_siz
 
     with threadpool_limits(limits=1, user_api="blas"):
         return _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict,
-                                accuracy)
+                                accuracy, found)
 
 
-def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict, accuracy=True):
+def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, names, min_pairs, strict, accuracy=True,
+                     found=None):
     if model not in MODELS:
         raise SettingsError(f"unknown distortion model {model!r}: valid are {', '.join(MODELS)}")
     pairs = list(pairs)
     names = list(names) if names is not None else [f"pair {k + 1}" for k in range(len(pairs))]
     obj, img_l, img_r, used, reports = [], [], [], [], []
-    found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress, accuracy=accuracy)
+    if found is None:
+        found = find_all_corners([g for pair in pairs for g in pair], pattern, progress=progress, accuracy=accuracy)
+    elif len(found) != 2 * len(pairs):
+        raise SettingsError(f"found must hold 2 searches a pair ({2 * len(pairs)}), got {len(found)}")
     for k, name in enumerate(names[:len(pairs)]):
         (cl, dl), (cr, dr) = found[2 * k], found[2 * k + 1]
         rep = {"name": name, "used": False, "detector_left": dl, "detector_right": dr}
@@ -232,12 +286,27 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
     if len(obj) < max(3, min_pairs):
         raise CalibrationFailed(f"only {len(obj)} pair(s) with the board found in both images; at least "
                                 f"{max(3, min_pairs)} are needed")
+    with ThreadPoolExecutor(2, thread_name_prefix="calibrate") as pool:
+        return _solve(pool, obj, img_l, img_r, used, reports, image_size, model, min_pairs)
+
+
+def _both(pool: ThreadPoolExecutor, fn, left_args: tuple, right_args: tuple):
+    """``fn`` of the left camera's and of the right one's arguments side by side (OpenCV and most of numpy let go of
+    Python's lock; each result is the one computed alone)."""
+    right = pool.submit(fn, *right_args)
+    return fn(*left_args), right.result()
+
+
+def _calibrate_one(obj, img, image_size, flags, crit):
+    return cv2.calibrateCameraExtended(obj, img, image_size, None, None, flags=flags, criteria=crit)
+
+
+def _solve(pool, obj, img_l, img_r, used, reports, image_size, model, min_pairs) -> CalibrationResult:
     flags = MODELS[model]
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
-    rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l = cv2.calibrateCameraExtended(obj, img_l, image_size, None, None,
-                                                                          flags=flags, criteria=crit)
-    rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r = cv2.calibrateCameraExtended(obj, img_r, image_size, None, None,
-                                                                          flags=flags, criteria=crit)
+    ((rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l),
+     (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _both(pool, _calibrate_one, (obj, img_l, image_size, flags, crit),
+                                                         (obj, img_r, image_size, flags, crit))
     if model == "thesis" and len(obj) - THESIS_DROPPED >= max(3, min_pairs):
         worst = set(np.argsort(-(pv_l.ravel() + pv_r.ravel()))[:THESIS_DROPPED].tolist())
         for k in sorted(worst):
@@ -245,17 +314,17 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
                            "(the thesis's calibration)")
         keep = [k for k in range(len(obj)) if k not in worst]
         obj, img_l, img_r, used = ([x[k] for k in keep] for x in (obj, img_l, img_r, used))
-        rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l = cv2.calibrateCameraExtended(obj, img_l, image_size, None, None,
-                                                                              flags=flags, criteria=crit)
-        rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r = cv2.calibrateCameraExtended(obj, img_r, image_size, None, None,
-                                                                              flags=flags, criteria=crit)
+        ((rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l),
+         (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _both(pool, _calibrate_one, (obj, img_l, image_size, flags, crit),
+                                                             (obj, img_r, image_size, flags, crit))
     rms, K1, d1, K2, d2, R, T, _, _ = cv2.stereoCalibrate(
         obj, img_l, img_r, K1, d1, K2, d2, image_size, flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS, criteria=crit)
     left = BouguetCamera.from_opencv(K1, d1.ravel()[:5], image_size)
     right = BouguetCamera.from_opencv(K2, d2.ravel()[:5], image_size)
     if model == "thesis":  # skew: a bundle adjustment of Bouguet's model per camera, then the pair
-        left, pv_l, rv_l, tv_l = refine_with_skew(obj, img_l, K1, d1, rv_l, tv_l, image_size)
-        right, pv_r, rv_r, tv_r = refine_with_skew(obj, img_r, K2, d2, rv_r, tv_r, image_size)
+        (left, pv_l, rv_l, tv_l), (right, pv_r, rv_r, tv_r) = _both(
+            pool, refine_with_skew, (obj, img_l, K1, d1, rv_l, tv_l, image_size),
+            (obj, img_r, K2, d2, rv_r, tv_r, image_size))
         rms_l, rms_r = float(np.sqrt(np.mean(pv_l ** 2))), float(np.sqrt(np.mean(pv_r ** 2)))
         R, T = stereo_from_normalised(obj, img_l, img_r, left, right, image_size)
         K1, d1, K2, d2 = left.K, left.dist, right.K, right.dist
@@ -291,6 +360,7 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
     var_om = (np.std(rel_om, axis=0, ddof=1) / math.sqrt(n)) ** 2
     var_T = (np.std(rel_T, axis=0, ddof=1) / math.sqrt(n)) ** 2
     om0 = cv2.Rodrigues(R)[0].ravel()
+    moved = []  # the pair re-solved with one intrinsic moved, two at a time (each as alone), summed in this order
     for cam, (K, d, sd) in enumerate(((K1, d1, sd_l.ravel()), (K2, d2, sd_r.ravel()))):
         for j, (where, idx) in enumerate(((0, (0, 0)), (1, (1, 1)), (2, (0, 2)), (3, (1, 2)), (4, 0), (5, 1))):
             if not sd[where] > 0:
@@ -301,10 +371,12 @@ def _calibrate_pairs(pairs, pattern, square_mm, image_size, model, progress, nam
             else:
                 dp.ravel()[idx] += sd[where]
             args = (Kp, dp, K2, d2) if cam == 0 else (K1, d1, Kp, dp)
-            _, _, _, _, _, Rp, Tp, _, _ = cv2.stereoCalibrate(obj, img_l, img_r, *args, image_size,
-                                                             flags=cv2.CALIB_FIX_INTRINSIC, criteria=crit)
-            var_om += (cv2.Rodrigues(Rp)[0].ravel() - om0) ** 2
-            var_T += (Tp.ravel() - T.ravel()) ** 2
+            moved.append(pool.submit(cv2.stereoCalibrate, obj, img_l, img_r, *args, image_size,
+                                     flags=cv2.CALIB_FIX_INTRINSIC, criteria=crit))
+    for f in moved:
+        _, _, _, _, _, Rp, Tp, _, _ = f.result()
+        var_om += (cv2.Rodrigues(Rp)[0].ravel() - om0) ** 2
+        var_T += (Tp.ravel() - T.ravel()) ** 2
     std["om"] = np.sqrt(var_om).tolist()
     std["T"] = np.sqrt(var_T).tolist()
     result = CalibrationResult(rig, image_size, float(rms_l), float(rms_r), float(rms), n,

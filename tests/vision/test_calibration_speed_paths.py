@@ -103,3 +103,43 @@ def test_the_quick_detector_finds_the_corners_the_upsampling_one_finds():
         assert da == db == "sb"
         assert np.max(np.linalg.norm(a - b, axis=1)) < 0.3  # the same corners, within a third of a pixel
         assert not np.array_equal(a, b)  # and found otherwise (the upsampling moves them)
+
+
+def _board_with_truth(rng, size, squares, px):
+    """A chessboard of ``squares`` squares of ``px`` through a random homography, blurred, and its true inner corners
+    (the squares' pixel edges, pixel centres at whole coordinates)."""
+    img = np.full(size, 230, np.uint8)
+    y0, x0 = rng.integers(20, size[0] - squares * px - 20), rng.integers(20, size[1] - squares * px - 20)
+    for r in range(squares):
+        for c in range(squares):
+            if (r + c) % 2 == 0:
+                img[y0 + r * px:y0 + (r + 1) * px, x0 + c * px:x0 + (c + 1) * px] = 25
+    H = np.eye(3) + np.array([[0.02, 0.05, 0], [-0.03, 0.01, 0], [1e-5, -2e-5, 0]]) * rng.normal(size=(3, 3))
+    edges = np.array([(x0 + i * px - 0.5, y0 + j * px - 0.5) for j in range(1, squares) for i in range(1, squares)])
+    truth = cv2.perspectiveTransform(edges.reshape(-1, 1, 2), H).reshape(-1, 2)
+    return cv2.GaussianBlur(cv2.warpPerspective(img, H, size[::-1], borderValue=230), (3, 3), 0.8), truth
+
+
+def test_the_quick_detector_searches_wide_views_at_half_size(monkeypatch):
+    """Rendered views 1280 px wide and more are searched at half size (`HALF_SIZE_FROM_PX`): the corners, scaled back
+    to full-size pixel centres and in the same order, are within 0.12 px RMS of the truth (the full-size search's
+    0.03-0.04 on these crisp boards); where the squares are too small at half size (40 px here) or the half-size
+    search finds no board (60 px here), the full-size search's corners are the result; narrower views are searched
+    as before."""
+    import vision.calibrate as vc
+
+    rng = np.random.default_rng(12)
+    wide = [_board_with_truth(rng, (960, 1280), 8, px) for px in (90, 60, 40, 90, 50, 70)]
+    narrow = [_board(rng) for _ in range(2)]
+    half = [find_corners(g, (7, 7), accuracy=False) for g in [w[0] for w in wide] + narrow]
+    monkeypatch.setattr(vc, "HALF_SIZE_FROM_PX", 10 ** 9)
+    full = [find_corners(g, (7, 7), accuracy=False) for g in [w[0] for w in wide] + narrow]
+    assert all(d == "sb" for _, d in half + full)
+    moved = []
+    for (a, _), (b, _), (_, truth) in zip(half, full, wide):
+        assert a.dtype == b.dtype == np.float32
+        err = np.linalg.norm(a - truth, axis=1)  # the canonical order is the truth's (a near-identity homography)
+        assert np.sqrt(np.mean(err ** 2)) < 0.12 and err.max() < 0.25
+        moved.append(not np.array_equal(a, b))
+    assert moved == [True, False, False, True, True, True]
+    assert all(np.array_equal(a, b) for (a, _), (b, _) in zip(half[len(wide):], full[len(wide):]))

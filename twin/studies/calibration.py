@@ -18,7 +18,7 @@ from twin.errors import ConfigError
 from twin.station.config import BOARD_SQUARE_M, BOARD_SQUARES, CAMERA_NAMES, SceneConfig, board_corners_board_frame
 from twin.world.scene import Scene
 from vision.camera import StereoRig
-from vision.calibrate import CalibrationFailed, CalibrationResult, calibrate_pairs
+from vision.calibrate import CalibrationFailed, CalibrationResult, CornerSearch, calibrate_pairs
 
 log = logging.getLogger(__name__)
 
@@ -51,11 +51,14 @@ def board_poses(n: int, rng: np.random.Generator, cfg: SceneConfig, truth: Stere
 
 
 def render_pairs(scene: Scene, rig: C270Rig, poses) -> list[tuple[np.ndarray, np.ndarray]]:
-    out = []
+    return list(iter_pairs(scene, rig, poses))
+
+
+def iter_pairs(scene: Scene, rig: C270Rig, poses):
+    """The rig's (left, right) images of the board at each pose, a pair at a time as they are rendered."""
     for T in poses:
         scene.set_board(T)
-        out.append((rig.image(CAMERA_NAMES[0], 0.0), rig.image(CAMERA_NAMES[1], 0.0)))
-    return out
+        yield rig.image(CAMERA_NAMES[0], 0.0), rig.image(CAMERA_NAMES[1], 0.0)
 
 
 def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: int = 0, model: str = "k1k2p",
@@ -70,22 +73,30 @@ def calibrate_rendered(cfg: SceneConfig | None = None, views: int = 28, seed: in
     scene.set_target(np.array([0.0, 0.0, -3.0]))  # the ball out of sight, behind the cameras
     rng = np.random.default_rng(seed)
     lenses = {n: LensModel.webcam(n) if lens == "webcam" else LensModel.ideal() for n in CAMERA_NAMES}
-    with C270Rig(scene, lenses=lenses, settings=capture or CaptureSettings(), renderer=renderer, rng=rng) as rig:
+    pattern = (BOARD_SQUARES - 1, BOARD_SQUARES - 1)
+    # rendered views: the quick detector (`SB_QUICK_FLAGS`), each view's boards searched while the next is rendered
+    with C270Rig(scene, lenses=lenses, settings=capture or CaptureSettings(), renderer=renderer, rng=rng) as rig, \
+            CornerSearch(pattern, accuracy=False) as search:
         truth = rig.true_rig("mm")
         truth_m = rig.true_rig("m")
         poses = board_poses(views, rng, cfg, truth_m)
-        pairs = render_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose"))
+        pairs, searches = [], []
+        for pair in iter_pairs(scene, rig, tqdm(poses, desc="render", disable=not progress, unit="pose")):
+            pairs.append(pair)
+            searches += [search.submit(g) for g in pair]
+        found = [f.result() for f in searches]
     size = (cfg.optics.width_px, cfg.optics.height_px)
-    result = calibrate_pairs(pairs, (BOARD_SQUARES - 1, BOARD_SQUARES - 1), BOARD_SQUARE_M * 1000.0, size, model,
-                             progress, accuracy=False)  # rendered views: the quick detector (`SB_QUICK_FLAGS`)
+    result = calibrate_pairs(pairs, pattern, BOARD_SQUARE_M * 1000.0, size, model, progress, accuracy=False,
+                             found=found)
     return result, truth
 
 
 #: Bump when the station calibration's recipe changes: cached results of another recipe are not reused.
-CACHE_VERSION = 6  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
+CACHE_VERSION = 7  # 2: the camera response (uvc) in the key and in the images; 3: made on one BLAS thread;
 # 4: the skew refinement with its Jacobian in closed form (the same minimum to 1e-4 mm of T, not bit for bit);
 # 5: the corners by the sector-based detector without its upsampling (vision.calibrate.SB_QUICK_FLAGS); 6: the
-# boards placed inside the right view too (its baseline had been divided by 1000 twice: 4 of 30 views fell off it)
+# boards placed inside the right view too (its baseline had been divided by 1000 twice: 4 of 30 views fell off it);
+# 7: views of 1280 px and more searched at half size (vision.calibrate.HALF_SIZE_FROM_PX)
 STATION_VIEWS, STATION_SEED, STATION_MODEL = 30, 0, "thesis"
 
 

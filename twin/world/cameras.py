@@ -150,6 +150,17 @@ class C270Camera:
                          borderValue=0)
 
 
+def _cameras_at_once(view, lenses: dict[str, LensModel], backend, window) -> dict[str, C270Camera]:
+    """The rig's cameras, made side by side on two threads: a camera's first making computes its inverse distortion
+    map (0.6-0.8 s at 1280 x 960, in numpy's array operations, which let go of Python's lock), so the first run on a
+    new machine maps both lenses at once. Each camera is the one made alone (no GL call is made here)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(len(CAMERA_NAMES), thread_name_prefix="camera") as pool:
+        made = [pool.submit(C270Camera, view, n, lenses[n], backend, window) for n in CAMERA_NAMES]
+        return {n: f.result() for n, f in zip(CAMERA_NAMES, made)}
+
+
 class C270Rig:
     """The two cameras of the arc with their ground truth, and the thesis's sequential stereo capture."""
 
@@ -183,7 +194,7 @@ class C270Rig:
 
                 # the window buffer, shared by both cameras (its GL context made where it is used)
                 self._window = self._on_worker(WindowRenderer, view.model, 160, 160)
-            self.cameras = {n: C270Camera(view, n, lenses[n], self.backend, self._window) for n in CAMERA_NAMES}
+            self.cameras = _cameras_at_once(view, lenses, self.backend, self._window)
         except BaseException:
             self.close()
             raise
