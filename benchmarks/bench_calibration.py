@@ -4,6 +4,11 @@ default station (with its mounting errors), and its wall time.
 Prints a table and writes JSON (default benchmarks/results/calibration.json).
 
     uv run python benchmarks/bench_calibration.py [--seeds 10] [--width 640] [--models thesis k1k2p]
+    uv run python benchmarks/bench_calibration.py --first-run 3    # a station's first calibration, 1280 px
+
+``--first-run N``: the wall time of the default station's calibration as a first `twin run` on a new machine makes
+it (`twin.studies.calibration.station_calibration` into an empty cache: the lenses' maps, 30 rendered views, their
+corners, the thesis's model), N times, each in a new empty cache, after the imports.
 """
 
 from __future__ import annotations
@@ -31,7 +36,11 @@ def main(argv=None) -> int:
     ap.add_argument("--views", type=int, default=30, help="views rendered per calibration (default 30)")
     ap.add_argument("--models", nargs="+", default=["thesis", "k1k2p"], help="models (default thesis k1k2p)")
     ap.add_argument("--json", default="benchmarks/results/calibration.json", help="where to write the figures")
+    ap.add_argument("--first-run", type=int, default=0, metavar="N",
+                    help="time N first calibrations of the default station into empty caches, and stop")
     args = ap.parse_args(argv)
+    if args.first_run:
+        return first_run(args.first_run, args.json)
     cfg = SceneConfig(optics=SceneConfig().optics.at_width(args.width))
     out = {"machine": f"{platform.node() or 'vm'} ({platform.machine()}, {os.cpu_count()} cpus)", "width": args.width,
            "views": args.views, "seeds": args.seeds, "models": {}}
@@ -55,6 +64,41 @@ def main(argv=None) -> int:
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(out, indent=2))
     print(f"written {args.json}")
+    return 0
+
+
+def first_run(n: int, json_path: str) -> int:
+    import tempfile
+
+    from twin.studies.calibration import station_calibration
+
+    cfg, walls, reports = SceneConfig(), [], []
+    machine = f"{platform.node() or 'vm'} ({platform.machine()}, {os.cpu_count()} cpus)"
+    print(f"the default station's first calibration ({cfg.optics.width_px} px, maps included), {n} runs, "
+          f"machine: {machine}")
+    print(f"  {'run':>3}  {'wall s':>7}  {'views used':>10}  {'RMS px':>7}")
+    keep = os.environ.get("TWIN_CACHE_DIR")
+    try:
+        for k in range(n):
+            with tempfile.TemporaryDirectory() as d:
+                os.environ["TWIN_CACHE_DIR"] = d
+                t0 = time.perf_counter()
+                _, rep = station_calibration(cfg)
+                walls.append(time.perf_counter() - t0)
+            reports.append(rep)
+            print(f"  {k + 1:>3}  {walls[-1]:7.2f}  {rep['views_used']:>10}  {rep['rms_stereo_px']:7.3f}")
+    finally:
+        if keep is None:
+            os.environ.pop("TWIN_CACHE_DIR", None)
+        else:
+            os.environ["TWIN_CACHE_DIR"] = keep
+    print(f"  median {np.median(walls):.2f} s")
+    out = {"machine": machine, "width": cfg.optics.width_px, "first_run_s": walls,
+           "first_run_s_median": float(np.median(walls)), "reports": reports}
+    path = Path(json_path).with_name("calibration-first-run.json")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2))
+    print(f"written {path}")
     return 0
 
 
