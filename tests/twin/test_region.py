@@ -142,14 +142,20 @@ def test_a_light_changed_mid_run_re_renders_the_static_scene():
         assert region.left.region.counts["fallback"] == 2  # the first frame and the one after the light changed
 
 
-def test_a_transparent_geom_renders_every_frame_whole():
+@pytest.mark.parametrize("blocker", ["a transparent geom", "a light that casts shadows"])
+def test_a_transparent_geom_or_a_shadow_renders_every_frame_whole(blocker):
+    """A scene whose pixels depend on more than the nearest surface renders every frame whole — by the window's
+    renderer at the frame's size, the backend's image pixel for pixel (the full mode's, as the vision sees it)."""
     scene = Scene.build(SceneConfig(optics=C270Optics().at_width(320)))
-    scene.model.geom_rgba[scene.model.geom("arc_beam").id, 3] = 0.5
-    with C270Rig(scene, render="region") as rig:
-        assert rig.left.region.blockers == ["a transparent geom"]
+    if blocker == "a transparent geom":
+        scene.model.geom_rgba[scene.model.geom("arc_beam").id, 3] = 0.5
+    else:
+        scene.model.light_castshadow[0] = True
+    with C270Rig(scene, render="region") as rig, C270Rig(scene, render="full") as full:
+        assert rig.left.region.blockers == [blocker]
         for step in (0.0, 0.01):
             scene.set_target(np.array(SceneConfig().target_start_mm) / 1000.0 + step)
-            rig.left.render_gray()
+            assert np.array_equal(rig.left.render_gray(), full.left.render_gray()), step
         assert rig.left.region.counts == {"region": 0, "full": 2, "fallback": 0}
 
 

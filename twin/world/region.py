@@ -57,6 +57,9 @@ TILE_PX = 16
 HIDDEN_GROUP = 5
 
 
+_NONE = np.zeros(0, dtype=np.int64)  # no geom hidden
+
+
 def moving_geoms(model: mujoco.MjModel) -> np.ndarray:
     """Geoms whose pose can change during a run: those of bodies with a joint (or below one) or mocap."""
     moving_body = np.zeros(model.nbody, bool)
@@ -294,7 +297,10 @@ class RegionCache:
 
     # ------------------------------------------------------------------ rendering
     def _render_full(self) -> None:
-        rgb = self.backend.rgb(self.camera, self.sw, self.sh, self.f)
+        """The whole frame, every geom drawn: by the window's renderer at the frame's size (the backend's image,
+        pixel for pixel: `tests/twin/test_region.py`), so that a run by region makes no renderer of the backend's
+        (a GL context and its first frame's shaders per camera: about 0.15 s each on this 2-core machine)."""
+        rgb, _ = self.window.render(self.scene.data, self.cid, self.sw, self.sh, self.f, _NONE, 0, 0, self.sw, self.sh)
         self._ideal = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         self._out = self._ideal if self.maps is None else cv2.remap(
             self._ideal, self.maps[0], self.maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
