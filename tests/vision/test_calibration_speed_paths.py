@@ -68,14 +68,7 @@ def test_the_residuals_are_opencvs_projection_without_skew_and_the_refinement_re
 
 
 def _board(rng, size=(480, 640), squares=8, px=40):
-    img = np.full(size, 230, np.uint8)
-    y0, x0 = rng.integers(20, size[0] - squares * px - 20), rng.integers(20, size[1] - squares * px - 20)
-    for r in range(squares):
-        for c in range(squares):
-            if (r + c) % 2 == 0:
-                img[y0 + r * px:y0 + (r + 1) * px, x0 + c * px:x0 + (c + 1) * px] = 25
-    H = np.eye(3) + np.array([[0.02, 0.05, 0], [-0.03, 0.01, 0], [1e-5, -2e-5, 0]]) * rng.normal(size=(3, 3))
-    return cv2.GaussianBlur(cv2.warpPerspective(img, H, size[::-1], borderValue=230), (3, 3), 0.8)
+    return _board_with_truth(rng, size, squares, px)[0]
 
 
 def test_corners_found_in_parallel_are_the_ones_found_alone():
