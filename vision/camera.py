@@ -207,22 +207,66 @@ def comp_distortion_oulu(xd, k, iterations: int = THESIS_ITERATIONS, tol: float 
         if report:
             return x, ConvergenceReport(n, step, bool(step <= (tol if tol > 0 else CONVERGED_STEP)))
         return x
-    x = xd.copy()
-    step = math.inf
-    n = 0
-    for n in range(1, iterations + 1):
-        r2 = x[0] ** 2 + x[1] ** 2
-        radial = 1.0 + k1 * r2 + k2 * r2**2 + k3 * r2**3
-        dx = 2.0 * p1 * x[0] * x[1] + p2 * (r2 + 2.0 * x[0] ** 2)
-        dy = p1 * (r2 + 2.0 * x[1] ** 2) + 2.0 * p2 * x[0] * x[1]
-        new = np.vstack([(xd[0] - dx) / radial, (xd[1] - dy) / radial])
-        step = float(np.max(np.abs(new - x))) if x.size else 0.0
-        x = new
-        if tol > 0 and step < tol:
-            break
+    x, n, step = _oulu_arrays(xd, float(k1), float(k2), float(p1), float(p2), float(k3), iterations, tol)
     if report:
         return x, ConvergenceReport(n, step, bool(step <= (tol if tol > 0 else CONVERGED_STEP)))
     return x
+
+
+def _oulu_arrays(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3: float, iterations: int, tol: float):
+    """`comp_distortion_oulu`'s iteration on arrays, each step written into buffers kept across the iterations (a
+    1280 x 960 map's 2.5 million values a step were new arrays, a third of the time). The operations are the
+    thesis's, in its order, each numpy's same ufunc::
+
+        r2 = x0 ** 2 + x1 ** 2                       (a ** 2 is a * a)
+        radial = 1 + k1 r2 + k2 r2 ** 2 + k3 r2 ** 3   (the cube by numpy's power)
+        dx = 2 p1 x0 x1 + p2 (r2 + 2 x0 ** 2);  dy = p1 (r2 + 2 x1 ** 2) + 2 p2 x0 x1
+        x = ((xd0 - dx) / radial, (xd1 - dy) / radial);  step = max |x - x_before|
+
+    Returns (x, iterations run, last step); `tests/vision/test_camera.py` holds it to that literal form."""
+    n_pts = xd.shape[1]
+    x, new = xd.copy(), np.empty_like(xd)
+    r2, t, radial, dx, dy = (np.empty(n_pts) for _ in range(5))
+    a, b = 2.0 * p1, 2.0 * p2  # Python's left-to-right: (2 p1) x0 x1
+    step, n = math.inf, 0
+    for n in range(1, iterations + 1):
+        x0, x1 = x[0], x[1]
+        np.multiply(x0, x0, out=r2)
+        np.multiply(x1, x1, out=t)
+        np.add(r2, t, out=r2)
+        np.multiply(k1, r2, out=radial)
+        np.add(1.0, radial, out=radial)
+        np.multiply(r2, r2, out=t)
+        np.multiply(k2, t, out=t)
+        np.add(radial, t, out=radial)
+        np.power(r2, 3, out=t)
+        np.multiply(k3, t, out=t)
+        np.add(radial, t, out=radial)
+        np.multiply(a, x0, out=dx)
+        np.multiply(dx, x1, out=dx)
+        np.multiply(x0, x0, out=t)
+        np.multiply(2.0, t, out=t)
+        np.add(r2, t, out=t)
+        np.multiply(p2, t, out=t)
+        np.add(dx, t, out=dx)
+        np.multiply(x1, x1, out=t)
+        np.multiply(2.0, t, out=t)
+        np.add(r2, t, out=t)
+        np.multiply(p1, t, out=dy)
+        np.multiply(b, x0, out=t)
+        np.multiply(t, x1, out=t)
+        np.add(dy, t, out=dy)
+        np.subtract(xd[0], dx, out=new[0])
+        np.divide(new[0], radial, out=new[0])
+        np.subtract(xd[1], dy, out=new[1])
+        np.divide(new[1], radial, out=new[1])
+        np.subtract(new, x, out=x)  # the old x is not needed past its step
+        np.abs(x, out=x)
+        step = float(np.max(x)) if x.size else 0.0
+        x, new = new, x
+        if tol > 0 and step < tol:
+            break
+    return x, n, step
 
 
 #: Up to this many points, `comp_distortion_oulu` iterates on Python floats (a pair's two centroids cost 20 x

@@ -148,3 +148,44 @@ def test_to_right_is_bouguets_rigid_motion(rng):
     np.testing.assert_allclose(rig.to_right(X), expected, atol=1e-9)
     np.testing.assert_allclose(rig.to_right(X[:, 0]), expected[:, 0], atol=1e-9)
     assert rig.to_right(X[:, 0]).shape == (3,)
+
+
+def _oulu_literal(xd, k, iterations, tol):
+    """The thesis's iteration as the array form once wrote it, a new array each step (the oracle of `_oulu_arrays`)."""
+    k1, k2, p1, p2, k3 = k
+    x, step, n = xd.copy(), np.inf, 0
+    for n in range(1, iterations + 1):
+        r2 = x[0] ** 2 + x[1] ** 2
+        radial = 1.0 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+        dx = 2.0 * p1 * x[0] * x[1] + p2 * (r2 + 2.0 * x[0] ** 2)
+        dy = p1 * (r2 + 2.0 * x[1] ** 2) + 2.0 * p2 * x[0] * x[1]
+        new = np.vstack([(xd[0] - dx) / radial, (xd[1] - dy) / radial])
+        step = float(np.max(np.abs(new - x))) if x.size else 0.0
+        x = new
+        if tol > 0 and step < tol:
+            break
+    return x, n, step
+
+
+def test_the_array_iteration_in_buffers_is_the_literal_one_bit_for_bit(rng):
+    """`comp_distortion_oulu` on many points (a camera's inverse distortion map, a calibration's corners) writes each
+    step into kept buffers: every bit, the iteration count and the last step are the literal form's — a 1280 x 960
+    map of the webcam lens, random lenses and points (k3 zero and not, with and without a tolerance), points far
+    outside (an overflow to inf, then NaN), a NaN point and no point at all."""
+    u, v = np.meshgrid(np.arange(1280.0), np.arange(960.0))
+    cases = [(np.vstack([((u - 641.3) / 1382.0).ravel(), ((v - 478.9) / 1379.0).ravel()]),
+              np.array([-0.1217, 0.0973, 6.5e-4, -4.5e-4, -0.0501]), 100, 1e-13)]
+    for i in range(scaled(40)):
+        k = rng.normal(0, 0.3, 5) * np.array([1, 1, 0.02, 0.02, 1])
+        k[4] = 0.0 if i % 3 == 0 else k[4]
+        cases.append((rng.uniform(-0.9, 0.9, (2, int(rng.integers(5, 3000)))), k, int(rng.integers(1, 40)),
+                      (0.0, 1e-12, 1e-6)[i % 3]))
+    cases.append((np.array([[0.1, 1e80, np.nan, 0.3, -0.2], [0.2, 1e80, 0.1, -0.4, 0.05]]),
+                  np.array([-0.2, 0.05, 1e-3, 1e-3, 0.01]), 20, 0.0))
+    cases.append((np.zeros((2, 0)), np.array([-0.2, 0.05, 0.0, 0.0, 0.0]), 20, 0.0))
+    for xd, k, iterations, tol_ in cases:
+        with np.errstate(all="ignore"):
+            x, rep = comp_distortion_oulu(xd, k, iterations, tol_, report=True)
+            want, n, step = _oulu_literal(xd, k, iterations, tol_)
+        assert np.array_equal(x, want, equal_nan=True) and x.shape == want.shape
+        assert rep.iterations == n and (rep.last_step == step or (np.isnan(rep.last_step) and np.isnan(step)))
