@@ -242,20 +242,10 @@ def _oulu_arrays(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3:
         np.power(r2, 3, out=t)
         np.multiply(k3, t, out=t)
         np.add(radial, t, out=radial)
-        np.multiply(a, x0, out=dx)
-        np.multiply(dx, x1, out=dx)
-        np.multiply(x0, x0, out=t)
-        np.multiply(2.0, t, out=t)
-        np.add(r2, t, out=t)
-        np.multiply(p2, t, out=t)
-        np.add(dx, t, out=dx)
-        np.multiply(x1, x1, out=t)
-        np.multiply(2.0, t, out=t)
-        np.add(r2, t, out=t)
-        np.multiply(p1, t, out=dy)
-        np.multiply(b, x0, out=t)
-        np.multiply(t, x1, out=t)
-        np.add(dy, t, out=dy)
+        _cross(a, x0, x1, dx)  # dx = (2 p1) x0 x1 + p2 (r2 + 2 x0 ** 2)
+        np.add(dx, _tangential(p2, r2, x0, t), out=dx)
+        _tangential(p1, r2, x1, dy)  # dy = p1 (r2 + 2 x1 ** 2) + (2 p2) x0 x1
+        np.add(dy, _cross(b, x0, x1, t), out=dy)
         np.subtract(xd[0], dx, out=new[0])
         np.divide(new[0], radial, out=new[0])
         np.subtract(xd[1], dy, out=new[1])
@@ -267,6 +257,20 @@ def _oulu_arrays(xd: np.ndarray, k1: float, k2: float, p1: float, p2: float, k3:
         if tol > 0 and step < tol:
             break
     return x, n, step
+
+
+def _cross(c: float, x0: np.ndarray, x1: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``c * x0 * x1`` into ``out`` (Python's order: ``(c * x0) * x1``)."""
+    np.multiply(c, x0, out=out)
+    return np.multiply(out, x1, out=out)
+
+
+def _tangential(c: float, r2: np.ndarray, xi: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``c * (r2 + 2.0 * xi ** 2)`` into ``out`` (``xi ** 2`` is ``xi * xi``)."""
+    np.multiply(xi, xi, out=out)
+    np.multiply(2.0, out, out=out)
+    np.add(r2, out, out=out)
+    return np.multiply(c, out, out=out)
 
 
 #: Up to this many points, `comp_distortion_oulu` iterates on Python floats (a pair's two centroids cost 20 x
