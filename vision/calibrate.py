@@ -141,9 +141,13 @@ class CornerSearch:
     found alone; OpenCV's thread count is given back at the end. The caller may go on meanwhile (the rendered
     station renders its next view while the last ones are searched)."""
 
-    def __init__(self, pattern: tuple[int, int], accuracy: bool = True, workers: int | None = None):
+    def __init__(self, pattern: tuple[int, int], accuracy: bool = True, workers: int | None = None,
+                 most: int | None = None):
+        """``workers``: the threads (default: one per core, or 1 where OpenCV is held to one thread); ``most``: no more
+        than this (the images there are)."""
         self.pattern, self.accuracy = pattern, accuracy
-        self.workers = workers or (cores() if cv2.getNumThreads() > 1 else 1)
+        n = workers or (cores() if cv2.getNumThreads() > 1 else 1)
+        self.workers = max(1, min(n, most)) if most is not None else n
         self._pool = None
         self._threads = None
 
@@ -178,8 +182,7 @@ def find_all_corners(images, pattern: tuple[int, int], workers: int | None = Non
     images = list(images)
     bar = tqdm(total=len(images), desc=desc, disable=not progress, unit="image")
     try:
-        n = min(workers or (cores() if cv2.getNumThreads() > 1 else 1), len(images))
-        with CornerSearch(pattern, accuracy, max(n, 1)) as search:
+        with CornerSearch(pattern, accuracy, workers, most=len(images)) as search:
             futures = [search.submit(g) for g in images]
             for f in futures:
                 f.add_done_callback(lambda _: bar.update())
@@ -297,16 +300,19 @@ def _both(pool: ThreadPoolExecutor, fn, left_args: tuple, right_args: tuple):
     return fn(*left_args), right.result()
 
 
-def _calibrate_one(obj, img, image_size, flags, crit):
-    return cv2.calibrateCameraExtended(obj, img, image_size, None, None, flags=flags, criteria=crit)
+def _calibrate_cameras(pool, obj, img_l, img_r, image_size, flags, crit):
+    """OpenCV's extended calibration of the left camera and of the right one, side by side (`_both`)."""
+    def one(img):
+        return cv2.calibrateCameraExtended(obj, img, image_size, None, None, flags=flags, criteria=crit)
+
+    return _both(pool, one, (img_l,), (img_r,))
 
 
 def _solve(pool, obj, img_l, img_r, used, reports, image_size, model, min_pairs) -> CalibrationResult:
     flags = MODELS[model]
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
     ((rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l),
-     (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _both(pool, _calibrate_one, (obj, img_l, image_size, flags, crit),
-                                                         (obj, img_r, image_size, flags, crit))
+     (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _calibrate_cameras(pool, obj, img_l, img_r, image_size, flags, crit)
     if model == "thesis" and len(obj) - THESIS_DROPPED >= max(3, min_pairs):
         worst = set(np.argsort(-(pv_l.ravel() + pv_r.ravel()))[:THESIS_DROPPED].tolist())
         for k in sorted(worst):
@@ -315,8 +321,8 @@ def _solve(pool, obj, img_l, img_r, used, reports, image_size, model, min_pairs)
         keep = [k for k in range(len(obj)) if k not in worst]
         obj, img_l, img_r, used = ([x[k] for k in keep] for x in (obj, img_l, img_r, used))
         ((rms_l, K1, d1, rv_l, tv_l, sd_l, _, pv_l),
-         (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _both(pool, _calibrate_one, (obj, img_l, image_size, flags, crit),
-                                                             (obj, img_r, image_size, flags, crit))
+         (rms_r, K2, d2, rv_r, tv_r, sd_r, _, pv_r)) = _calibrate_cameras(pool, obj, img_l, img_r, image_size, flags,
+                                                                          crit)
     rms, K1, d1, K2, d2, R, T, _, _ = cv2.stereoCalibrate(
         obj, img_l, img_r, K1, d1, K2, d2, image_size, flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS, criteria=crit)
     left = BouguetCamera.from_opencv(K1, d1.ravel()[:5], image_size)

@@ -113,13 +113,17 @@ class ProducerActor:
         self.wall["capture"] += time.perf_counter() - w
         return img
 
-    def _decide(self, left, right, expected, t0: float):
-        """The worker's decision on the pair's images (futures the worker made before this call: done)."""
-        left, right = self.worker.take(left), self.worker.take(right)
+    def _step(self, left, right, expected, t0: float):
+        """The pipeline's decision on the pair, timed (the stage "vision")."""
         w = time.perf_counter()
         decision = self.pipeline.step(left, right, expected, t0)
         self.wall["vision"] += time.perf_counter() - w
-        return left, right, decision
+        return decision
+
+    def _decide(self, left, right, expected, t0: float):
+        """The worker's decision on the pair's images (futures the worker made before this call: done)."""
+        left, right = self.worker.take(left), self.worker.take(right)
+        return left, right, self._step(left, right, expected, t0)
 
     def steps(self, now: Callable[[], float]) -> Iterator[float]:
         """The actor as a generator of pauses (s) on the clock ``now``."""
@@ -142,9 +146,7 @@ class ProducerActor:
                 yield max(0.0, timing.processing_s - (now() - t2))
                 left, right, decision = self.worker.take(job)
             else:
-                w = time.perf_counter()
-                decision = self.pipeline.step(left, right, self.robot_expected(), t0)
-                self.wall["vision"] += time.perf_counter() - w
+                decision = self._step(left, right, self.robot_expected(), t0)
                 yield max(0.0, timing.processing_s - (now() - t2))
             cycle = Cycle(k, t0, t1, left, right, decision)
             if self.on_decision is not None:

@@ -116,13 +116,19 @@ def _board_with_truth(rng, size, squares, px):
 def test_the_quick_detector_searches_wide_views_at_half_size(monkeypatch):
     """Rendered views 1280 px wide and more are searched at half size (`HALF_SIZE_FROM_PX`): the corners, scaled back
     to full-size pixel centres and in the same order, are within 0.12 px RMS of the truth (the full-size search's
-    0.03-0.04 on these crisp boards); where the squares are too small at half size (40 px here) or the half-size
-    search finds no board (60 px here), the full-size search's corners are the result; narrower views are searched
-    as before."""
+    0.03-0.04 on these crisp boards); where the squares are too small at half size (40 px boards: 20 px there) or
+    the half-size search finds no board (on this machine's OpenCV, the 60 px board), the full-size search's
+    corners are the result; narrower views are searched as before."""
     import vision.calibrate as vc
 
     rng = np.random.default_rng(12)
-    wide = [_board_with_truth(rng, (960, 1280), 8, px) for px in (90, 60, 40, 90, 50, 70)]
+    sizes = (90, 60, 40, 90, 50, 70)
+    wide = [_board_with_truth(rng, (960, 1280), 8, px) for px in sizes]
+    # which boards the sector-based detector finds at half size is OpenCV's (its build and this CPU's kernels)
+    found_half = [cv2.findChessboardCornersSB(cv2.resize(g, (640, 480), interpolation=cv2.INTER_AREA), (7, 7))[0]
+                  for g, _ in wide]
+    expected = [bool(ok) and px / 2 >= vc.HALF_SIZE_MIN_SQUARE_PX for ok, px in zip(found_half, sizes)]
+    assert expected[2] is False and sum(expected) >= 3  # both ways are exercised
     narrow = [_board(rng) for _ in range(2)]
     half = [find_corners(g, (7, 7), accuracy=False) for g in [w[0] for w in wide] + narrow]
     monkeypatch.setattr(vc, "HALF_SIZE_FROM_PX", 10 ** 9)
@@ -134,5 +140,5 @@ def test_the_quick_detector_searches_wide_views_at_half_size(monkeypatch):
         err = np.linalg.norm(a - truth, axis=1)  # the canonical order is the truth's (a near-identity homography)
         assert np.sqrt(np.mean(err ** 2)) < 0.12 and err.max() < 0.25
         moved.append(not np.array_equal(a, b))
-    assert moved == [True, False, False, True, True, True]
+    assert moved == expected
     assert all(np.array_equal(a, b) for (a, _), (b, _) in zip(half[len(wide):], full[len(wide):]))

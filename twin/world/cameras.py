@@ -68,7 +68,7 @@ class C270Camera:
         if window is not None:
             from twin.world.region import RegionCache
 
-            self.region = RegionCache(backend, scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
+            self.region = RegionCache(scene, name, self.src_size, self.bouguet.fc[0], self._maps, mx, my,
                                       (self.width, self.height), window)
 
     @property

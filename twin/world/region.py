@@ -163,10 +163,11 @@ def region_blockers(m: mujoco.MjModel) -> list[str]:
 class RegionCache:
     """The region renderer of one camera (see the module docstring); `image` gives the distorted gray."""
 
-    def __init__(self, backend, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
+    def __init__(self, scene, camera: str, src_size: tuple[int, int], f_px: float, maps, mx=None, my=None,
                  out_size: tuple[int, int] | None = None, window: WindowRenderer | None = None):
-        """``window``: the renderer of moving geoms (the rig's, shared by its cameras); None makes one."""
-        self.backend, self.scene, self.camera = backend, scene, camera
+        """``window``: the renderer of every frame, whole or by window (the rig's, shared by its cameras); None makes
+        one."""
+        self.scene, self.camera = scene, camera
         m = scene.model
         self.sw, self.sh = src_size
         self.f = float(f_px)
